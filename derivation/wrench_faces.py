@@ -1,0 +1,69 @@
+"""Faces of the wrench tetrahedron P_w: determinant, normal, squared distance (eq. 4-5).
+
+For the face {i, j, k}, ``det = det(w_i, w_j, w_k)`` is linear in the torques, the normal
+``n = (w_j - w_i) x (w_k - w_i)`` has x, y components linear in the torques and a constant z
+component, the face plane is ``n . w = det`` and its distance from the origin is ``|det| / |n|``.
+"""
+
+import sympy as sp
+
+from derivation.codegen import Kernel
+from derivation.symbols import angles, torques, wrench
+
+A = angles("ijk")
+T = torques("ijk")
+W = [wrench(a, t) for a, t in zip(A, T, strict=True)]
+
+
+def face_det() -> sp.Expr:
+    """det(w_i, w_j, w_k) = tau_i sin(a_k - a_j) + tau_j sin(a_i - a_k) + tau_k sin(a_j - a_i)."""
+    return sp.Matrix.hstack(*W).det()
+
+
+def face_normal() -> sp.Matrix:
+    """Normal of the plane through w_i, w_j, w_k (not normalised)."""
+    return (W[1] - W[0]).cross(W[2] - W[0])
+
+
+def face_distance_squared() -> sp.Expr:
+    """D_ijk^2 = det^2 / |n|^2 (eq. 5), a ratio of two quadratics in the torques."""
+    n = face_normal()
+    return face_det() ** 2 / n.dot(n)
+
+
+def face_distance() -> sp.Expr:
+    """Signed distance det / |n| (positive on the side where the face sees the origin inward)."""
+    n = face_normal()
+    return face_det() / sp.sqrt(n.dot(n))
+
+
+def kernels() -> list[Kernel]:
+    n = face_normal()
+    det = face_det()
+    d2 = face_distance_squared()
+    d = face_distance()
+    return [
+        Kernel(
+            name="face_plane",
+            doc="Determinant det(w_i, w_j, w_k) and normal n of the face {i, j, k}.",
+            source="face determinant and normal, eq. (5)",
+            inputs=[("angles", A), ("torques", T)],
+            outputs=[("det_normal", [det, n[0], n[1], n[2]])],
+        ),
+        Kernel(
+            name="face_distance_squared",
+            doc="Squared distance D_ijk^2 from the origin to the face plane and its "
+            "gradient with respect to (tau_i, tau_j, tau_k).",
+            source="face distance, eq. (5)",
+            inputs=[("angles", A), ("torques", T)],
+            outputs=[("distance_squared", [d2]), ("gradient", [sp.diff(d2, t) for t in T])],
+        ),
+        Kernel(
+            name="face_distance_gradient",
+            doc="Signed distance det / |n| of the face {i, j, k} and its gradient with "
+            "respect to (tau_i, tau_j, tau_k).",
+            source="face distance, eq. (5)",
+            inputs=[("angles", A), ("torques", T)],
+            outputs=[("distance", [d]), ("gradient", [sp.diff(d, t) for t in T])],
+        ),
+    ]
