@@ -1,0 +1,31 @@
+"""formclosure: exact optimal four-point form-closure grasps of polygonal parts.
+
+Cornellà & Suárez, "Efficient Determination of Four-Point Form-Closure Optimal Constraints of
+Polygonal Objects".  The numeric kernels are generated from SymPy derivations (``derivation/``)
+into ``formclosure.generated``; the runtime needs only NumPy, SciPy and CasADi.
+"""
+
+from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal
+from formclosure.edge_table import EdgeTable
+from formclosure.errors import (
+    FormClosureError,
+    InvalidEdgeSet,
+    InvalidEdgeTable,
+    InvalidPolygon,
+    PartFileError,
+)
+from formclosure.force_space import force_space
+from formclosure.wrench import quality
+
+__all__ = [
+    "EdgeOptimalResult",
+    "EdgeTable",
+    "FormClosureError",
+    "InvalidEdgeSet",
+    "InvalidEdgeTable",
+    "InvalidPolygon",
+    "PartFileError",
+    "edge_optimal",
+    "force_space",
+    "quality",
+]

@@ -1,0 +1,329 @@
+"""Candidate optima of one orientation class, by the structure of the optimality conditions.
+
+At an edge-optimal grasp some torques sit at an extreme of their real range and the others are
+free; the faces at distance Q from the origin are "active".  Each generator below solves the
+equations of one such structure (Propositions 1-3 and Algorithm 2 with its extension, see
+``edge_optimal``).  Every generator takes base points ``(N, 4)`` whose known torques are set and
+returns ``(rows, points)``: the base row each candidate came from and the candidate torques.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations, product
+
+import numpy as np
+
+from formclosure import constraints, polynomials
+from formclosure.wrench import class_quality, face_distances, face_gradients
+
+GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+@dataclass
+class ClassProblem:
+    """Four contacts on their edges, restricted to one orientation class ``c = sign(V)``."""
+
+    angles: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    orientation: float
+    pair_coefficients: dict[tuple[int, int], np.ndarray] = field(init=False)
+    root_iterations: int = 0
+
+    def __post_init__(self) -> None:
+        self.pair_coefficients = {
+            pair: constraints.coefficients(self.angles, *pair) for pair in constraints.FACE_PAIRS
+        }
+
+    def quality(self, torques: np.ndarray) -> np.ndarray:
+        return class_quality(self.angles, torques, self.orientation)
+
+    def extremes(self, contacts: tuple[int, ...]) -> np.ndarray:
+        """Base points ``(2^n, 4)`` with ``contacts`` at every combination of extremes."""
+        out = []
+        for choice in product((0, 1), repeat=len(contacts)):
+            t = 0.5 * (self.lo + self.hi)
+            for m, side in zip(contacts, choice, strict=True):
+                t[m] = self.hi[m] if side else self.lo[m]
+            out.append(t)
+        return np.array(out)
+
+
+def corners(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
+    """All four contacts at extremes of their edges (Algorithm 2, step 4b-i)."""
+    pts = problem.extremes((0, 1, 2, 3))
+    return np.arange(len(pts)), pts
+
+
+def one_free(problem: ClassProblem, base: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """tau_m unknown, the others known: the roots of D_a = D_b in tau_m (Proposition 1).
+
+    A maximum of min_l D_l along one torque lies where two faces are at equal distance (a face
+    alone is never stationary there, see ``edge_optimal``), so the candidates are the roots of
+    the six constraints eq. (32) in [tau_min, tau_max] plus, from the corners, the extremes.
+    """
+    n = base.shape[0]
+    polys, scales = [], []
+    for (a, b), coeffs in problem.pair_coefficients.items():
+        poly, scale = constraints.univariate(coeffs, a, b, m, base)
+        polys.append(poly)
+        scales.append(scale)
+    npairs = len(polys)
+    r, x = polynomials.real_roots(
+        np.concatenate(polys),
+        np.full(n * npairs, problem.lo[m]),
+        np.full(n * npairs, problem.hi[m]),
+        np.concatenate(scales),
+    )
+    rows = r % n
+    pts = base[rows].copy()
+    pts[:, m] = x
+    return rows, pts
+
+
+def _elimination_plan(faces: tuple[int, int, int], m: int, p: int):
+    """Two constraints of ``faces`` and the unknown that is linear in both (eq. 32)."""
+    pairs = list(combinations(faces, 2))
+    for e1, e2 in combinations(pairs, 2):
+        for x, y in ((m, p), (p, m)):
+            if constraints.degree(*e1, x) <= 1 and constraints.degree(*e2, x) <= 1:
+                return e1, e2, x, y
+    raise AssertionError(f"no linear unknown for faces {faces}")
+
+
+def two_free_three_faces(
+    problem: ClassProblem, base: np.ndarray, m: int, p: int, polish: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """tau_m, tau_p unknown and three faces at equal distance: two constraints, two unknowns.
+
+    Both constraints are linear in one unknown x (eq. 32), ``A_1(y) + B_1(y) x = 0`` and
+    ``A_2(y) + B_2(y) x = 0``; eliminating x leaves ``A_1 B_2 - A_2 B_1 = 0``, a polynomial of
+    degree <= 6 in y, solved in closed form; x follows from the better conditioned constraint.
+    """
+    n = base.shape[0]
+    plans, parts = [], []
+    for faces in combinations(range(4), 3):
+        e1, e2, x, y = _elimination_plan(faces, m, p)
+        b1 = constraints.bivariate(problem.pair_coefficients[e1], *e1, x, y, base)
+        b2 = constraints.bivariate(problem.pair_coefficients[e2], *e2, x, y, base)
+        s1 = constraints.bivariate(np.abs(problem.pair_coefficients[e1]), *e1, x, y, np.abs(base))
+        s2 = constraints.bivariate(np.abs(problem.pair_coefficients[e2]), *e2, x, y, np.abs(base))
+        a1, c1, a2, c2 = b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]
+        res = polynomials.polymul(a1, c2) - polynomials.polymul(a2, c1)
+        scale = polynomials.polymul(s1[:, 0], s2[:, 1]) + polynomials.polymul(s2[:, 0], s1[:, 1])
+        plans.append((faces, x, y, a1, c1, a2, c2))
+        parts.append((res, scale, np.full(n, problem.lo[y]), np.full(n, problem.hi[y])))
+    res, scale, lo_y, hi_y = (np.concatenate(v) for v in zip(*parts, strict=True))
+    r_all, y_all = polynomials.real_roots(res, lo_y, hi_y, scale)
+    rows, pts = [], []
+    for t, (faces, x, y, a1, c1, a2, c2) in enumerate(plans):
+        mine = (r_all >= t * n) & (r_all < (t + 1) * n)
+        r, yv = r_all[mine] - t * n, y_all[mine]
+        if r.size == 0:
+            continue
+        num1, den1 = polynomials.polyval(a1[r], yv), polynomials.polyval(c1[r], yv)
+        num2, den2 = polynomials.polyval(a2[r], yv), polynomials.polyval(c2[r], yv)
+        use1 = np.abs(den1) >= np.abs(den2)
+        num, den = np.where(use1, num1, num2), np.where(use1, den1, den2)
+        ok = np.abs(den) > 1e-14 * (np.abs(num) + 1e-300)
+        xv = -num[ok] / den[ok]
+        r, yv = r[ok], yv[ok]
+        width = problem.hi[x] - problem.lo[x]
+        inside = (xv >= problem.lo[x] - 1e-9 * (1 + width)) & (
+            xv <= problem.hi[x] + 1e-9 * (1 + width)
+        )
+        pt = base[r[inside]].copy()
+        pt[:, x] = np.clip(xv[inside], problem.lo[x], problem.hi[x])
+        pt[:, y] = yv[inside]
+        if polish:
+            pt = polish_equal_faces(problem, pt, (m, p), faces)
+        rows.append(r[inside])
+        pts.append(pt)
+    if not rows:
+        return np.zeros(0, dtype=int), np.zeros((0, 4))
+    return np.concatenate(rows), np.concatenate(pts)
+
+
+def polish_equal_faces(
+    problem: ClassProblem, pts: np.ndarray, free: tuple[int, int], faces: tuple[int, int, int]
+) -> np.ndarray:
+    """Two Newton steps on D_f0 - D_f1 = D_f0 - D_f2 = 0 in the free torques (kept if better)."""
+    if pts.shape[0] == 0:
+        return pts
+    f0, f1, f2 = faces
+    cols = list(free)
+
+    def residual(t):
+        d = face_distances(problem.angles, t, problem.orientation)
+        return np.stack([d[:, f0] - d[:, f1], d[:, f0] - d[:, f2]], axis=-1)
+
+    r = residual(pts)
+    for _ in range(2):
+        g = face_gradients(problem.angles, pts, problem.orientation)[:, :, cols]
+        jac = np.stack([g[:, f0] - g[:, f1], g[:, f0] - g[:, f2]], axis=1)
+        det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+        good = np.abs(det) > 1e-12
+        safe = np.where(good, det, 1.0)
+        step0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
+        step1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
+        trial = pts.copy()
+        trial[:, cols[0]] -= np.where(good, step0, 0.0)
+        trial[:, cols[1]] -= np.where(good, step1, 0.0)
+        trial = np.clip(trial, problem.lo, problem.hi)
+        rt = residual(trial)
+        better = np.nan_to_num(np.abs(rt).max(axis=1), nan=np.inf) < np.abs(r).max(axis=1)
+        pts = np.where(better[:, None], trial, pts)
+        r = np.where(better[:, None], rt, r)
+    return pts
+
+
+def golden_search(problem: ClassProblem, h, lo: np.ndarray, hi: np.ndarray, grid: int = 9):
+    """Maximise quasi-concave functions ``h`` on intervals ``[lo, hi]`` (one per row).
+
+    ``h(x) -> (values, points)``.  A grid locates a point of positive value, then golden-section
+    steps shrink the bracket around it; on the positive part a quasi-concave function is
+    unimodal, so the bracket keeps the maximiser.  Returns the best value and point per row.
+    """
+    n = lo.size
+    xs = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, grid)[None, :]
+    vals = np.empty((n, grid))
+    pts = np.empty((n, grid, 4))
+    for g in range(grid):
+        vals[:, g], pts[:, g] = h(xs[:, g])
+    k = np.argmax(vals, axis=1)
+    best_val = vals[np.arange(n), k]
+    best_pt = pts[np.arange(n), k]
+    a = xs[np.arange(n), np.maximum(k - 1, 0)]
+    b = xs[np.arange(n), np.minimum(k + 1, grid - 1)]
+    x1 = b - GOLDEN * (b - a)
+    x2 = a + GOLDEN * (b - a)
+    f1, p1 = h(x1)
+    f2, p2 = h(x2)
+    for _ in range(80):
+        problem.root_iterations += 1
+        if np.all(b - a <= 1e-12 * (1.0 + np.abs(a))):
+            break
+        left = f1 >= f2  # keep [a, x2]
+        for val, pt in ((f1, p1), (f2, p2)):
+            up = val > best_val
+            best_val = np.where(up, val, best_val)
+            best_pt = np.where(up[:, None], pt, best_pt)
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        new_x = np.where(left, b - GOLDEN * (b - a), a + GOLDEN * (b - a))
+        fn, pn = h(new_x)
+        x2n = np.where(left, x1, new_x)
+        f2n = np.where(left, f1, fn)
+        p2n = np.where(left[:, None], p1, pn)
+        x1 = np.where(left, new_x, x2)
+        f1 = np.where(left, fn, f2)
+        p1 = np.where(left[:, None], pn, p2)
+        x2, f2, p2 = x2n, f2n, p2n
+    for val, pt in ((f1, p1), (f2, p2)):
+        up = val > best_val
+        best_val = np.where(up, val, best_val)
+        best_pt = np.where(up[:, None], pt, best_pt)
+    return best_val, best_pt
+
+
+def best_per_row(problem: ClassProblem, rows: np.ndarray, pts: np.ndarray, n: int):
+    """Best candidate (value, point) of each base row; -inf where a row has none."""
+    vals = problem.quality(pts) if pts.shape[0] else np.zeros(0)
+    vals = np.nan_to_num(vals, nan=-np.inf)
+    best = np.full(n, -np.inf)
+    best_pt = np.zeros((n, 4))
+    if rows.size:
+        order = np.lexsort((-vals, rows))
+        r_sorted = rows[order]
+        first = np.ones(r_sorted.size, dtype=bool)
+        first[1:] = r_sorted[1:] != r_sorted[:-1]
+        sel = order[first]
+        best[rows[sel]] = vals[sel]
+        best_pt[rows[sel]] = pts[sel]
+    return best, best_pt
+
+
+def two_free_two_faces(problem: ClassProblem, m: int, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """tau_m, tau_p unknown, the two faces through both at equal distance (s = 1, eq. 18-19).
+
+    The optimum lies on the constraint curve D_q = D_r where the evaluation function F of eq.
+    (28) vanishes.  Along tau_m the best point of the curve, h(tau_m) = max over tau_p of
+    min(D_q, D_r), is found in closed form (the cubic eq. 32 in tau_p) and h is maximised by a
+    golden-section search: the 1-D iteration of Algorithm 2, step 6a.
+    """
+    q, r = sorted({0, 1, 2, 3} - {m, p})
+    base = problem.extremes((q, r))
+    n = base.shape[0]
+    coeffs = problem.pair_coefficients[(q, r)]
+    lo_p = np.full(n, problem.lo[p])
+    hi_p = np.full(n, problem.hi[p])
+
+    def h(x):
+        t = base.copy()
+        t[:, m] = x
+        poly, scale = constraints.univariate(coeffs, q, r, p, t)
+        rows, y = polynomials.real_roots(poly, lo_p, hi_p, scale)
+        cand_rows = np.concatenate([np.arange(n), np.arange(n), rows])
+        cand = t[cand_rows].copy()
+        cand[:, p] = np.concatenate([lo_p, hi_p, y])
+        d = face_distances(problem.angles, cand, problem.orientation)[:, [q, r]].min(axis=1)
+        d = np.nan_to_num(d, nan=-np.inf)
+        best = np.full(n, -np.inf)
+        best_pt = t.copy()
+        order = np.lexsort((-d, cand_rows))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = cand_rows[order][1:] != cand_rows[order][:-1]
+        sel = order[first]
+        best[cand_rows[sel]] = d[sel]
+        best_pt[cand_rows[sel]] = cand[sel]
+        return best, best_pt
+
+    _, pts = golden_search(problem, h, np.full(n, problem.lo[m]), np.full(n, problem.hi[m]))
+    return np.arange(n), pts
+
+
+def closed_form_two_free(
+    problem: ClassProblem, base: np.ndarray, p: int, q: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every closed-form candidate with tau_p, tau_q unknown and the rest of ``base`` known."""
+    n = base.shape[0]
+    rows, pts = [], []
+    for sides in product((0, 1), repeat=2):
+        t = base.copy()
+        t[:, p] = problem.hi[p] if sides[0] else problem.lo[p]
+        t[:, q] = problem.hi[q] if sides[1] else problem.lo[q]
+        rows.append(np.arange(n))
+        pts.append(t)
+    for free, fixed in ((p, q), (q, p)):
+        t = np.concatenate([base, base])
+        t[:n, fixed] = problem.lo[fixed]
+        t[n:, fixed] = problem.hi[fixed]
+        r, c = one_free(problem, t, free)
+        rows.append(r % n)
+        pts.append(c)
+    r, c = two_free_three_faces(problem, base, p, q, polish=False)
+    rows.append(r)
+    pts.append(c)
+    return np.concatenate(rows), np.concatenate(pts)
+
+
+def three_free(problem: ClassProblem, r: int) -> tuple[np.ndarray, np.ndarray]:
+    """tau_r at an extreme, the other three unknown (s = 2 or 3 with one contact fixed).
+
+    With the first unknown tau_m set, the remaining two-unknown problem is solved by the closed
+    forms above; its optimum as a function of tau_m is maximised by golden-section search
+    (Algorithm 2, step 7a).
+    """
+    m, p, q = sorted({0, 1, 2, 3} - {r})
+    base = problem.extremes((r,))
+    n = base.shape[0]
+
+    def h(x):
+        t = base.copy()
+        t[:, m] = x
+        rows, pts = closed_form_two_free(problem, t, p, q)
+        return best_per_row(problem, rows, pts, n)
+
+    _, pts = golden_search(problem, h, np.full(n, problem.lo[m]), np.full(n, problem.hi[m]))
+    return np.arange(n), pts

@@ -1,0 +1,21 @@
+"""Typed errors: each names what is wrong, where, and what to do."""
+
+
+class FormClosureError(ValueError):
+    """Base class of every validation error raised by formclosure."""
+
+
+class InvalidEdgeTable(FormClosureError):
+    """An edge table (angles and torque ranges) is malformed."""
+
+
+class InvalidEdgeSet(FormClosureError):
+    """A set of four contact edges does not fit the edge table."""
+
+
+class InvalidPolygon(FormClosureError):
+    """A part outline cannot be used (too few vertices, zero area, self-intersection, ...)."""
+
+
+class PartFileError(FormClosureError):
+    """A part file is missing, unreadable or has no usable outline."""

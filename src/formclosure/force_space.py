@@ -1,0 +1,85 @@
+"""Intrinsic grasp parameters from the force directions only (Section V-A, Def. 5, Prop. 2).
+
+Upper bound ``Q_f`` (eq. 6), internal bounds ``C_13``, ``C_24`` (Def. 5), types of the
+directional ranges (eq. 9-10) and the case ``s`` of Proposition 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from formclosure.generated.numpy import force_space as kernels
+
+TWO_PI = 2.0 * np.pi
+PARALLEL_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class ForceSpace:
+    """Force-space parameters of four contact directions."""
+
+    order: tuple[int, ...]  # contacts in angular order f_1..f_4
+    largest_gap: float
+    upper_bound: float  # Q_f, eq. (6); 0 when the origin is not strictly inside P_f
+    internal_bounds: tuple[float, float]  # C_13, C_24 (Def. 5)
+    infinite_ranges: tuple[int, ...]  # contacts with an infinite directional range
+    case: int  # s of Proposition 2 (0 without form closure)
+
+    @property
+    def closure_possible(self) -> bool:
+        return self.largest_gap < np.pi - 1e-12
+
+
+def angular_order(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Contacts sorted by angle and the gaps between consecutive ones (last wraps around)."""
+    wrapped = np.mod(angles, TWO_PI)
+    order = np.argsort(wrapped, kind="stable")
+    s = wrapped[order]
+    gaps = np.diff(np.append(s, s[0] + TWO_PI))
+    return order, gaps
+
+
+def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
+    """Contacts whose directional range R_d is infinite (one finite extreme, eq. 9-10).
+
+    For contact i and each pair (j, k) of the others, eq. (9) gives a finite extreme of R_d_i
+    where beta_{i,jk} <= 0 and beta_{i,kj} <= 0; a range with fewer than two such extremes is
+    infinite.
+    """
+    infinite = []
+    for i in range(4):
+        others = [j for j in range(4) if j != i]
+        extremes = 0
+        for j, k in combinations(others, 2):
+            if abs(np.sin(angles[j] - angles[k])) < PARALLEL_TOL:
+                continue
+            beta = kernels.beta_coefficients(angles[[i, j, k]])
+            if beta[0] <= 0.0 and beta[1] <= 0.0:
+                extremes += 1
+        if extremes < 2:
+            infinite.append(i)
+    return tuple(infinite)
+
+
+def force_space(angles) -> ForceSpace:
+    """Q_f, C_13, C_24, range types and the case s of Proposition 2 for four directions."""
+    angles = np.asarray(angles, dtype=float)
+    order, gaps = angular_order(angles)
+    g = float(np.max(gaps))
+    q_f = float(kernels.upper_bound(g)) if g < np.pi else 0.0
+    c13 = float(kernels.internal_bound(angles[[order[0], order[2]]]))
+    c24 = float(kernels.internal_bound(angles[[order[1], order[3]]]))
+    case = 0
+    if g < np.pi:
+        case = 1 + int(c13 < q_f - 1e-12) + int(c24 < q_f - 1e-12)
+    return ForceSpace(
+        tuple(int(i) for i in order),
+        g,
+        max(q_f, 0.0),
+        (c13, c24),
+        directional_range_types(angles),
+        case,
+    )
