@@ -38,33 +38,44 @@ def _vertex_systems():
     return out
 
 
-def class_margin(angles, lo, hi, orientation: float) -> float:
-    """max over the box of min_l of the normalised signed determinants (> 0: closure)."""
+def class_margin(angles, lo, hi, orientation: float) -> tuple[float, np.ndarray]:
+    """max over the box of min_l of the normalised signed determinants, and a maximiser.
+
+    A positive margin means form closure in this class; the maximiser is a point deep inside
+    the closure region, found from the linear structure alone.
+    """
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
     rows = orientation * FACE_SIGN[:, None] * determinant_rows(np.asarray(angles, dtype=float))
     norms = np.linalg.norm(rows, axis=1)
     if np.any(norms == 0.0):
-        return 0.0
+        return 0.0, 0.5 * (lo + hi)
     g = rows / norms[:, None]
-    best = -np.inf
+    best, best_tau = -np.inf, 0.5 * (lo + hi)
     for faces, fixed, free in _vertex_systems():
-        for sides in product((0, 1), repeat=len(fixed)):
-            tau = np.zeros(4)
-            for m, side in zip(fixed, sides, strict=True):
-                tau[m] = hi[m] if side else lo[m]
-            if free:
-                # g_f . tau - t = 0 for the active faces: unknowns tau_free and t
-                mat = np.hstack([g[list(faces)][:, list(free)], -np.ones((len(faces), 1))])
-                rhs = -g[list(faces)][:, list(fixed)] @ tau[list(fixed)]
-                if abs(np.linalg.det(mat)) < 1e-14:
-                    continue
-                sol = np.linalg.solve(mat, rhs)
-                tau[list(free)] = sol[:-1]
-                if np.any(tau < lo - 1e-12) or np.any(tau > hi + 1e-12):
-                    continue
-            best = max(best, float(np.min(g @ tau)))
-    return best
+        sides = np.array(list(product((0, 1), repeat=len(fixed))), dtype=bool)
+        tau = np.zeros((len(sides), 4))
+        tau[:, list(fixed)] = np.where(sides, hi[list(fixed)], lo[list(fixed)])
+        if free:
+            gf = g[list(faces)]
+            # g_f . tau - t = 0 on the active faces: unknowns tau_free and t
+            mat = np.hstack([gf[:, list(free)], -np.ones((len(faces), 1))])
+            if abs(np.linalg.det(mat)) < 1e-14:
+                continue
+            rhs = -(tau[:, list(fixed)] @ gf[:, list(fixed)].T)
+            sol = np.linalg.solve(mat, rhs.T).T
+            tau[:, list(free)] = sol[:, :-1]
+            ok = np.all((tau >= lo - 1e-12) & (tau <= hi + 1e-12), axis=1)
+            tau = np.clip(tau[ok], lo, hi)
+        if tau.shape[0] == 0:
+            continue
+        values = np.min(tau @ g.T, axis=1)
+        k = int(np.argmax(values))
+        if values[k] > best:
+            best, best_tau = float(values[k]), tau[k]
+    return best, best_tau
 
 
 def class_has_closure(angles, lo, hi, orientation: float) -> bool:
     """True when some torques in the box give form closure in this orientation class."""
-    return class_margin(angles, lo, hi, orientation) > POSITIVE_TOL
+    return class_margin(angles, lo, hi, orientation)[0] > POSITIVE_TOL
