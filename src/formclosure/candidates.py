@@ -244,30 +244,51 @@ def best_per_row(problem: ClassProblem, rows: np.ndarray, pts: np.ndarray, n: in
     return best, best_pt
 
 
-def two_free_two_faces(problem: ClassProblem, m: int, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """tau_m, tau_p unknown, the two faces through both at equal distance (s = 1, eq. 18-19).
+def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Two unknown torques, the two faces through both at equal distance (s = 1, eq. 18-19).
 
-    The optimum lies on the constraint curve D_q = D_r where the evaluation function F of eq.
-    (28) vanishes.  Along tau_m the best point of the curve, h(tau_m) = max over tau_p of
-    min(D_q, D_r), is found in closed form (the cubic eq. 32 in tau_p) and h is maximised by a
-    golden-section search: the 1-D iteration of Algorithm 2, step 6a.
+    For unknowns tau_m, tau_p and the other two contacts q, r at extremes, the optimum lies on
+    the constraint curve D_q = D_r where the evaluation function F of eq. (28) vanishes.  Along
+    tau_m the best point of the curve, h(tau_m) = max over tau_p of min(D_q, D_r), is found in
+    closed form (the cubic eq. 32 in tau_p) and h is maximised by a golden-section search: the
+    1-D iteration of Algorithm 2, step 6a.  All six pairs and their extremes are searched at once.
     """
-    q, r = sorted({0, 1, 2, 3} - {m, p})
-    base = problem.extremes((q, r))
+    groups, bases = [], []
+    for m, p in combinations(range(4), 2):
+        q, r = sorted({0, 1, 2, 3} - {m, p})
+        base = problem.extremes((q, r))
+        groups.append((m, p, q, r, len(bases) and sum(len(b) for b in bases), len(base)))
+        bases.append(base)
+    base = np.concatenate(bases)
     n = base.shape[0]
-    coeffs = problem.pair_coefficients[(q, r)]
-    lo_p = np.full(n, problem.lo[p])
-    hi_p = np.full(n, problem.hi[p])
+    m_idx = np.concatenate(
+        [np.full(size, g[0]) for g, size in zip(groups, map(len, bases), strict=True)]
+    )
+    p_idx = np.concatenate(
+        [np.full(size, g[1]) for g, size in zip(groups, map(len, bases), strict=True)]
+    )
+    faces = np.concatenate(
+        [np.tile(g[2:4], (size, 1)) for g, size in zip(groups, map(len, bases), strict=True)]
+    )
+    lo_p, hi_p = problem.lo[p_idx], problem.hi[p_idx]
+    rows_n = np.arange(n)
 
     def h(x):
         t = base.copy()
-        t[:, m] = x
-        poly, scale = constraints.univariate(coeffs, q, r, p, t)
-        rows, y = polynomials.real_roots(poly, lo_p, hi_p, scale)
-        cand_rows = np.concatenate([np.arange(n), np.arange(n), rows])
+        t[rows_n, m_idx] = x
+        polys, scales = [], []
+        for m, p, q, r, start, size in groups:
+            poly, scale = constraints.univariate(
+                problem.pair_coefficients[(q, r)], q, r, p, t[start : start + size]
+            )
+            polys.append(poly)
+            scales.append(scale)
+        rows, y = polynomials.real_roots(np.concatenate(polys), lo_p, hi_p, np.concatenate(scales))
+        cand_rows = np.concatenate([rows_n, rows_n, rows])
         cand = t[cand_rows].copy()
-        cand[:, p] = np.concatenate([lo_p, hi_p, y])
-        d = face_distances(problem.angles, cand, problem.orientation)[:, [q, r]].min(axis=1)
+        cand[np.arange(cand_rows.size), p_idx[cand_rows]] = np.concatenate([lo_p, hi_p, y])
+        d = face_distances(problem.angles, cand, problem.orientation)
+        d = np.take_along_axis(d, faces[cand_rows], axis=1).min(axis=1)
         d = np.nan_to_num(d, nan=-np.inf)
         best = np.full(n, -np.inf)
         best_pt = t.copy()
@@ -279,8 +300,8 @@ def two_free_two_faces(problem: ClassProblem, m: int, p: int) -> tuple[np.ndarra
         best_pt[cand_rows[sel]] = cand[sel]
         return best, best_pt
 
-    _, pts = golden_search(problem, h, np.full(n, problem.lo[m]), np.full(n, problem.hi[m]))
-    return np.arange(n), pts
+    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx])
+    return rows_n, pts
 
 
 def closed_form_two_free(

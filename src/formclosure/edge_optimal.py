@@ -122,8 +122,7 @@ def solve_class(angles, lo, hi, orientation: float):
     value, point, tag, count = best()
     cert = certify(angles, lo, hi, orientation, point)
     if not cert.certified:
-        for m, p in combinations(range(4), 2):
-            add(cand.two_free_two_faces(problem, m, p)[1], 3)
+        add(cand.two_free_two_faces(problem)[1], 3)
         searched.append(STRUCTURES[3])
         value, point, tag, count = best()
         cert = certify(angles, lo, hi, orientation, point)

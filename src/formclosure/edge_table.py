@@ -100,5 +100,7 @@ class EdgeTable:
         """(label, angle, tau_min, tau_max) per edge, as in Fig. 6."""
         return [
             (s, float(a), float(lo), float(hi))
-            for s, a, lo, hi in zip(self.labels, self.angles, self.tau_min, self.tau_max, strict=True)
+            for s, a, lo, hi in zip(
+                self.labels, self.angles, self.tau_min, self.tau_max, strict=True
+            )
         ]
