@@ -329,22 +329,34 @@ def closed_form_two_free(
     return np.concatenate(rows), np.concatenate(pts)
 
 
-def three_free(problem: ClassProblem, r: int) -> tuple[np.ndarray, np.ndarray]:
-    """tau_r at an extreme, the other three unknown (s = 2 or 3 with one contact fixed).
+def three_free(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
+    """One torque tau_r at an extreme, the other three unknown (s = 2 or 3 with one fixed).
 
     With the first unknown tau_m set, the remaining two-unknown problem is solved by the closed
     forms above; its optimum as a function of tau_m is maximised by golden-section search
-    (Algorithm 2, step 7a).
+    (Algorithm 2, step 7a).  All four choices of r and both extremes are searched at once.
     """
-    m, p, q = sorted({0, 1, 2, 3} - {r})
-    base = problem.extremes((r,))
+    groups, bases, start = [], [], 0
+    for r in range(4):
+        m, p, q = sorted({0, 1, 2, 3} - {r})
+        base = problem.extremes((r,))
+        groups.append((m, p, q, start, len(base)))
+        bases.append(base)
+        start += len(base)
+    base = np.concatenate(bases)
     n = base.shape[0]
+    m_idx = np.concatenate([np.full(size, m) for m, _, _, _, size in groups])
+    rows_n = np.arange(n)
 
     def h(x):
         t = base.copy()
-        t[:, m] = x
-        rows, pts = closed_form_two_free(problem, t, p, q)
-        return best_per_row(problem, rows, pts, n)
+        t[rows_n, m_idx] = x
+        rows, pts = [], []
+        for _, p, q, begin, size in groups:
+            r, c = closed_form_two_free(problem, t[begin : begin + size], p, q)
+            rows.append(r + begin)
+            pts.append(c)
+        return best_per_row(problem, np.concatenate(rows), np.concatenate(pts), n)
 
-    _, pts = golden_search(problem, h, np.full(n, problem.lo[m]), np.full(n, problem.hi[m]))
-    return np.arange(n), pts
+    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx])
+    return rows_n, pts

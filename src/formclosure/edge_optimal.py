@@ -127,8 +127,7 @@ def solve_class(angles, lo, hi, orientation: float):
         value, point, tag, count = best()
         cert = certify(angles, lo, hi, orientation, point)
     if not cert.certified:
-        for r in range(4):
-            add(cand.three_free(problem, r)[1], 4)
+        add(cand.three_free(problem)[1], 4)
         searched.append(STRUCTURES[4])
         value, point, tag, count = best()
         cert = certify(angles, lo, hi, orientation, point)
