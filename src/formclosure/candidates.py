@@ -156,7 +156,8 @@ def polish_equal_faces(
 
     def residual(t):
         d = face_distances(problem.angles, t, problem.orientation)
-        return np.stack([d[:, f0] - d[:, f1], d[:, f0] - d[:, f2]], axis=-1)
+        with np.errstate(invalid="ignore"):
+            return np.stack([d[:, f0] - d[:, f1], d[:, f0] - d[:, f2]], axis=-1)
 
     r = residual(pts)
     for _ in range(2):
@@ -165,8 +166,9 @@ def polish_equal_faces(
         det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
         good = np.abs(det) > 1e-12
         safe = np.where(good, det, 1.0)
-        step0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
-        step1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
+        with np.errstate(invalid="ignore"):
+            step0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
+            step1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
         trial = pts.copy()
         trial[:, cols[0]] -= np.where(good, step0, 0.0)
         trial[:, cols[1]] -= np.where(good, step1, 0.0)

@@ -44,7 +44,8 @@ def face_gradients(angles: np.ndarray, torques: np.ndarray, orientation: float) 
     """``dD_l / dtau_m`` as ``(..., 4 faces, 4 torques)`` for one orientation class."""
     angles = np.asarray(angles, dtype=float)
     torques = np.asarray(torques, dtype=float)
-    _, grad = faces_kernels.face_distance_gradient(angles[..., FACES], torques[..., FACES])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        _, grad = faces_kernels.face_distance_gradient(angles[..., FACES], torques[..., FACES])
     out = np.zeros(grad.shape[:-1] + (4,))
     for l_face, verts in enumerate(FACES):
         out[..., l_face, verts] = orientation * FACE_SIGN[l_face] * grad[..., l_face, :]
