@@ -15,9 +15,16 @@ from formclosure.errors import (
     PartFileError,
 )
 from formclosure.force_space import force_space
+from formclosure.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
+from formclosure.polygon import GeometryWarning, Polygon
 from formclosure.wrench import quality
 
 __all__ = [
+    "Contact",
+    "GeometryWarning",
+    "ObjectOptimalResult",
+    "Polygon",
+    "optimal_grasp",
     "EdgeOptimalResult",
     "EdgeTable",
     "FormClosureError",

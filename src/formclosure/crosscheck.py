@@ -23,7 +23,7 @@ from formclosure.edge_optimal import EdgeOptimalResult
 from formclosure.edge_table import EdgeTable
 from formclosure.force_space import force_space
 from formclosure.generated.casadi import faces as faces_ca
-from formclosure.wrench import FACES, FACE_SIGN, ORIENTATIONS, class_quality, quality
+from formclosure.wrench import FACE_SIGN, FACES, ORIENTATIONS, class_quality, quality
 
 START_GRID = 5  # points per torque in the grid that seeds IPOPT
 

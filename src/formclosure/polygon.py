@@ -1,0 +1,265 @@
+"""Polygonal parts: validation, centre of mass, and the Fig. 6 edge table of a part."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from formclosure.edge_table import EdgeTable
+from formclosure.errors import InvalidPolygon
+
+COLLINEAR_TOL = 1e-12  # |sin| of the turn below which two consecutive edges are one edge
+
+
+class GeometryWarning(UserWarning):
+    """The outline was simplified (repeated vertices, collinear edges) or an edge is unusable."""
+
+
+@dataclass(frozen=True)
+class PartEdge:
+    """One edge of the (simplified) outline, with its label in input numbering."""
+
+    label: str
+    start: np.ndarray
+    end: np.ndarray
+    normal: np.ndarray  # inward unit normal
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+
+def _signed_area(v: np.ndarray) -> float:
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def _centroid(v: np.ndarray, area: float) -> np.ndarray:
+    x, y = v[:, 0], v[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    return np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (6.0 * area)
+
+
+def _segments_cross(p, q, r, s, tol) -> bool:
+    """Do the closed segments pq and rs intersect?"""
+
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    def on_segment(a, b, c):
+        return (
+            min(a[0], b[0]) - tol <= c[0] <= max(a[0], b[0]) + tol
+            and min(a[1], b[1]) - tol <= c[1] <= max(a[1], b[1]) + tol
+        )
+
+    d1, d2 = orient(r, s, p), orient(r, s, q)
+    d3, d4 = orient(p, q, r), orient(p, q, s)
+    scale = tol * max(1.0, np.abs(np.array([p, q, r, s])).max()) ** 2
+    if ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)) and (
+        (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale)
+    ):
+        return True
+    for d, a, b, c in ((d1, r, s, p), (d2, r, s, q), (d3, p, q, r), (d4, p, q, s)):
+        if abs(d) <= scale and on_segment(a, b, c):
+            return True
+    return False
+
+
+def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
+    """Indices of two non-adjacent edges that touch, or None (edge k joins v[k] to v[k+1])."""
+    n = len(v)
+    tol = 1e-12
+    lo = np.minimum(v, np.roll(v, -1, axis=0))
+    hi = np.maximum(v, np.roll(v, -1, axis=0))
+    for i in range(n):
+        # bounding-box filter, then the exact test
+        overlap = np.all((lo <= hi[i] + tol) & (hi >= lo[i] - tol), axis=1)
+        for j in np.flatnonzero(overlap):
+            if j <= i or j == (i + 1) % n or i == (j + 1) % n:
+                continue
+            if _segments_cross(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n], tol):
+                return i, int(j)
+    return None
+
+
+class Polygon:
+    """A polygonal part outline.
+
+    Args:
+        vertices: ``(n, 2)`` vertices in order, clockwise or counter-clockwise.  Edge ``E_k``
+            joins vertex ``k`` to vertex ``k + 1`` (1-based, input order).
+        center: centre of mass; the area centroid (uniform density) when omitted.
+
+    Repeated consecutive vertices are dropped and consecutive collinear edges are merged (the
+    label says so, e.g. ``E3+E4``), each with a :class:`GeometryWarning`.
+    """
+
+    def __init__(self, vertices: Sequence[Sequence[float]], center=None) -> None:
+        try:
+            v = np.array(vertices, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidPolygon(f"vertices must be pairs of numbers: {exc}") from None
+        if v.ndim != 2 or v.shape[1] != 2:
+            raise InvalidPolygon(f"vertices must have shape (n, 2), got {v.shape}")
+        bad = np.argwhere(~np.isfinite(v))
+        if bad.size:
+            k = int(bad[0][0])
+            raise InvalidPolygon(f"vertex {k + 1} is {v[k].tolist()}: coordinates must be finite")
+        labels = [f"E{k + 1}" for k in range(len(v))]
+        # drop repeated consecutive vertices (and a closing vertex equal to the first)
+        scale = max(1.0, float(np.abs(v).max())) if v.size else 1.0
+        keep = [
+            k for k in range(len(v)) if np.linalg.norm(v[k] - v[(k + 1) % len(v)]) > 1e-14 * scale
+        ]
+        if len(keep) < len(v):
+            dropped = len(v) - len(keep)
+            warnings.warn(f"dropped {dropped} repeated vertices", GeometryWarning, stacklevel=2)
+        v, labels = v[keep], [labels[k] for k in keep]
+        if len(v) < 3:
+            raise InvalidPolygon(f"the outline has {len(v)} distinct vertices; a part needs three")
+        # merge consecutive collinear edges
+        merged = True
+        while merged and len(v) > 3:
+            merged = False
+            d = np.roll(v, -1, axis=0) - v
+            dn = d / np.linalg.norm(d, axis=1)[:, None]
+            turn = (
+                dn[:, 0] * np.roll(dn, -1, axis=0)[:, 1] - dn[:, 1] * np.roll(dn, -1, axis=0)[:, 0]
+            )
+            along = np.sum(dn * np.roll(dn, -1, axis=0), axis=1)
+            for k in range(len(v)):
+                if abs(turn[k]) < COLLINEAR_TOL and along[k] > 0:
+                    nxt = (k + 1) % len(v)
+                    warnings.warn(
+                        f"edges {labels[k]} and {labels[nxt]} are collinear: merged into one edge",
+                        GeometryWarning,
+                        stacklevel=2,
+                    )
+                    labels[k] = labels[k] + "+" + labels[nxt]
+                    v = np.delete(v, nxt, axis=0)
+                    del labels[nxt]
+                    if nxt == 0:  # the merged edge now starts at the old first vertex
+                        v = np.roll(v, 1, axis=0)
+                        labels = labels[-1:] + labels[:-1]
+                    merged = True
+                    break
+        area = _signed_area(v)
+        if abs(area) <= 1e-14 * scale**2:
+            raise InvalidPolygon("the outline has zero area")
+        hit = _first_self_intersection(v)
+        if hit is not None:
+            i, j = hit
+            raise InvalidPolygon(
+                f"the outline intersects itself: edges {labels[i]} and {labels[j]} cross"
+            )
+        self.vertices = v
+        self.labels = tuple(labels)
+        self.area = abs(area)
+        self.clockwise = area < 0
+        if center is None:
+            self.center = _centroid(v, area)
+        else:
+            c = np.array(center, dtype=float).reshape(-1)
+            if c.shape != (2,) or not np.all(np.isfinite(c)):
+                raise InvalidPolygon(f"center must be two finite numbers, got {center!r}")
+            self.center = c
+
+    @property
+    def edges(self) -> list[PartEdge]:
+        out = []
+        n = len(self.vertices)
+        for k in range(n):
+            a, b = self.vertices[k], self.vertices[(k + 1) % n]
+            d = (b - a) / np.linalg.norm(b - a)
+            inward = np.array([d[1], -d[0]]) if self.clockwise else np.array([-d[1], d[0]])
+            out.append(PartEdge(self.labels[k], a, b, inward))
+        return out
+
+    def radius(self) -> float:
+        """Largest distance from the centre of mass to a vertex."""
+        return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
+
+    def torque_scale(self, torque_scale: float | str = 1.0) -> float:
+        """The metric constant lambda: a number, or ``"radius"`` for 1 / radius()."""
+        if isinstance(torque_scale, str):
+            if torque_scale != "radius":
+                raise InvalidPolygon(
+                    f"torque_scale must be a number or 'radius', got {torque_scale!r}"
+                )
+            return 1.0 / self.radius()
+        lam = float(torque_scale)
+        if not np.isfinite(lam) or lam <= 0:
+            raise InvalidPolygon(f"torque_scale must be a positive number, got {torque_scale!r}")
+        return lam
+
+    def usable_edges(self, margin: float = 0.0) -> list[tuple[PartEdge, np.ndarray, np.ndarray]]:
+        """(edge, first usable point, last usable point) of every edge longer than 2 margin."""
+        margin = _check_margin(margin)
+        out, unusable = [], []
+        for e in self.edges:
+            if e.length <= 2.0 * margin:
+                unusable.append(e.label)
+                continue
+            d = (e.end - e.start) / e.length
+            out.append((e, e.start + margin * d, e.end - margin * d))
+        if unusable:
+            warnings.warn(
+                f"edges {', '.join(unusable)} are not longer than twice the margin {margin}: "
+                "no contact can be placed on them",
+                GeometryWarning,
+                stacklevel=3,
+            )
+        return out
+
+    def torque(self, point: np.ndarray, normal: np.ndarray) -> float:
+        """tau = (p - c) x f about the centre of mass."""
+        r = np.asarray(point) - self.center
+        return float(r[0] * normal[1] - r[1] * normal[0])
+
+    def edge_table(self, margin: float = 0.0, torque_scale: float | str = 1.0) -> EdgeTable:
+        """The Fig. 6 table: inward normal angle and real torque range R_i of every usable edge.
+
+        Args:
+            margin: length excluded at both ends of every edge (the paper's security distance).
+            torque_scale: the metric constant lambda, or ``"radius"`` (1 / largest centre-to-
+                vertex distance, which makes Q independent of the part's size).
+        """
+        lam = self.torque_scale(torque_scale)
+        angles, lo, hi, labels = [], [], [], []
+        for e, p0, p1 in self.usable_edges(margin):
+            t0, t1 = lam * self.torque(p0, e.normal), lam * self.torque(p1, e.normal)
+            angles.append(float(np.mod(np.arctan2(e.normal[1], e.normal[0]), 2.0 * np.pi)))
+            lo.append(min(t0, t1))
+            hi.append(max(t0, t1))
+            labels.append(e.label)
+        if len(labels) < 3:
+            raise InvalidPolygon(
+                f"only {len(labels)} edges are usable with margin {margin}: a form-closure "
+                "grasp needs three; lower the margin"
+            )
+        return EdgeTable(angles, lo, hi, labels)
+
+    def contact_point(
+        self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = 1.0
+    ) -> np.ndarray:
+        """The point of edge ``label`` whose contact force has the given (scaled) torque."""
+        lam = self.torque_scale(torque_scale)
+        for e in self.edges:
+            if e.label == label:
+                d = (e.end - e.start) / e.length
+                slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
+                s = (torque / lam - self.torque(e.start, e.normal)) / slope
+                s = float(np.clip(s, margin, e.length - margin))
+                return e.start + s * d
+        raise InvalidPolygon(f"the part has no edge {label!r}")
+
+
+def _check_margin(margin) -> float:
+    m = float(margin)
+    if not np.isfinite(m) or m < 0:
+        raise InvalidPolygon(f"margin must be a non-negative number, got {margin!r}")
+    return m
