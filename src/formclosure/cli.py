@@ -1,0 +1,306 @@
+"""The ``formclosure`` command: part files in, optimal contacts and pictures out."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from formclosure.edge_optimal import edge_optimal
+from formclosure.edge_table import EdgeTable
+from formclosure.errors import FormClosureError
+from formclosure.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
+from formclosure.polygon import GeometryWarning, Polygon
+from formclosure.readers import read_part
+
+SCHEMA = "formclosure.solve/1"
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit code 2 (argparse prints usage otherwise)
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _scale(text: str) -> float | str:
+    if text == "radius":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or 'radius', got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the torque scale must be positive, got {text!r}")
+    return value
+
+
+def _margin(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the margin must be a non-negative number, got {text!r}")
+    return value
+
+
+def build_parser() -> Parser:
+    parser = Parser(
+        prog="formclosure",
+        description="Optimal four-point form-closure grasps and fixtures of polygonal parts "
+        "(Cornella & Suarez): the four frictionless contacts that resist the largest wrench in "
+        "every direction (the maximum-ball quality Q).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    common = Parser(add_help=False)
+    common.add_argument(
+        "part",
+        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
+        ".wkt or .geojson",
+    )
+    common.add_argument(
+        "--margin",
+        type=_margin,
+        default=0.0,
+        metavar="M",
+        help="security distance excluded at both ends of every edge (the paper's margin; "
+        "default 0)",
+    )
+    common.add_argument(
+        "--chord-tolerance",
+        type=_margin,
+        default=1e-3,
+        metavar="T",
+        help="largest distance between an arc or curve and the chords that replace it "
+        "(DXF, SVG; default 0.001)",
+    )
+    solve = sub.add_parser(
+        "solve",
+        parents=[common],
+        help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
+        description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
+        "edge-optimal grasp G_e on four given edges (Algorithm 2).",
+    )
+    solve.add_argument(
+        "--torque-scale",
+        type=_scale,
+        default=1.0,
+        metavar="L|radius",
+        help="the metric constant lambda of the wrench space w = (f, lambda tau); 'radius' "
+        "uses 1 / (largest centre-to-vertex distance), which makes Q independent of size",
+    )
+    solve.add_argument(
+        "--edges",
+        metavar="E6,E1,E7,E4",
+        help="four edge labels as in the edge table (repeat one for two contacts on an edge)",
+    )
+    solve.add_argument("--json", action="store_true", help="print one JSON document")
+    solve.add_argument("--plot", metavar="FILE", help="write a picture (.png, .svg or .pdf)")
+    solve.add_argument(
+        "--crosscheck",
+        action="store_true",
+        help="also solve the winning edge set with IPOPT (per orientation class) and compare",
+    )
+    solve.add_argument("--quiet", action="store_true", help="no notes or progress bar")
+    sub.add_parser(
+        "table",
+        parents=[common],
+        help="print the edge table (Fig. 6): normal angle and real torque range per edge",
+        description="Print the Fig. 6-style edge table of a part: inward normal angle and the "
+        "real torque range R_i = [tau_min, tau_max] of every usable edge.",
+    )
+    return parser
+
+
+class Progress:
+    """A progress bar on stderr, shown only after about a second and only on a terminal."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or time.perf_counter() - self.start < 1.0:
+            return
+        width = 30
+        fill = int(width * done / max(total, 1))
+        sys.stderr.write(
+            f"\rsearching edge sets [{'#' * fill}{'.' * (width - fill)}] {done}/{total}"
+        )
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> ObjectOptimalResult:
+    names = [s.strip() for s in labels.split(",") if s.strip()]
+    r = edge_optimal(table, names)
+    contacts = []
+    for e, t in zip(r.edges, r.torques, strict=True):
+        point = None
+        if isinstance(part, Polygon) and r.quality > 0:
+            p = part.contact_point(table.labels[e], float(t), margin, torque_scale)
+            point = (float(p[0]), float(p[1]))
+        contacts.append(Contact(e, table.labels[e], float(table.angles[e]), float(t), point))
+    stats = {"edge_sets": 1, "closure_sets": int(r.quality > 0), "evaluated": 1}
+    return ObjectOptimalResult(
+        r.quality, r.edges, r.torques, r.upper_bound, tuple(contacts), stats, r.status, table, r
+    )
+
+
+def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None) -> dict:
+    return {
+        "schema": SCHEMA,
+        "part": path,
+        "form_closure": result.form_closure,
+        "status": result.status,
+        "quality": result.quality,
+        "upper_bound": result.upper_bound,
+        "edges": [result.table.labels[e] for e in result.edges],
+        "contacts": [
+            {
+                "edge": c.label,
+                "point": list(c.point) if c.point is not None else None,
+                "normal": [float(np.cos(c.angle)), float(np.sin(c.angle))],
+                "angle": c.angle,
+                "torque": c.torque,
+            }
+            for c in result.contacts
+        ],
+        "stats": dict(result.stats),
+        "crosscheck": crosscheck,
+    }
+
+
+def _print_table(doc: dict) -> None:
+    if not doc["form_closure"]:
+        print(f"no form-closure grasp: {doc['status']}")
+    else:
+        print(f"quality Q        {doc['quality']:.7f}")
+        print(f"upper bound Q_f  {doc['upper_bound']:.7f}")
+        print(f"edges            {', '.join(doc['edges'])}")
+        print()
+        print(f"{'edge':<8}{'point':>24}  {'normal':>18}  {'torque':>10}")
+        for c in doc["contacts"]:
+            pt = "-" if c["point"] is None else f"({c['point'][0]:.5f}, {c['point'][1]:.5f})"
+            nm = f"({c['normal'][0]:.4f}, {c['normal'][1]:.4f})"
+            print(f"{c['edge']:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}")
+    s = doc["stats"]
+    print()
+    print(
+        f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
+        f"evaluated {s['evaluated']}"
+    )
+    if doc["crosscheck"]:
+        cc = doc["crosscheck"]
+        verdict = "agree" if cc["agree"] else "DISAGREE"
+        print(
+            f"IPOPT cross-check: Q = {cc['quality']:.9f} ({verdict}, |dQ| = {cc['difference']:.2e})"
+        )
+
+
+def _solve(args) -> int:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = read_part(args.part, args.chord_tolerance)
+        if isinstance(part, Polygon):
+            table = part.edge_table(args.margin, args.torque_scale)
+        else:
+            if args.torque_scale == "radius":
+                raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
+            table = part
+        if args.edges:
+            result = _edge_result(part, table, args.edges, args.margin, args.torque_scale)
+        else:
+            progress = Progress(not args.quiet)
+            try:
+                result = optimal_grasp(part, args.margin, args.torque_scale, progress=progress)
+            finally:
+                progress.close()
+    notes += [str(w.message) for w in caught if issubclass(w.category, GeometryWarning)]
+    crosscheck = None
+    if args.crosscheck and result.form_closure:
+        from formclosure.crosscheck import ipopt_contacts
+
+        sel = list(result.edges)
+        q, _, status = ipopt_contacts(table.angles[sel], table.tau_min[sel], table.tau_max[sel])
+        diff = abs(q - result.quality)
+        crosscheck = {"quality": q, "status": status, "difference": diff, "agree": diff <= 1e-7}
+    doc = _document(args.part, result, crosscheck)
+    if not args.quiet:
+        for n in notes:
+            print(f"note: {n}", file=sys.stderr)
+    if args.plot and result.form_closure:
+        from formclosure.plot import plot_grasp
+
+        plot_grasp(result, part if isinstance(part, Polygon) else None, args.plot, args.margin)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        _print_table(doc)
+        if args.plot and result.form_closure:
+            print(f"picture: {args.plot}")
+    if not result.form_closure:
+        print(
+            f"formclosure: {args.part}: no form-closure grasp is possible: {result.status}",
+            file=sys.stderr,
+        )
+        return 2
+    return 0
+
+
+def _table(args) -> int:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = read_part(args.part, args.chord_tolerance)
+        table = part.edge_table(args.margin) if isinstance(part, Polygon) else part
+    notes += [str(w.message) for w in caught if issubclass(w.category, GeometryWarning)]
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    print(f"{'edge':<10}{'normal angle':>14}{'tau_min':>12}{'tau_max':>12}")
+    for label, a, lo, hi in table.rows():
+        print(f"{label:<10}{a:>14.4f}{lo:>12.4f}{hi:>12.4f}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command == "solve":
+            if args.plot:
+                from formclosure.plot import FORMATS
+
+                if not args.plot.lower().endswith(FORMATS):
+                    raise UsageError(
+                        f"formclosure: --plot {args.plot}: use a .png, .svg or .pdf file name"
+                    )
+            return _solve(args)
+        return _table(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except FormClosureError as exc:
+        print(f"formclosure: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"formclosure: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("formclosure: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,128 @@
+"""Pictures of a grasp: the part with its contacts, P_f with Q_f, and P_w with the ball of Q."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from formclosure.object_optimal import ObjectOptimalResult
+from formclosure.polygon import Polygon
+
+FORMATS = (".png", ".svg", ".pdf")
+SIZE_INCHES = (15.0, 5.0)
+DPI = 100
+
+
+def plot_grasp(
+    result: ObjectOptimalResult,
+    part: Polygon | None,
+    path: str | Path,
+    margin: float = 0.0,
+) -> Path:
+    """Write the picture of ``result`` to ``path`` (.png, .svg or .pdf, 1500 x 500 px)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    fig = plt.figure(figsize=SIZE_INCHES, dpi=DPI)
+    ax_part = fig.add_subplot(1, 3, 1)
+    ax_force = fig.add_subplot(1, 3, 2)
+    ax_wrench = fig.add_subplot(1, 3, 3, projection="3d")
+    angles = np.array([c.angle for c in result.contacts])
+    torques = np.array([c.torque for c in result.contacts])
+
+    if part is not None:
+        v = np.vstack([part.vertices, part.vertices[:1]])
+        size = float(np.ptp(part.vertices, axis=0).max())
+        ax_part.fill(v[:, 0], v[:, 1], color="0.93", zorder=0)
+        ax_part.plot(v[:, 0], v[:, 1], color="0.55", lw=1)
+        for e in part.edges:
+            mid = 0.5 * (e.start + e.end)
+            ax_part.annotate(
+                e.label,
+                mid - 0.06 * size * e.normal,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="0.3",
+            )
+            if e.length > 2 * margin:
+                d = (e.end - e.start) / e.length
+                a, b = e.start + margin * d, e.end - margin * d
+                ax_part.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", lw=2.5)
+        ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
+        for c in result.contacts:
+            p = np.array(c.point)
+            f = np.array([np.cos(c.angle), np.sin(c.angle)])
+            tail = p - 0.18 * size * f
+            ax_part.annotate(
+                "", p, tail, arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
+            )
+            ax_part.plot(*p, "o", color="tab:red", ms=6)
+        ax_part.set_aspect("equal")
+        ax_part.set_title(f"contacts: {', '.join(c.label for c in result.contacts)}")
+        ax_part.legend(loc="lower right", fontsize=8)
+    else:
+        ax_part.axis("off")
+        rows = [f"{c.label}: angle {c.angle:.4f}, torque {c.torque:.4f}" for c in result.contacts]
+        ax_part.text(0.02, 0.5, "\n".join(rows), family="monospace", va="center")
+
+    # force space: P_f and the circle of radius Q_f (eq. 6)
+    f = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    order = np.argsort(np.mod(angles, 2 * np.pi))
+    hull = np.vstack([f[order], f[order][:1]])
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax_force.plot(np.cos(t), np.sin(t), ":", color="0.6", lw=1)
+    ax_force.fill(hull[:, 0], hull[:, 1], color="tab:blue", alpha=0.2)
+    ax_force.plot(hull[:, 0], hull[:, 1], color="tab:blue", label="P_f")
+    ax_force.plot(
+        result.upper_bound * np.cos(t),
+        result.upper_bound * np.sin(t),
+        color="tab:orange",
+        label=f"Q_f = {result.upper_bound:.4f}",
+    )
+    for k, c in enumerate(result.contacts):
+        ax_force.annotate("", f[k], (0, 0), arrowprops={"arrowstyle": "-|>", "color": "tab:red"})
+        ax_force.annotate(c.label, 1.08 * f[k], ha="center", va="center", fontsize=8)
+    ax_force.set_aspect("equal")
+    ax_force.set_xlim(-1.25, 1.25)
+    ax_force.set_ylim(-1.25, 1.25)
+    ax_force.set_title("force space")
+    ax_force.legend(loc="lower right", fontsize=8)
+
+    # wrench space: the tetrahedron P_w and the inscribed ball of radius Q
+    w = np.column_stack([f, torques])
+    tris = [[w[i], w[j], w[k]] for i, j, k in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))]
+    ax_wrench.add_collection3d(
+        Poly3DCollection(tris, alpha=0.15, facecolor="tab:blue", edgecolor="tab:blue")
+    )
+    ax_wrench.scatter(w[:, 0], w[:, 1], w[:, 2], color="tab:red")
+    u, s = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    q = result.quality
+    ax_wrench.plot_wireframe(
+        q * np.cos(u) * np.sin(s),
+        q * np.sin(u) * np.sin(s),
+        q * np.cos(s),
+        color="tab:orange",
+        lw=0.5,
+    )
+    lim = max(1.0, float(np.abs(torques).max()))
+    ax_wrench.set_xlim(-1, 1)
+    ax_wrench.set_ylim(-1, 1)
+    ax_wrench.set_zlim(-lim, lim)
+    ax_wrench.set_box_aspect((1.0, 1.0, lim))  # equal units: the ball looks like a ball
+    ax_wrench.set_xlabel("f_x")
+    ax_wrench.set_ylabel("f_y")
+    ax_wrench.set_zlabel("torque")
+    ax_wrench.set_title(f"wrench space, Q = {q:.4f}")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
