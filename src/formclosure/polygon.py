@@ -147,15 +147,15 @@ class Polygon:
                         labels = labels[-1:] + labels[:-1]
                     merged = True
                     break
-        area = _signed_area(v)
-        if abs(area) <= 1e-14 * scale**2:
-            raise InvalidPolygon("the outline has zero area")
         hit = _first_self_intersection(v)
         if hit is not None:
             i, j = hit
             raise InvalidPolygon(
                 f"the outline intersects itself: edges {labels[i]} and {labels[j]} cross"
             )
+        area = _signed_area(v)
+        if abs(area) <= 1e-14 * scale**2:
+            raise InvalidPolygon("the outline has zero area")
         self.vertices = v
         self.labels = tuple(labels)
         self.area = abs(area)
