@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import describe, random_edge_sets
 
 import formclosure as fc
+from conftest import describe, random_edge_sets
 from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts
 

@@ -183,7 +183,9 @@ CASADI_TWINS = [
 ]
 
 
-@pytest.mark.parametrize("np_fn, ca_fn, shapes", CASADI_TWINS, ids=lambda x: getattr(x, "__name__", ""))
+@pytest.mark.parametrize(
+    "np_fn, ca_fn, shapes", CASADI_TWINS, ids=lambda x: getattr(x, "__name__", "")
+)
 def test_casadi_matches_numpy_twin(np_fn, ca_fn, shapes):
     assert isinstance(ca_fn, ca.Function)
     assert ca_fn.name_in() == [ca_fn.name_in(i) for i in range(ca_fn.n_in())]

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import FIG6
 
 import formclosure as fc
+from conftest import FIG6
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.force_space import force_space
 from formclosure.object_optimal import edge_sets

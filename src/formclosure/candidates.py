@@ -255,23 +255,18 @@ def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
     closed form (the cubic eq. 32 in tau_p) and h is maximised by a golden-section search: the
     1-D iteration of Algorithm 2, step 6a.  All six pairs and their extremes are searched at once.
     """
-    groups, bases = [], []
+    groups, bases, begin = [], [], 0
     for m, p in combinations(range(4), 2):
         q, r = sorted({0, 1, 2, 3} - {m, p})
         base = problem.extremes((q, r))
-        groups.append((m, p, q, r, len(bases) and sum(len(b) for b in bases), len(base)))
+        groups.append((m, p, q, r, begin, len(base)))
         bases.append(base)
+        begin += len(base)
     base = np.concatenate(bases)
     n = base.shape[0]
-    m_idx = np.concatenate(
-        [np.full(size, g[0]) for g, size in zip(groups, map(len, bases), strict=True)]
-    )
-    p_idx = np.concatenate(
-        [np.full(size, g[1]) for g, size in zip(groups, map(len, bases), strict=True)]
-    )
-    faces = np.concatenate(
-        [np.tile(g[2:4], (size, 1)) for g, size in zip(groups, map(len, bases), strict=True)]
-    )
+    m_idx = np.concatenate([np.full(size, m) for m, _, _, _, _, size in groups])
+    p_idx = np.concatenate([np.full(size, p) for _, p, _, _, _, size in groups])
+    faces = np.concatenate([np.tile((q, r), (size, 1)) for _, _, q, r, _, size in groups])
     lo_p, hi_p = problem.lo[p_idx], problem.hi[p_idx]
     rows_n = np.arange(n)
 
@@ -279,9 +274,9 @@ def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
         t = base.copy()
         t[rows_n, m_idx] = x
         polys, scales = [], []
-        for m, p, q, r, start, size in groups:
+        for _, p, q, r, begin, size in groups:
             poly, scale = constraints.univariate(
-                problem.pair_coefficients[(q, r)], q, r, p, t[start : start + size]
+                problem.pair_coefficients[(q, r)], q, r, p, t[begin : begin + size]
             )
             polys.append(poly)
             scales.append(scale)

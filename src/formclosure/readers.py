@@ -227,6 +227,7 @@ def _read_svg(path: Path, chord_tolerance: float):
             if isinstance(seg, se.Move):
                 if pts:
                     break
+                pts.append((seg.end.x, -seg.end.y))  # SVG's y axis points down
                 continue
             if isinstance(seg, se.Close):
                 closed = True
@@ -241,6 +242,8 @@ def _read_svg(path: Path, chord_tolerance: float):
             if len(pts) > MAX_VERTICES:
                 raise _fail(path, f"the outline has over {MAX_VERTICES} vertices")
         if closed and len(pts) >= 3:
+            if np.allclose(pts[-1], pts[0]):
+                pts = pts[:-1]
             return _polygon(path, pts), []
     raise _fail(path, "no closed path found")
 

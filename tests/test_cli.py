@@ -1,0 +1,222 @@
+"""The formclosure command end to end, through a subprocess, for every part format."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import formclosure as fc
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+SQUAREISH = [(0, 0), (3, 0), (3.5, 1.5), (1.5, 2.5), (-0.5, 1.5)]
+
+
+def run(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "formclosure.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def write_formats(folder: Path, vertices) -> dict[str, Path]:
+    import ezdxf
+
+    files = {}
+    files["json"] = folder / "part.json"
+    files["json"].write_text(json.dumps({"vertices": vertices}))
+    files["csv"] = folder / "part.csv"
+    files["csv"].write_text("x,y\n" + "\n".join(f"{x},{y}" for x, y in vertices) + "\n")
+    doc = ezdxf.new()
+    doc.modelspace().add_lwpolyline(vertices, close=True)
+    doc.modelspace().add_lwpolyline([(10, 10), (10.5, 10), (10.5, 10.5)], close=True)  # smaller
+    files["dxf"] = folder / "part.dxf"
+    doc.saveas(files["dxf"])
+    d = " ".join(f"{'M' if k == 0 else 'L'} {x} {-y}" for k, (x, y) in enumerate(vertices))
+    files["svg"] = folder / "part.svg"
+    files["svg"].write_text(
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="{d} Z"/></svg>'
+    )
+    ring = ", ".join(f"{x} {y}" for x, y in vertices + [vertices[0]])
+    files["wkt"] = folder / "part.wkt"
+    files["wkt"].write_text(f"POLYGON (({ring}))")
+    files["geojson"] = folder / "part.geojson"
+    files["geojson"].write_text(
+        json.dumps(
+            {
+                "type": "Feature",
+                "geometry": {
+                    "type": "Polygon",
+                    "coordinates": [
+                        [list(p) for p in vertices + [vertices[0]]],
+                        [[0.5, 0.5], [0.6, 0.5], [0.6, 0.6], [0.5, 0.5]],
+                    ],
+                },
+            }
+        )
+    )
+    return files
+
+
+@pytest.fixture(scope="module")
+def api_result():
+    return fc.optimal_grasp(fc.Polygon(SQUAREISH), margin=0.05)
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv", "dxf", "svg", "wkt", "geojson"])
+def test_every_format_end_to_end(tmp_path, fmt, api_result):
+    path = write_formats(tmp_path, SQUAREISH)[fmt]
+    done = run("solve", path, "--margin", "0.05", "--json", "--quiet")
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    check_schema(doc)
+    assert doc["quality"] == pytest.approx(api_result.quality, abs=1e-9)
+    assert doc["edges"] == [c.label for c in api_result.contacts]
+    for c, want in zip(doc["contacts"], api_result.contacts, strict=True):
+        np.testing.assert_allclose(c["point"], want.point, atol=1e-9)
+
+
+def check_schema(doc):
+    assert doc["schema"] == "formclosure.solve/1"
+    assert set(doc) == {
+        "schema",
+        "part",
+        "form_closure",
+        "status",
+        "quality",
+        "upper_bound",
+        "edges",
+        "contacts",
+        "stats",
+        "crosscheck",
+    }
+    assert isinstance(doc["quality"], float) and isinstance(doc["form_closure"], bool)
+    assert len(doc["contacts"]) == 4 and len(doc["edges"]) == 4
+    for c in doc["contacts"]:
+        assert set(c) == {"edge", "point", "normal", "angle", "torque"}
+        assert abs(np.hypot(*c["normal"]) - 1) < 1e-12
+    assert set(doc["stats"]) == {"edge_sets", "closure_sets", "evaluated"}
+
+
+def test_notes_for_dxf_and_holes(tmp_path):
+    files = write_formats(tmp_path, SQUAREISH)
+    done = run("solve", files["dxf"])
+    assert done.returncode == 0 and "largest area" in done.stderr
+    done = run("solve", files["geojson"])
+    assert done.returncode == 0 and "holes ignored" in done.stderr
+
+
+def test_paper_object_with_edges_and_crosscheck():
+    done = run(
+        "solve",
+        ROOT / "examples" / "paper_object.json",
+        "--margin",
+        "0.05",
+        "--edges",
+        "E2,E8,E5,E6",
+        "--json",
+        "--crosscheck",
+    )
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["quality"] == pytest.approx(0.3999208, abs=1e-6)
+    assert doc["crosscheck"]["agree"] is True
+    assert doc["edges"] == ["E2", "E8", "E5", "E6"]
+
+
+def test_edge_table_file_and_table_command(tmp_path):
+    from conftest import FIG6
+
+    path = tmp_path / "table.json"
+    path.write_text(
+        json.dumps(
+            {
+                "edges": [
+                    {"angle": a, "torque": [lo, hi]}
+                    for a, lo, hi in zip(
+                        FIG6["angles"], FIG6["tau_min"], FIG6["tau_max"], strict=True
+                    )
+                ]
+            }
+        )
+    )
+    done = run("solve", path, "--json")
+    doc = json.loads(done.stdout)
+    assert doc["edges"] == ["E1", "E4", "E6", "E7"]
+    assert doc["contacts"][0]["point"] is None
+    done = run("table", ROOT / "examples" / "paper_object.json", "--margin", "0.05")
+    assert done.returncode == 0
+    assert "E6" in done.stdout and "-2.4130" in done.stdout
+
+
+@pytest.mark.parametrize("ext", ["png", "svg", "pdf"])
+def test_plot_formats(tmp_path, ext):
+    out = tmp_path / f"grasp.{ext}"
+    done = run("solve", ROOT / "examples" / "paper_object.json", "--margin", "0.05", "--plot", out)
+    assert done.returncode == 0, done.stderr
+    data = out.read_bytes()
+    assert len(data) > 10_000
+    if ext == "png":
+        from PIL import Image
+
+        with Image.open(out) as im:
+            assert im.size == (1500, 500)
+    elif ext == "svg":
+        import xml.etree.ElementTree as ET
+
+        root = ET.fromstring(data)
+        assert root.get("width") == "1080pt" and root.get("height") == "360pt"
+    else:
+        assert data.startswith(b"%PDF") and b"/MediaBox [ 0 0 1080 360 ]" in data
+
+
+ERRORS = [
+    ("missing file", ["solve", "nope.json"], "nope.json"),
+    ("unknown format", ["solve", "part.xyz"], "unknown format"),
+    ("bad json", ["solve", "bad.json"], "invalid JSON"),
+    ("no outline", ["solve", "empty.json"], "no outline"),
+    ("self-intersection", ["solve", "bowtie.csv"], "intersects itself"),
+    ("two edges", ["solve", "two.csv"], "three"),
+    ("non-finite", ["solve", "nan.json"], "finite"),
+    ("no closure", ["solve", "table.json"], "no form-closure grasp"),
+    ("bad option", ["solve", "bowtie.csv", "--margin", "-1"], "margin"),
+    ("bad plot name", ["solve", "bowtie.csv", "--plot", "x.gif"], ".png"),
+    ("no closed svg", ["solve", "open.svg"], "no closed path"),
+]
+
+
+@pytest.mark.parametrize("name, args, words", ERRORS, ids=[e[0] for e in ERRORS])
+def test_errors_are_one_line_exit_2(tmp_path, name, args, words):
+    (tmp_path / "part.xyz").write_text("1 2")
+    (tmp_path / "bad.json").write_text('{"vertices": [[0, 0], [1, 0]')
+    (tmp_path / "empty.json").write_text("{}")
+    (tmp_path / "bowtie.csv").write_text("0,0\n2,2\n2,0\n0,2\n")
+    (tmp_path / "two.csv").write_text("0,0\n1,0\n")
+    (tmp_path / "nan.json").write_text('{"vertices": [[0, 0], [1, NaN], [1, 1]]}')
+    (tmp_path / "table.json").write_text(
+        json.dumps({"edges": [{"angle": a, "torque": [-1, 1]} for a in (0.0, 0.5, 1.0)]})
+    )
+    (tmp_path / "open.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 1 0 L 1 1"/></svg>'
+    )
+    done = run(*args, cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert words in lines[0]
+    assert "Traceback" not in done.stderr
+
+
+def test_help_explains_options():
+    done = run("solve", "--help")
+    assert done.returncode == 0
+    for word in ("--margin", "--torque-scale", "lambda", "--edges", "--crosscheck", "--plot"):
+        assert word in done.stdout
