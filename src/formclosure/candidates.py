@@ -56,29 +56,39 @@ def corners(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
     return np.arange(len(pts)), pts
 
 
-def one_free(problem: ClassProblem, base: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """tau_m unknown, the others known: the roots of D_a = D_b in tau_m (Proposition 1).
+def one_free(
+    problem: ClassProblem, jobs: list[tuple[int, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """One unknown torque, the others known: the roots of D_a = D_b in it (Proposition 1).
 
     A maximum of min_l D_l along one torque lies where two faces are at equal distance (a face
     alone is never stationary there, see ``edge_optimal``), so the candidates are the roots of
     the six constraints eq. (32) in [tau_min, tau_max] plus, from the corners, the extremes.
+
+    Args:
+        jobs: ``(m, base)`` pairs: the unknown contact and ``(N, 4)`` base points.
+
+    Returns:
+        ``(rows, points)`` with rows numbering the base points of all jobs in order.
     """
-    n = base.shape[0]
-    polys, scales = [], []
-    for (a, b), coeffs in problem.pair_coefficients.items():
-        poly, scale = constraints.univariate(coeffs, a, b, m, base)
-        polys.append(poly)
-        scales.append(scale)
-    npairs = len(polys)
+    polys, scales, bases, unknown, offset = [], [], [], [], 0
+    for m, base in jobs:
+        n = base.shape[0]
+        for (a, b), coeffs in problem.pair_coefficients.items():
+            poly, scale = constraints.univariate(coeffs, a, b, m, base)
+            polys.append(poly)
+            scales.append(scale)
+            bases.append(np.arange(offset, offset + n))
+            unknown.append(np.full(n, m))
+        offset += n
+    rows_of = np.concatenate(bases)
+    m_of = np.concatenate(unknown)
     r, x = polynomials.real_roots(
-        np.concatenate(polys),
-        np.full(n * npairs, problem.lo[m]),
-        np.full(n * npairs, problem.hi[m]),
-        np.concatenate(scales),
+        np.concatenate(polys), problem.lo[m_of], problem.hi[m_of], np.concatenate(scales)
     )
-    rows = r % n
-    pts = base[rows].copy()
-    pts[:, m] = x
+    rows = rows_of[r]
+    pts = np.concatenate([base for _, base in jobs])[rows].copy()
+    pts[np.arange(rows.size), m_of[r]] = x
     return rows, pts
 
 
@@ -93,76 +103,90 @@ def _elimination_plan(faces: tuple[int, int, int], m: int, p: int):
 
 
 def two_free_three_faces(
-    problem: ClassProblem, base: np.ndarray, m: int, p: int, polish: bool = True
+    problem: ClassProblem, jobs: list[tuple[int, int, np.ndarray]], polish: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
-    """tau_m, tau_p unknown and three faces at equal distance: two constraints, two unknowns.
+    """Two unknown torques and three faces at equal distance: two constraints, two unknowns.
 
     Both constraints are linear in one unknown x (eq. 32), ``A_1(y) + B_1(y) x = 0`` and
     ``A_2(y) + B_2(y) x = 0``; eliminating x leaves ``A_1 B_2 - A_2 B_1 = 0``, a polynomial of
     degree <= 6 in y, solved in closed form; x follows from the better conditioned constraint.
+    The candidates that can be the best are polished by Newton steps on the distances.
+
+    Args:
+        jobs: ``(m, p, base)``: the two unknown contacts and ``(N, 4)`` base points.
     """
-    n = base.shape[0]
-    plans, parts = [], []
-    for faces in combinations(range(4), 3):
-        e1, e2, x, y = _elimination_plan(faces, m, p)
-        b1 = constraints.bivariate(problem.pair_coefficients[e1], *e1, x, y, base)
-        b2 = constraints.bivariate(problem.pair_coefficients[e2], *e2, x, y, base)
-        s1 = constraints.bivariate(np.abs(problem.pair_coefficients[e1]), *e1, x, y, np.abs(base))
-        s2 = constraints.bivariate(np.abs(problem.pair_coefficients[e2]), *e2, x, y, np.abs(base))
-        a1, c1, a2, c2 = b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]
-        res = polynomials.polymul(a1, c2) - polynomials.polymul(a2, c1)
-        scale = polynomials.polymul(s1[:, 0], s2[:, 1]) + polynomials.polymul(s2[:, 0], s1[:, 1])
-        plans.append((faces, x, y, a1, c1, a2, c2))
-        parts.append((res, scale, np.full(n, problem.lo[y]), np.full(n, problem.hi[y])))
-    res, scale, lo_y, hi_y = (np.concatenate(v) for v in zip(*parts, strict=True))
-    r_all, y_all = polynomials.real_roots(res, lo_y, hi_y, scale)
-    rows, pts = [], []
-    for t, (faces, x, y, a1, c1, a2, c2) in enumerate(plans):
-        mine = (r_all >= t * n) & (r_all < (t + 1) * n)
-        r, yv = r_all[mine] - t * n, y_all[mine]
-        if r.size == 0:
-            continue
-        num1, den1 = polynomials.polyval(a1[r], yv), polynomials.polyval(c1[r], yv)
-        num2, den2 = polynomials.polyval(a2[r], yv), polynomials.polyval(c2[r], yv)
-        use1 = np.abs(den1) >= np.abs(den2)
-        num, den = np.where(use1, num1, num2), np.where(use1, den1, den2)
-        ok = np.abs(den) > 1e-14 * (np.abs(num) + 1e-300)
-        xv = -num[ok] / den[ok]
-        r, yv = r[ok], yv[ok]
-        width = problem.hi[x] - problem.lo[x]
-        inside = (xv >= problem.lo[x] - 1e-9 * (1 + width)) & (
-            xv <= problem.hi[x] + 1e-9 * (1 + width)
-        )
-        pt = base[r[inside]].copy()
-        pt[:, x] = np.clip(xv[inside], problem.lo[x], problem.hi[x])
-        pt[:, y] = yv[inside]
-        if polish:
-            pt = polish_equal_faces(problem, pt, (m, p), faces)
-        rows.append(r[inside])
-        pts.append(pt)
-    if not rows:
+    res, scale, coef, rows_of, x_of, y_of, faces_of, offset = [], [], [], [], [], [], [], 0
+    for m, p, base in jobs:
+        n = base.shape[0]
+        for faces in combinations(range(4), 3):
+            e1, e2, x, y = _elimination_plan(faces, m, p)
+            b1, s1 = constraints.bivariate(problem.pair_coefficients[e1], *e1, x, y, base)
+            b2, s2 = constraints.bivariate(problem.pair_coefficients[e2], *e2, x, y, base)
+            a1, c1, a2, c2 = b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]
+            res.append(polynomials.polymul(a1, c2) - polynomials.polymul(a2, c1))
+            scale.append(
+                polynomials.polymul(s1[:, 0], s2[:, 1]) + polynomials.polymul(s2[:, 0], s1[:, 1])
+            )
+            coef.append(np.stack([a1, c1, a2, c2], axis=1))
+            rows_of.append(np.arange(offset, offset + n))
+            x_of.append(np.full(n, x))
+            y_of.append(np.full(n, y))
+            faces_of.append(np.tile(faces, (n, 1)))
+        offset += n
+    base = np.concatenate([b for _, _, b in jobs])
+    rows_of, x_of, y_of = np.concatenate(rows_of), np.concatenate(x_of), np.concatenate(y_of)
+    coef, faces_of = np.concatenate(coef), np.concatenate(faces_of)
+    r, yv = polynomials.real_roots(
+        np.concatenate(res), problem.lo[y_of], problem.hi[y_of], np.concatenate(scale)
+    )
+    if r.size == 0:
         return np.zeros(0, dtype=int), np.zeros((0, 4))
-    return np.concatenate(rows), np.concatenate(pts)
+    num1, den1 = polynomials.polyval(coef[r, 0], yv), polynomials.polyval(coef[r, 1], yv)
+    num2, den2 = polynomials.polyval(coef[r, 2], yv), polynomials.polyval(coef[r, 3], yv)
+    use1 = np.abs(den1) >= np.abs(den2)
+    num, den = np.where(use1, num1, num2), np.where(use1, den1, den2)
+    ok = np.abs(den) > 1e-14 * (np.abs(num) + 1e-300)
+    r, yv, xv = r[ok], yv[ok], -num[ok] / den[ok]
+    xi, yi = x_of[r], y_of[r]
+    lo_x, hi_x = problem.lo[xi], problem.hi[xi]
+    slack = 1e-9 * (1 + hi_x - lo_x)
+    inside = (xv >= lo_x - slack) & (xv <= hi_x + slack)
+    r, xv, yv, xi, yi = r[inside], xv[inside], yv[inside], xi[inside], yi[inside]
+    pts = base[rows_of[r]].copy()
+    k = np.arange(r.size)
+    pts[k, xi] = np.clip(xv, problem.lo[xi], problem.hi[xi])
+    pts[k, yi] = yv
+    if polish and r.size:
+        q = np.nan_to_num(problem.quality(pts), nan=-np.inf)
+        near = q >= np.max(q) - 1e-6 * (1.0 + abs(np.max(q)))
+        cols = np.stack([xi, yi], axis=1)
+        pts[near] = polish_equal_faces(problem, pts[near], cols[near], faces_of[r][near])
+    return rows_of[r], pts
 
 
 def polish_equal_faces(
-    problem: ClassProblem, pts: np.ndarray, free: tuple[int, int], faces: tuple[int, int, int]
+    problem: ClassProblem, pts: np.ndarray, free: np.ndarray, faces: np.ndarray
 ) -> np.ndarray:
-    """Two Newton steps on D_f0 - D_f1 = D_f0 - D_f2 = 0 in the free torques (kept if better)."""
+    """Newton steps on D_f0 - D_f1 = D_f0 - D_f2 = 0 in the free torques (kept if better).
+
+    ``free``: ``(N, 2)`` unknown contacts per point; ``faces``: ``(N, 3)`` the equal faces.
+    """
     if pts.shape[0] == 0:
         return pts
-    f0, f1, f2 = faces
-    cols = list(free)
+    k = np.arange(pts.shape[0])
 
     def residual(t):
         d = face_distances(problem.angles, t, problem.orientation)
+        d = np.take_along_axis(d, faces, axis=1)
         with np.errstate(invalid="ignore"):
-            return np.stack([d[:, f0] - d[:, f1], d[:, f0] - d[:, f2]], axis=-1)
+            return np.stack([d[:, 0] - d[:, 1], d[:, 0] - d[:, 2]], axis=-1)
 
     r = residual(pts)
-    for _ in range(2):
-        g = face_gradients(problem.angles, pts, problem.orientation)[:, :, cols]
-        jac = np.stack([g[:, f0] - g[:, f1], g[:, f0] - g[:, f2]], axis=1)
+    for _ in range(3):
+        g = face_gradients(problem.angles, pts, problem.orientation)  # (N, face, torque)
+        g = np.take_along_axis(g, faces[:, :, None], axis=1)
+        g = np.take_along_axis(g, free[:, None, :], axis=2)  # (N, 3 faces, 2 unknowns)
+        jac = np.stack([g[:, 0] - g[:, 1], g[:, 0] - g[:, 2]], axis=1)
         det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
         good = np.abs(det) > 1e-12
         safe = np.where(good, det, 1.0)
@@ -170,8 +194,8 @@ def polish_equal_faces(
             step0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
             step1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
         trial = pts.copy()
-        trial[:, cols[0]] -= np.where(good, step0, 0.0)
-        trial[:, cols[1]] -= np.where(good, step1, 0.0)
+        trial[k, free[:, 0]] -= np.where(good, step0, 0.0)
+        trial[k, free[:, 1]] -= np.where(good, step1, 0.0)
         trial = np.clip(trial, problem.lo, problem.hi)
         rt = residual(trial)
         better = np.nan_to_num(np.abs(rt).max(axis=1), nan=np.inf) < np.abs(r).max(axis=1)
@@ -313,14 +337,16 @@ def closed_form_two_free(
         t[:, q] = problem.hi[q] if sides[1] else problem.lo[q]
         rows.append(np.arange(n))
         pts.append(t)
+    jobs = []
     for free, fixed in ((p, q), (q, p)):
-        t = np.concatenate([base, base])
-        t[:n, fixed] = problem.lo[fixed]
-        t[n:, fixed] = problem.hi[fixed]
-        r, c = one_free(problem, t, free)
-        rows.append(r % n)
-        pts.append(c)
-    r, c = two_free_three_faces(problem, base, p, q, polish=False)
+        for side in (problem.lo[fixed], problem.hi[fixed]):
+            t = base.copy()
+            t[:, fixed] = side
+            jobs.append((free, t))
+    r, c = one_free(problem, jobs)
+    rows.append(r % n)
+    pts.append(c)
+    r, c = two_free_three_faces(problem, [(p, q, base)], polish=False)
     rows.append(r)
     pts.append(c)
     return np.concatenate(rows), np.concatenate(pts)

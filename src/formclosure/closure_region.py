@@ -27,14 +27,22 @@ def determinant_rows(angles: np.ndarray) -> np.ndarray:
 
 
 @cache
-def _vertex_systems():
-    """(active faces, fixed contacts, free contacts) of every candidate vertex."""
+def _vertex_systems() -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Candidate vertices grouped by the number k of active faces.
+
+    Per group: active faces ``(S, k)``, fixed contacts ``(S, 5 - k)``, free contacts
+    ``(S, k - 1)`` and the extremes of the fixed contacts ``(2^(5-k), 5 - k)`` (1 = upper).
+    """
     out = []
     for k in range(1, 5):
-        for faces in combinations(range(4), k):
-            for fixed in combinations(range(4), 5 - k):
-                free = tuple(m for m in range(4) if m not in fixed)
-                out.append((faces, fixed, free))
+        rows = [
+            (faces, fixed, tuple(m for m in range(4) if m not in fixed))
+            for faces in combinations(range(4), k)
+            for fixed in combinations(range(4), 5 - k)
+        ]
+        faces, fixed, free = (np.array([r[i] for r in rows], dtype=int) for i in range(3))
+        sides = np.array(list(product((0, 1), repeat=5 - k)), dtype=bool)
+        out.append((faces, fixed, free.reshape(len(rows), k - 1), sides))
     return out
 
 
@@ -51,29 +59,37 @@ def class_margin(angles, lo, hi, orientation: float) -> tuple[float, np.ndarray]
     if np.any(norms == 0.0):
         return 0.0, 0.5 * (lo + hi)
     g = rows / norms[:, None]
-    best, best_tau = -np.inf, 0.5 * (lo + hi)
-    for faces, fixed, free in _vertex_systems():
-        sides = np.array(list(product((0, 1), repeat=len(fixed))), dtype=bool)
-        tau = np.zeros((len(sides), 4))
-        tau[:, list(fixed)] = np.where(sides, hi[list(fixed)], lo[list(fixed)])
-        if free:
-            gf = g[list(faces)]
+    taus = []
+    for faces, fixed, free, sides in _vertex_systems():
+        n_sys, n_sides = fixed.shape[0], sides.shape[0]
+        tau = np.zeros((n_sys, n_sides, 4))
+        vals = np.where(sides[None], hi[fixed][:, None, :], lo[fixed][:, None, :])
+        np.put_along_axis(tau, np.repeat(fixed[:, None, :], n_sides, axis=1), vals, axis=2)
+        if free.shape[1]:
+            gf = g[faces]  # (S, k, 4)
             # g_f . tau - t = 0 on the active faces: unknowns tau_free and t
-            mat = np.hstack([gf[:, list(free)], -np.ones((len(faces), 1))])
-            if abs(np.linalg.det(mat)) < 1e-14:
-                continue
-            rhs = -(tau[:, list(fixed)] @ gf[:, list(fixed)].T)
-            sol = np.linalg.solve(mat, rhs.T).T
-            tau[:, list(free)] = sol[:, :-1]
-            ok = np.all((tau >= lo - 1e-12) & (tau <= hi + 1e-12), axis=1)
-            tau = np.clip(tau[ok], lo, hi)
-        if tau.shape[0] == 0:
-            continue
-        values = np.min(tau @ g.T, axis=1)
-        k = int(np.argmax(values))
-        if values[k] > best:
-            best, best_tau = float(values[k]), tau[k]
-    return best, best_tau
+            mat = np.concatenate(
+                [
+                    np.take_along_axis(gf, free[:, None, :].repeat(gf.shape[1], 1), axis=2),
+                    -np.ones(gf.shape[:2] + (1,)),
+                ],
+                axis=2,
+            )
+            g_fixed = np.take_along_axis(gf, fixed[:, None, :].repeat(gf.shape[1], 1), axis=2)
+            rhs = -np.einsum("skf,snf->skn", g_fixed, vals)
+            ok = np.abs(np.linalg.det(mat)) > 1e-14
+            sol = np.full((n_sys, mat.shape[1], n_sides), np.nan)
+            if ok.any():
+                sol[ok] = np.linalg.solve(mat[ok], rhs[ok])
+            free_vals = np.transpose(sol[:, :-1, :], (0, 2, 1))
+            np.put_along_axis(tau, np.repeat(free[:, None, :], n_sides, axis=1), free_vals, axis=2)
+        taus.append(tau.reshape(-1, 4))
+    tau = np.concatenate(taus)
+    inside = np.all((tau >= lo - 1e-12) & (tau <= hi + 1e-12), axis=1)
+    tau = np.clip(tau[inside], lo, hi)
+    values = np.min(tau @ g.T, axis=1)
+    k = int(np.argmax(values))
+    return float(values[k]), tau[k]
 
 
 def class_has_closure(angles, lo, hi, orientation: float) -> bool:

@@ -75,10 +75,15 @@ def univariate(
 
 def bivariate(
     coeffs: np.ndarray, a: int, b: int, x: int, y: int, torques: np.ndarray
-) -> np.ndarray:
-    """D_a = D_b as ``(N, 4, 4)`` coefficients ``[power of tau_x, power of tau_y]``."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """D_a = D_b as ``(N, 4, 4)`` coefficients ``[power of tau_x, power of tau_y]``.
+
+    Returns the coefficients and the magnitudes of the terms summed into them.
+    """
     exps = exponents(a, b)
     prod = _known_products(exps, torques, (x, y))
     onehot = np.zeros((exps.shape[0], 16))
     onehot[np.arange(exps.shape[0]), 4 * exps[:, x] + exps[:, y]] = 1.0
-    return ((coeffs * prod) @ onehot).reshape(-1, 4, 4)
+    value = ((coeffs * prod) @ onehot).reshape(-1, 4, 4)
+    scale = ((np.abs(coeffs) * np.abs(prod)) @ onehot).reshape(-1, 4, 4)
+    return value, scale

@@ -112,12 +112,13 @@ def solve_class(angles, lo, hi, orientation: float):
         return float(vals[k]), pts[k], int(tags[k]), pts.shape[0]
 
     add(cand.corners(problem)[1], 0)
-    for m in range(4):
-        others = tuple(x for x in range(4) if x != m)
-        add(cand.one_free(problem, problem.extremes(others), m)[1], 1)
-    for m, p in combinations(range(4), 2):
-        others = tuple(x for x in range(4) if x not in (m, p))
-        add(cand.two_free_three_faces(problem, problem.extremes(others), m, p)[1], 2)
+    jobs = [(m, problem.extremes(tuple(x for x in range(4) if x != m))) for m in range(4)]
+    add(cand.one_free(problem, jobs)[1], 1)
+    jobs = [
+        (m, p, problem.extremes(tuple(x for x in range(4) if x not in (m, p))))
+        for m, p in combinations(range(4), 2)
+    ]
+    add(cand.two_free_three_faces(problem, jobs)[1], 2)
     searched = [STRUCTURES[0], STRUCTURES[1], STRUCTURES[2]]
     value, point, tag, count = best()
     cert = certify(angles, lo, hi, orientation, point)
