@@ -15,6 +15,7 @@ from itertools import combinations, product
 import numpy as np
 
 from formclosure import constraints, polynomials
+from formclosure.generated.numpy import lagrange
 from formclosure.wrench import class_quality, face_distances, face_gradients
 
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
@@ -204,7 +205,9 @@ def polish_equal_faces(
     return pts
 
 
-def golden_search(problem: ClassProblem, h, lo: np.ndarray, hi: np.ndarray, grid: int = 9):
+def golden_search(
+    problem: ClassProblem, h, lo: np.ndarray, hi: np.ndarray, grid: int = 9, tol: float = 1e-12
+):
     """Maximise quasi-concave functions ``h`` on intervals ``[lo, hi]`` (one per row).
 
     ``h(x) -> (values, points)``.  A grid locates a point of positive value, then golden-section
@@ -228,7 +231,7 @@ def golden_search(problem: ClassProblem, h, lo: np.ndarray, hi: np.ndarray, grid
     f2, p2 = h(x2)
     for _ in range(80):
         problem.root_iterations += 1
-        if np.all(b - a <= 1e-12 * (1.0 + np.abs(a))):
+        if np.all(b - a <= tol * (1.0 + np.abs(a))):
             break
         left = f1 >= f2  # keep [a, x2]
         for val, pt in ((f1, p1), (f2, p2)):
@@ -321,8 +324,56 @@ def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
         best_pt[cand_rows[sel]] = cand[sel]
         return best, best_pt
 
-    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx])
-    return rows_n, pts
+    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx], tol=1e-7)
+    order = np.column_stack([m_idx, p_idx, faces[:, 1], faces[:, 0]])  # (h, i, j, k) of eq. 28
+    return rows_n, polish_lagrange(problem, pts, order)
+
+
+def polish_lagrange(problem: ClassProblem, pts: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """Newton steps on D_hij = D_hik and F = 0 (eq. 28) in the unknowns tau_h, tau_i.
+
+    ``order``: ``(N, 4)`` contacts in the roles (h, i, j, k) of the s = 1 evaluation function.
+    A step is kept only where it raises the quality, so a point whose optimum has another
+    structure keeps its search result.
+    """
+    k = np.arange(pts.shape[0])
+    h_idx, i_idx, j_idx, k_idx = order.T
+
+    def residual(t):
+        d = face_distances(problem.angles, t, problem.orientation)
+        # faces {h, i, j} and {h, i, k} are those without k and without j
+        gap = d[k, k_idx] - d[k, j_idx]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = lagrange.evaluation_function_s1(
+                problem.angles[order], np.take_along_axis(t, order, axis=1)
+            )
+        return np.stack([gap, f], axis=1)
+
+    quality = np.nan_to_num(problem.quality(pts), nan=-np.inf)
+    for _ in range(4):
+        r = residual(pts)
+        jac = np.empty((pts.shape[0], 2, 2))
+        for col, idx in enumerate((h_idx, i_idx)):
+            step = 1e-6 * (1.0 + np.abs(pts[k, idx]))
+            up, down = pts.copy(), pts.copy()
+            up[k, idx] += step
+            down[k, idx] -= step
+            jac[:, :, col] = (residual(up) - residual(down)) / (2 * step[:, None])
+        det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+        good = np.isfinite(det) & (np.abs(det) > 1e-300) & np.all(np.isfinite(r), axis=1)
+        safe = np.where(good, det, 1.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            s0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
+            s1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
+        trial = pts.copy()
+        trial[k, h_idx] -= np.where(good, s0, 0.0)
+        trial[k, i_idx] -= np.where(good, s1, 0.0)
+        trial = np.clip(np.nan_to_num(trial), problem.lo, problem.hi)
+        q_trial = np.nan_to_num(problem.quality(trial), nan=-np.inf)
+        better = q_trial > quality
+        pts = np.where(better[:, None], trial, pts)
+        quality = np.where(better, q_trial, quality)
+    return pts
 
 
 def closed_form_two_free(
@@ -381,5 +432,41 @@ def three_free(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
             pts.append(c)
         return best_per_row(problem, np.concatenate(rows), np.concatenate(pts), n)
 
-    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx])
-    return rows_n, pts
+    _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx], grid=5, tol=1e-7)
+    return rows_n, np.array([polish_vertex(problem, p) for p in pts])
+
+
+def polish_vertex(problem: ClassProblem, pt: np.ndarray, iterations: int = 5) -> np.ndarray:
+    """Newton steps on "every active face at the same distance" in the free torques.
+
+    Applies where the active faces and free torques form a square system (k faces, k - 1 free
+    torques: three free torques and four equal faces, say); a step is kept only where it raises
+    the quality.
+    """
+    d = face_distances(problem.angles, pt, problem.orientation)
+    q = float(np.min(d))
+    if not q > 0:
+        return pt
+    active = np.flatnonzero(d <= q + 1e-6 * (1.0 + abs(q)))
+    width = problem.hi - problem.lo
+    free = np.flatnonzero(
+        (pt - problem.lo > 1e-9 * (1 + width)) & (problem.hi - pt > 1e-9 * (1 + width))
+    )
+    if free.size == 0 or active.size - 1 != free.size:
+        return pt
+    for _ in range(iterations):
+        d = face_distances(problem.angles, pt, problem.orientation)
+        g = face_gradients(problem.angles, pt, problem.orientation)
+        r = d[active[0]] - d[active[1:]]
+        jac = (g[active[0]] - g[active[1:]])[:, free]
+        try:
+            step = np.linalg.solve(jac, r)
+        except np.linalg.LinAlgError:
+            break
+        trial = pt.copy()
+        trial[free] -= step
+        trial = np.clip(trial, problem.lo, problem.hi)
+        if not problem.quality(trial) > problem.quality(pt):
+            break
+        pt = trial
+    return pt
