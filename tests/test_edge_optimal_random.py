@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from conftest import describe, random_edge_sets
+from conftest import describe
 from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts
+from formclosure.samples import random_edge_sets
 
 SETS = random_edge_sets(2000, seed=7)
 REPORT = Path(__file__).resolve().parent.parent / "out" / "edge_optimal_failures.txt"

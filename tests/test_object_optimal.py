@@ -14,6 +14,7 @@ from conftest import FIG6
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.force_space import force_space
 from formclosure.object_optimal import edge_sets
+from formclosure.samples import random_polygon
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -92,16 +93,6 @@ def test_scale_invariance_with_radius_scaling(scale):
     )
     assert r.quality == pytest.approx(base.quality, abs=1e-9)
     assert [c.label for c in r.contacts] == [c.label for c in base.contacts]
-
-
-def random_polygon(rng, n, convex, scale):
-    angles = np.sort(rng.uniform(0, 2 * np.pi, n))
-    while np.max(np.diff(np.append(angles, angles[0] + 2 * np.pi))) > 0.9 * np.pi:
-        angles = np.sort(rng.uniform(0, 2 * np.pi, n))
-    radii = np.ones(n) if convex else rng.uniform(0.4, 1.0, n)
-    v = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
-    v += rng.uniform(-0.2, 0.2, 2)
-    return scale * v
 
 
 def exhaustive_ipopt(table):

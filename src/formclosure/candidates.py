@@ -158,8 +158,9 @@ def two_free_three_faces(
     pts[k, xi] = np.clip(xv, problem.lo[xi], problem.hi[xi])
     pts[k, yi] = yv
     if polish and r.size:
-        q = np.nan_to_num(problem.quality(pts), nan=-np.inf)
-        near = q >= np.max(q) - 1e-6 * (1.0 + abs(np.max(q)))
+        q = np.nan_to_num(problem.quality(pts), nan=-np.inf, neginf=-np.inf)
+        top = float(np.max(q))
+        near = q >= top - 1e-6 * (1.0 + abs(top)) if np.isfinite(top) else np.zeros(q.size, bool)
         cols = np.stack([xi, yi], axis=1)
         pts[near] = polish_equal_faces(problem, pts[near], cols[near], faces_of[r][near])
     return rows_of[r], pts

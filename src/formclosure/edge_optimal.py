@@ -16,11 +16,15 @@ stationary point of D_hij along tau_h the plane through w_i w_j is perpendicular
 perpendicular from the origin to that line, so the neighbouring face through w_i w_j is at most
 as far, and both tangent to the ball means a flat tetrahedron); so every free torque lies in at
 least two active faces, which with a square Lagrange system leaves exactly the structures above,
-and scaling all torques up never lowers Q, so four free torques are never needed.  Structures
-1-3 are cheap and solved first; the best point is then certified (``certificate``): the KKT
-conditions are sufficient because every D_l is pseudo-concave inside a class.  Only when the
-certificate fails are structures 4 and 5 searched, and a result that is still not certified is
-reported as such (``diagnostics.certified``), never hidden.
+and scaling all torques up never lowers Q, so four free torques are never needed.
+
+Order of work: structures 1-3 are closed forms and are solved first; the best point is then
+certified (``certificate``): the KKT conditions are sufficient because every D_l is
+pseudo-concave inside a class.  When the certificate fails, Newton's method on the Lagrange
+system (eq. 26-27, ``lagrange_newton``) is tried for the structure with one more free torque
+(the bound whose multiplier has the wrong sign is among those tried); only when that is not
+certified either are structures 4 and 5 searched exhaustively (1-D searches).  A result that is
+still not certified is reported as such (``diagnostics.certified``), never hidden.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from formclosure.closure_region import class_has_closure
 from formclosure.edge_table import EdgeTable
 from formclosure.force_space import ForceSpace, force_space
 from formclosure.generated.numpy import lagrange
+from formclosure.lagrange_newton import solve_structure
 from formclosure.wrench import ORIENTATIONS
 
 STRUCTURES = (
@@ -122,6 +127,18 @@ def solve_class(angles, lo, hi, orientation: float):
     searched = [STRUCTURES[0], STRUCTURES[1], STRUCTURES[2]]
     value, point, tag, count = best()
     cert = certify(angles, lo, hi, orientation, point)
+    if not cert.certified and value > 0:
+        # Newton on the structure with one more free torque (a released bound), same faces
+        fixed = cert.at_lower + cert.at_upper
+        free_now = [m for m in range(4) if m not in fixed]
+        for m in fixed:
+            free = free_now + [m]
+            tau = solve_structure(angles, lo, hi, orientation, point, free, cert.active_faces)
+            if tau is not None:
+                add(tau[None, :], 3 if len(free) == 2 else 4)
+        searched.append("Newton on the structure with one bound released")
+        value, point, tag, count = best()
+        cert = certify(angles, lo, hi, orientation, point)
     if not cert.certified:
         add(cand.two_free_two_faces(problem)[1], 3)
         searched.append(STRUCTURES[3])

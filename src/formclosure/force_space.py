@@ -15,6 +15,7 @@ from formclosure.generated.numpy import force_space as kernels
 
 TWO_PI = 2.0 * np.pi
 PARALLEL_TOL = 1e-12
+GAP_LIMIT = np.pi - 1e-12  # the origin is strictly inside P_f when the largest gap is below
 
 
 @dataclass(frozen=True)
@@ -30,16 +31,27 @@ class ForceSpace:
 
     @property
     def closure_possible(self) -> bool:
-        return self.largest_gap < np.pi - 1e-12
+        return bool(self.largest_gap < GAP_LIMIT)
 
 
 def angular_order(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Contacts sorted by angle and the gaps between consecutive ones (last wraps around)."""
+    """Contacts sorted by angle and the gaps between consecutive ones (last wraps around).
+
+    ``angles``: ``(..., n)``; returns the order and the gaps, both ``(..., n)``.
+    """
     wrapped = np.mod(angles, TWO_PI)
-    order = np.argsort(wrapped, kind="stable")
-    s = wrapped[order]
-    gaps = np.diff(np.append(s, s[0] + TWO_PI))
+    order = np.argsort(wrapped, axis=-1, kind="stable")
+    s = np.take_along_axis(wrapped, order, axis=-1)
+    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
     return order, gaps
+
+
+def upper_bounds(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest gap g and upper bound Q_f (eq. 6; 0 where g >= pi) for ``(..., 4)`` angles."""
+    _, gaps = angular_order(np.asarray(angles, dtype=float))
+    g = np.max(gaps, axis=-1)
+    q_f = np.where(g < np.pi, kernels.upper_bound(np.minimum(g, np.pi)), 0.0)
+    return g, np.maximum(q_f, 0.0)
 
 
 def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
@@ -67,9 +79,8 @@ def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
 def force_space(angles) -> ForceSpace:
     """Q_f, C_13, C_24, range types and the case s of Proposition 2 for four directions."""
     angles = np.asarray(angles, dtype=float)
-    order, gaps = angular_order(angles)
-    g = float(np.max(gaps))
-    q_f = float(kernels.upper_bound(g)) if g < np.pi else 0.0
+    order, _ = angular_order(angles)
+    g, q_f = (float(x) for x in upper_bounds(angles))
     c13 = float(kernels.internal_bound(angles[[order[0], order[2]]]))
     c24 = float(kernels.internal_bound(angles[[order[1], order[3]]]))
     case = 0
@@ -78,7 +89,7 @@ def force_space(angles) -> ForceSpace:
     return ForceSpace(
         tuple(int(i) for i in order),
         g,
-        max(q_f, 0.0),
+        q_f,
         (c13, c24),
         directional_range_types(angles),
         case,

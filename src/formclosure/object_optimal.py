@@ -18,7 +18,7 @@ from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidEdgeTable
-from formclosure.force_space import force_space
+from formclosure.force_space import GAP_LIMIT, upper_bounds
 from formclosure.polygon import Polygon
 
 METHODS = ("analytic", "ipopt")
@@ -52,13 +52,14 @@ class ObjectOptimalResult:
         return self.quality > 0.0
 
 
-def edge_sets(n: int) -> list[tuple[int, ...]]:
-    """All sets of four edges and of three edges with one of them holding two contacts."""
-    out = [tuple(c) for c in combinations(range(n), 4)]
-    for tri in combinations(range(n), 3):
-        for doubled in tri:
-            out.append(tuple(sorted(tri + (doubled,))))
-    return out
+def edge_sets(n: int) -> np.ndarray:
+    """``(S, 4)`` edge indices: all sets of four edges, then all sets of three edges with one
+    of them holding two contacts (each row sorted)."""
+    four = np.array(list(combinations(range(n), 4)), dtype=np.int64).reshape(-1, 4)
+    tri = np.array(list(combinations(range(n), 3)), dtype=np.int64).reshape(-1, 3)
+    doubled = [np.sort(np.column_stack([tri, tri[:, k]]), axis=1) for k in range(3)]
+    three = np.stack(doubled, axis=1).reshape(-1, 4) if len(tri) else np.zeros((0, 4), int)
+    return np.concatenate([four, three])
 
 
 def _scaled_table(table: EdgeTable, margin: float, torque_scale) -> EdgeTable:
@@ -101,12 +102,11 @@ def optimal_grasp(
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
     sets = edge_sets(len(table))
-    bounded = []
-    for s in sets:
-        fs = force_space(table.angles[list(s)])
-        if fs.closure_possible:
-            bounded.append((-fs.upper_bound, s))
-    bounded.sort()  # step 4: better Q_f first, ties by edge indices
+    gaps, q_f = upper_bounds(table.angles[sets])  # steps 2-3
+    keep = gaps < GAP_LIMIT
+    sets, q_f = sets[keep], q_f[keep]
+    rank = np.lexsort([sets[:, 3], sets[:, 2], sets[:, 1], sets[:, 0], -q_f])
+    bounded = [(-float(q_f[k]), tuple(int(e) for e in sets[k])) for k in rank]  # step 4
     best_q, best, best_set, evaluated = 0.0, None, None, 0
     for k, (neg_qf, s) in enumerate(bounded):
         if best_q > 0.0 and best_q >= -neg_qf:
@@ -124,7 +124,7 @@ def optimal_grasp(
             best_q, best, best_set = r.quality, r, s
         if progress is not None:
             progress(k + 1, len(bounded))
-    stats = {"edge_sets": len(sets), "closure_sets": len(bounded), "evaluated": evaluated}
+    stats = {"edge_sets": int(keep.size), "closure_sets": len(bounded), "evaluated": evaluated}
     if best is None:
         return ObjectOptimalResult(
             0.0,

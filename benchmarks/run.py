@@ -1,0 +1,226 @@
+"""``make bench``: the analytic solver against IPOPT and brute force, side by side.
+
+Writes ``out/bench/report.md`` and ``out/bench/report.json``.  All ratios compare methods
+measured in the same run on the same machine; nothing here is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+import tracemalloc
+import warnings
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+import formclosure as fc
+from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
+from formclosure.edge_optimal import edge_optimal_contacts
+from formclosure.force_space import force_space
+from formclosure.samples import random_edge_sets, random_polygon
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "out" / "bench"
+
+
+def machine() -> dict:
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "casadi": casadi.__version__,
+    }
+
+
+def spread(values) -> dict:
+    v = np.asarray(values, dtype=float)
+    return {
+        "median_ms": float(np.median(v) * 1e3),
+        "p10_ms": float(np.percentile(v, 10) * 1e3),
+        "p90_ms": float(np.percentile(v, 90) * 1e3),
+        "max_ms": float(np.max(v) * 1e3),
+    }
+
+
+def timed(fn, *args):
+    t = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - t
+
+
+def edge_sets_section(n: int, brute: int) -> dict:
+    sets = random_edge_sets(n, seed=3)
+    t_an, t_ip, dq, closure = [], [], [], 0
+    for _, a, lo, hi in sets:
+        r, ta = timed(edge_optimal_contacts, a, lo, hi)
+        (q_ip, _, _), ti = timed(ipopt_contacts, a, lo, hi)
+        t_an.append(ta)
+        t_ip.append(ti)
+        dq.append(abs(r.quality - q_ip))
+        closure += r.quality > 0
+    t_bf, bf_gap = [], []
+    for _, a, lo, hi in [s for s in sets if edge_optimal_contacts(*s[1:]).quality > 0][:brute]:
+        (q_b, _), tb = timed(brute_force_contacts, a, lo, hi, 50)
+        t_bf.append(tb)
+        bf_gap.append(edge_optimal_contacts(a, lo, hi).quality - q_b)
+    ratio_ip = np.array(t_ip) / np.array(t_an)
+    return {
+        "sets": n,
+        "with_closure": int(closure),
+        "analytic": spread(t_an),
+        "ipopt": spread(t_ip),
+        "brute_force_50": spread(t_bf) | {"sets": len(t_bf)},
+        "ipopt_over_analytic_median_of_ratios": float(np.median(ratio_ip)),
+        "ipopt_over_analytic_ratio_of_medians": float(np.median(t_ip) / np.median(t_an)),
+        "brute_over_analytic_ratio_of_medians": float(np.median(t_bf) / np.median(t_an)),
+        "largest_abs_dq_vs_ipopt": float(np.max(dq)),
+        "min_q_analytic_minus_brute": float(np.min(bf_gap)),
+    }
+
+
+def paper_section(repeats: int) -> dict:
+    verts = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+    part = fc.Polygon(verts)
+    fc.optimal_grasp(part, margin=0.05)  # warm
+    runs = [timed(fc.optimal_grasp, part, 0.05)[1] for _ in range(repeats)]
+    r_ip, t_ip = timed(lambda: fc.optimal_grasp(part, margin=0.05, method="ipopt"))
+    r = fc.optimal_grasp(part, margin=0.05)
+    table = part.edge_table(0.05)
+    t = time.perf_counter()
+    best = 0.0
+    samples = 16
+    for s in fc.object_optimal.edge_sets(len(table)):
+        sel = list(s)
+        if force_space(table.angles[sel]).closure_possible:
+            q, _ = brute_force_contacts(
+                table.angles[sel], table.tau_min[sel], table.tau_max[sel], samples
+            )
+            best = max(best, q)
+    t_bf = time.perf_counter() - t
+    return {
+        "analytic_median_ms": statistics.median(runs) * 1e3,
+        "analytic_runs": repeats,
+        "quality": r.quality,
+        "edges": [c.label for c in r.contacts],
+        "stats": r.stats,
+        "ipopt_algorithm1_ms": t_ip * 1e3,
+        "ipopt_quality": r_ip.quality,
+        "exhaustive_brute_force_ms": t_bf * 1e3,
+        "exhaustive_brute_force_samples_per_edge": samples,
+        "exhaustive_brute_force_quality": best,
+    }
+
+
+def polygons_section(sizes) -> dict:
+    rng = np.random.default_rng(5)
+    rows = []
+    for n in sizes:
+        v = random_polygon(rng, n, convex=False, scale=1.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", fc.GeometryWarning)
+            part = fc.Polygon(v)
+            tracemalloc.start()
+            r, t = timed(lambda: fc.optimal_grasp(part, margin=0.005, torque_scale="radius"))
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+        rows.append(
+            {
+                "edges": len(part.edges),
+                "seconds": t,
+                "peak_mib": peak / 2**20,
+                "quality": r.quality,
+                **r.stats,
+            }
+        )
+    x = np.log([r["edges"] for r in rows])
+    y = np.log([r["seconds"] for r in rows])
+    slope = float(np.polyfit(x, y, 1)[0]) if len(rows) > 1 else float("nan")
+    return {"polygons": rows, "time_growth_exponent": slope}
+
+
+def markdown(rep: dict) -> str:
+    e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
+    lines = [
+        "# formclosure benchmark",
+        "",
+        "Machine: " + ", ".join(f"{k} {v}" for k, v in rep["machine"].items()),
+        "",
+        f"## Edge sets ({e['sets']} seeded random sets, {e['with_closure']} with closure)",
+        "",
+        "| method | median ms | p10 | p90 | max |",
+        "|---|---|---|---|---|",
+    ]
+    for name, key in (
+        ("analytic", "analytic"),
+        ("IPOPT, both classes", "ipopt"),
+        (f"brute force, 50/edge ({e['brute_force_50']['sets']} sets)", "brute_force_50"),
+    ):
+        s = e[key]
+        lines.append(
+            f"| {name} | {s['median_ms']:.2f} | {s['p10_ms']:.2f} | {s['p90_ms']:.2f} | {s['max_ms']:.1f} |"
+        )
+    lines += [
+        "",
+        f"- IPOPT / analytic time: median of per-set ratios {e['ipopt_over_analytic_median_of_ratios']:.2f}, "
+        f"ratio of medians {e['ipopt_over_analytic_ratio_of_medians']:.2f} (target: >= 100)",
+        f"- brute force / analytic, ratio of medians: {e['brute_over_analytic_ratio_of_medians']:.0f}",
+        f"- largest |dQ| against IPOPT: {e['largest_abs_dq_vs_ipopt']:.2e} (target 1e-9); "
+        f"smallest Q_analytic - Q_brute: {e['min_q_analytic_minus_brute']:.2e}",
+        "",
+        "## The paper's object",
+        "",
+        f"- analytic Algorithm 1: median {p['analytic_median_ms']:.1f} ms over {p['analytic_runs']} warm runs "
+        f"(target 2 ms), Q = {p['quality']:.7f} on {', '.join(p['edges'])}, stats {p['stats']}",
+        f"- Algorithm 1 with IPOPT in step 5.1: {p['ipopt_algorithm1_ms']:.1f} ms, Q = {p['ipopt_quality']:.7f}",
+        f"- exhaustive brute force ({p['exhaustive_brute_force_samples_per_edge']} samples per edge, every closure set): "
+        f"{p['exhaustive_brute_force_ms']:.0f} ms, Q = {p['exhaustive_brute_force_quality']:.7f}",
+        "",
+        "## Random polygons",
+        "",
+        "| edges | seconds | peak MiB | edge sets | closure sets | evaluated | Q |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in g["polygons"]:
+        lines.append(
+            f"| {r['edges']} | {r['seconds']:.2f} | {r['peak_mib']:.1f} | {r['edge_sets']} | "
+            f"{r['closure_sets']} | {r['evaluated']} | {r['quality']:.5f} |"
+        )
+    lines += [
+        "",
+        f"Fitted growth: time ~ edges^{g['time_growth_exponent']:.2f} (target for 64 edges: 1 s, 1 GiB)",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sets", type=int, default=1000)
+    parser.add_argument("--brute", type=int, default=20)
+    parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64])
+    args = parser.parse_args()
+    warnings.simplefilter("ignore", RuntimeWarning)
+    rep = {
+        "machine": machine(),
+        "edge_sets": edge_sets_section(args.sets, args.brute),
+        "paper_object": paper_section(5),
+        "random_polygons": polygons_section(args.sizes),
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "report.json").write_text(json.dumps(rep, indent=2))
+    (OUT / "report.md").write_text(markdown(rep))
+    print(markdown(rep))
+    print(f"report: {OUT / 'report.md'}")
+
+
+if __name__ == "__main__":
+    main()
