@@ -12,6 +12,7 @@ from formclosure.errors import (
     InvalidEdgeSet,
     InvalidEdgeTable,
     InvalidPolygon,
+    LimitExceeded,
     PartFileError,
 )
 from formclosure.force_space import force_space
@@ -31,6 +32,7 @@ __all__ = [
     "InvalidEdgeSet",
     "InvalidEdgeTable",
     "InvalidPolygon",
+    "LimitExceeded",
     "PartFileError",
     "edge_optimal",
     "force_space",

@@ -359,7 +359,8 @@ def polish_lagrange(problem: ClassProblem, pts: np.ndarray, order: np.ndarray) -
             up, down = pts.copy(), pts.copy()
             up[k, idx] += step
             down[k, idx] -= step
-            jac[:, :, col] = (residual(up) - residual(down)) / (2 * step[:, None])
+            with np.errstate(invalid="ignore", over="ignore"):
+                jac[:, :, col] = (residual(up) - residual(down)) / (2 * step[:, None])
         det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
         good = np.isfinite(det) & (np.abs(det) > 1e-300) & np.all(np.isfinite(r), axis=1)
         safe = np.where(good, det, 1.0)

@@ -19,3 +19,7 @@ class InvalidPolygon(FormClosureError):
 
 class PartFileError(FormClosureError):
     """A part file is missing, unreadable or has no usable outline."""
+
+
+class LimitExceeded(FormClosureError):
+    """The input is larger than a documented limit (see the README, "Limits and guarantees")."""

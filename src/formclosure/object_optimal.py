@@ -17,11 +17,12 @@ import numpy as np
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts
 from formclosure.edge_table import EdgeTable
-from formclosure.errors import InvalidEdgeTable
+from formclosure.errors import InvalidEdgeTable, LimitExceeded
 from formclosure.force_space import GAP_LIMIT, upper_bounds
 from formclosure.polygon import Polygon
 
 METHODS = ("analytic", "ipopt")
+MAX_EDGES = 80  # C(80, 4) + 3 C(80, 3) = 1.8 million edge sets: about 200 MB to rank
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,12 @@ def optimal_grasp(
         table = _scaled_table(part, float(margin), torque_scale)
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
+    if len(table) > MAX_EDGES:
+        raise LimitExceeded(
+            f"the part has {len(table)} usable edges; the whole-part search takes at most "
+            f"{MAX_EDGES} (simplify the outline, coarsen the chord tolerance, or solve chosen "
+            "edges with edge_optimal)"
+        )
     sets = edge_sets(len(table))
     gaps, q_f = upper_bounds(table.angles[sets])  # steps 2-3
     keep = gaps < GAP_LIMIT

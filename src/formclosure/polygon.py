@@ -9,9 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.edge_table import EdgeTable
-from formclosure.errors import InvalidPolygon
+from formclosure.errors import InvalidPolygon, LimitExceeded
 
 COLLINEAR_TOL = 1e-12  # |sin| of the turn below which two consecutive edges are one edge
+MAX_VERTICES = 10_000  # the self-intersection check is quadratic in the number of vertices
 
 
 class GeometryWarning(UserWarning):
@@ -33,15 +34,18 @@ class PartEdge:
 
 
 def _signed_area(v: np.ndarray) -> float:
+    v = v - v[0]  # local coordinates: no cancellation for parts far from the origin
     x, y = v[:, 0], v[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def _centroid(v: np.ndarray, area: float) -> np.ndarray:
-    x, y = v[:, 0], v[:, 1]
+    origin = v[0]
+    x, y = (v - origin)[:, 0], (v - origin)[:, 1]
     xn, yn = np.roll(x, -1), np.roll(y, -1)
     cross = x * yn - xn * y
-    return np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (6.0 * area)
+    local = np.array([np.sum((x + xn) * cross), np.sum((y + yn) * cross)]) / (6.0 * area)
+    return origin + local
 
 
 def _segments_cross(p, q, r, s, tol) -> bool:
@@ -58,7 +62,7 @@ def _segments_cross(p, q, r, s, tol) -> bool:
 
     d1, d2 = orient(r, s, p), orient(r, s, q)
     d3, d4 = orient(p, q, r), orient(p, q, s)
-    scale = tol * max(1.0, np.abs(np.array([p, q, r, s])).max()) ** 2
+    scale = tol**2  # orientations are areas: tol is a length
     if ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)) and (
         (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale)
     ):
@@ -72,7 +76,7 @@ def _segments_cross(p, q, r, s, tol) -> bool:
 def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
     """Indices of two non-adjacent edges that touch, or None (edge k joins v[k] to v[k+1])."""
     n = len(v)
-    tol = 1e-12
+    tol = 1e-14 * float(np.ptp(v, axis=0).max())  # relative to the part's size
     lo = np.minimum(v, np.roll(v, -1, axis=0))
     hi = np.maximum(v, np.roll(v, -1, axis=0))
     for i in range(n):
@@ -105,6 +109,11 @@ class Polygon:
             raise InvalidPolygon(f"vertices must be pairs of numbers: {exc}") from None
         if v.ndim != 2 or v.shape[1] != 2:
             raise InvalidPolygon(f"vertices must have shape (n, 2), got {v.shape}")
+        if len(v) > MAX_VERTICES:
+            raise LimitExceeded(
+                f"the outline has {len(v)} vertices; the limit is {MAX_VERTICES} "
+                "(simplify it, or flatten curves with a coarser chord tolerance)"
+            )
         bad = np.argwhere(~np.isfinite(v))
         if bad.size:
             k = int(bad[0][0])

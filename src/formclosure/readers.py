@@ -18,10 +18,9 @@ import numpy as np
 
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import FormClosureError, PartFileError
-from formclosure.polygon import Polygon
+from formclosure.polygon import MAX_VERTICES, Polygon
 
 MAX_BYTES = 64 * 1024 * 1024
-MAX_VERTICES = 100_000
 FORMATS = {
     ".json": "json",
     ".geojson": "geojson",
