@@ -92,7 +92,7 @@ def paper_section(repeats: int) -> dict:
     part = fc.Polygon(verts)
     fc.optimal_grasp(part, margin=0.05)  # warm
     runs = [timed(fc.optimal_grasp, part, 0.05)[1] for _ in range(repeats)]
-    r_ip, t_ip = timed(lambda: fc.optimal_grasp(part, margin=0.05, method="ipopt"))
+    r_ip, t_ip = timed(fc.optimal_grasp, part, 0.05, 1.0, "ipopt")
     r = fc.optimal_grasp(part, margin=0.05)
     table = part.edge_table(0.05)
     t = time.perf_counter()
@@ -129,7 +129,7 @@ def polygons_section(sizes) -> dict:
             warnings.simplefilter("ignore", fc.GeometryWarning)
             part = fc.Polygon(v)
             tracemalloc.start()
-            r, t = timed(lambda: fc.optimal_grasp(part, margin=0.005, torque_scale="radius"))
+            r, t = timed(fc.optimal_grasp, part, 0.005, "radius")
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
         rows.append(
@@ -149,6 +149,7 @@ def polygons_section(sizes) -> dict:
 
 def markdown(rep: dict) -> str:
     e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
+    bf = e["brute_force_50"]
     lines = [
         "# formclosure benchmark",
         "",
@@ -159,30 +160,36 @@ def markdown(rep: dict) -> str:
         "| method | median ms | p10 | p90 | max |",
         "|---|---|---|---|---|",
     ]
-    for name, key in (
-        ("analytic", "analytic"),
-        ("IPOPT, both classes", "ipopt"),
-        (f"brute force, 50/edge ({e['brute_force_50']['sets']} sets)", "brute_force_50"),
-    ):
-        s = e[key]
+    rows = (
+        ("analytic", e["analytic"]),
+        ("IPOPT, both classes", e["ipopt"]),
+        (f"brute force, 50/edge ({bf['sets']} sets)", bf),
+    )
+    for name, st in rows:
         lines.append(
-            f"| {name} | {s['median_ms']:.2f} | {s['p10_ms']:.2f} | {s['p90_ms']:.2f} | {s['max_ms']:.1f} |"
+            f"| {name} | {st['median_ms']:.2f} | {st['p10_ms']:.2f} | {st['p90_ms']:.2f} "
+            f"| {st['max_ms']:.1f} |"
         )
     lines += [
         "",
-        f"- IPOPT / analytic time: median of per-set ratios {e['ipopt_over_analytic_median_of_ratios']:.2f}, "
-        f"ratio of medians {e['ipopt_over_analytic_ratio_of_medians']:.2f} (target: >= 100)",
-        f"- brute force / analytic, ratio of medians: {e['brute_over_analytic_ratio_of_medians']:.0f}",
+        "- IPOPT / analytic time: median of per-set ratios "
+        f"{e['ipopt_over_analytic_median_of_ratios']:.2f}, ratio of medians "
+        f"{e['ipopt_over_analytic_ratio_of_medians']:.2f} (target: >= 100)",
+        "- brute force / analytic, ratio of medians: "
+        f"{e['brute_over_analytic_ratio_of_medians']:.0f}",
         f"- largest |dQ| against IPOPT: {e['largest_abs_dq_vs_ipopt']:.2e} (target 1e-9); "
         f"smallest Q_analytic - Q_brute: {e['min_q_analytic_minus_brute']:.2e}",
         "",
         "## The paper's object",
         "",
-        f"- analytic Algorithm 1: median {p['analytic_median_ms']:.1f} ms over {p['analytic_runs']} warm runs "
-        f"(target 2 ms), Q = {p['quality']:.7f} on {', '.join(p['edges'])}, stats {p['stats']}",
-        f"- Algorithm 1 with IPOPT in step 5.1: {p['ipopt_algorithm1_ms']:.1f} ms, Q = {p['ipopt_quality']:.7f}",
-        f"- exhaustive brute force ({p['exhaustive_brute_force_samples_per_edge']} samples per edge, every closure set): "
-        f"{p['exhaustive_brute_force_ms']:.0f} ms, Q = {p['exhaustive_brute_force_quality']:.7f}",
+        f"- analytic Algorithm 1: median {p['analytic_median_ms']:.1f} ms over "
+        f"{p['analytic_runs']} warm runs (target 2 ms), Q = {p['quality']:.7f} on "
+        f"{', '.join(p['edges'])}, stats {p['stats']}",
+        f"- Algorithm 1 with IPOPT in step 5.1: {p['ipopt_algorithm1_ms']:.1f} ms, "
+        f"Q = {p['ipopt_quality']:.7f}",
+        f"- exhaustive brute force ({p['exhaustive_brute_force_samples_per_edge']} samples per "
+        f"edge, every closure set): {p['exhaustive_brute_force_ms']:.0f} ms, "
+        f"Q = {p['exhaustive_brute_force_quality']:.7f}",
         "",
         "## Random polygons",
         "",
@@ -196,7 +203,8 @@ def markdown(rep: dict) -> str:
         )
     lines += [
         "",
-        f"Fitted growth: time ~ edges^{g['time_growth_exponent']:.2f} (target for 64 edges: 1 s, 1 GiB)",
+        f"Fitted growth: time ~ edges^{g['time_growth_exponent']:.2f} "
+        "(target for 64 edges: 1 s, 1 GiB)",
         "",
     ]
     return "\n".join(lines)
