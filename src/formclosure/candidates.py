@@ -29,6 +29,7 @@ class ClassProblem:
     lo: np.ndarray
     hi: np.ndarray
     orientation: float
+    orientations: tuple[float, ...] = ()  # classes served by shared candidates (see polish)
     pair_coefficients: dict[tuple[int, int], np.ndarray] = field(init=False)
     root_iterations: int = 0
 
@@ -39,6 +40,11 @@ class ClassProblem:
 
     def quality(self, torques: np.ndarray) -> np.ndarray:
         return class_quality(self.angles, torques, self.orientation)
+
+    def best_quality(self, torques: np.ndarray) -> np.ndarray:
+        """Quality in the best of the served classes (the equations do not depend on c)."""
+        classes = self.orientations or (self.orientation,)
+        return np.max([class_quality(self.angles, torques, c) for c in classes], axis=0)
 
     def extremes(self, contacts: tuple[int, ...]) -> np.ndarray:
         """Base points ``(2^n, 4)`` with ``contacts`` at every combination of extremes."""
@@ -158,7 +164,7 @@ def two_free_three_faces(
     pts[k, xi] = np.clip(xv, problem.lo[xi], problem.hi[xi])
     pts[k, yi] = yv
     if polish and r.size:
-        q = np.nan_to_num(problem.quality(pts), nan=-np.inf, neginf=-np.inf)
+        q = np.nan_to_num(problem.best_quality(pts), nan=-np.inf, neginf=-np.inf)
         top = float(np.max(q))
         near = q >= top - 1e-6 * (1.0 + abs(top)) if np.isfinite(top) else np.zeros(q.size, bool)
         cols = np.stack([xi, yi], axis=1)

@@ -100,7 +100,20 @@ def _evaluation_function(angles, torques, cert: Certificate) -> float | None:
     return float(lagrange.evaluation_function_s1(angles[order], torques[order]))
 
 
-def solve_class(angles, lo, hi, orientation: float):
+def closed_form_candidates(problem: cand.ClassProblem) -> list[tuple[np.ndarray, int]]:
+    """Structures 1-3 (tagged): the same points serve both orientation classes."""
+    out = [(cand.corners(problem)[1], 0)]
+    jobs = [(m, problem.extremes(tuple(x for x in range(4) if x != m))) for m in range(4)]
+    out.append((cand.one_free(problem, jobs)[1], 1))
+    jobs = [
+        (m, p, problem.extremes(tuple(x for x in range(4) if x not in (m, p))))
+        for m, p in combinations(range(4), 2)
+    ]
+    out.append((cand.two_free_three_faces(problem, jobs)[1], 2))
+    return out
+
+
+def solve_class(angles, lo, hi, orientation: float, closed_forms):
     """Best point, its structure and certificate in one orientation class."""
     problem = cand.ClassProblem(angles, lo, hi, orientation)
     found: list[tuple[np.ndarray, int]] = []
@@ -116,14 +129,8 @@ def solve_class(angles, lo, hi, orientation: float):
         k = int(np.argmax(vals))
         return float(vals[k]), pts[k], int(tags[k]), pts.shape[0]
 
-    add(cand.corners(problem)[1], 0)
-    jobs = [(m, problem.extremes(tuple(x for x in range(4) if x != m))) for m in range(4)]
-    add(cand.one_free(problem, jobs)[1], 1)
-    jobs = [
-        (m, p, problem.extremes(tuple(x for x in range(4) if x not in (m, p))))
-        for m, p in combinations(range(4), 2)
-    ]
-    add(cand.two_free_three_faces(problem, jobs)[1], 2)
+    for pts, tag in closed_forms:
+        add(pts, tag)
     searched = [STRUCTURES[0], STRUCTURES[1], STRUCTURES[2]]
     value, point, tag, count = best()
     cert = certify(angles, lo, hi, orientation, point)
@@ -186,7 +193,9 @@ def edge_optimal_contacts(angles, lo, hi, edges=(0, 1, 2, 3)) -> EdgeOptimalResu
         return _no_closure(
             edges, lo, hi, fs, "no form closure: no contact positions on these edges"
         )
-    results = [solve_class(angles, lo, hi, c) for c in classes]
+    shared = cand.ClassProblem(angles, lo, hi, classes[0], orientations=tuple(classes))
+    closed_forms = closed_form_candidates(shared)
+    results = [solve_class(angles, lo, hi, c, closed_forms) for c in classes]
     k = int(np.argmax([r[0] for r in results]))
     value, point, tag, count, cert, iterations, searched = results[k]
     total = sum(r[3] for r in results)
