@@ -13,7 +13,7 @@ import platform
 import statistics
 import sys
 import time
-import tracemalloc
+import resource
 import warnings
 from pathlib import Path
 
@@ -120,16 +120,38 @@ def paper_section(repeats: int) -> dict:
     }
 
 
-def polygons_section(sizes) -> dict:
+class OverBudget(Exception):
+    pass
+
+
+def polygons_section(sizes, budget: float) -> dict:
+    """Algorithm 1 on random polygons; a search still running after ``budget`` s is stopped."""
     rng = np.random.default_rng(5)
     rows = []
     for n in sizes:
         v = random_polygon(rng, n, convex=False, scale=1.0)
+        state = {"done": 0, "total": 0}
+        start = time.perf_counter()
+
+        def progress(done, total, state=state, start=start):
+            state.update(done=done, total=total)
+            if time.perf_counter() - start > budget:
+                raise OverBudget
+
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", fc.GeometryWarning)
             part = fc.Polygon(v)
-            tracemalloc.start()
-            r, t = timed(fc.optimal_grasp, part, 0.005, "radius")
+            try:
+                r = fc.optimal_grasp(part, 0.005, "radius", progress=progress)
+                finished, quality, stats = True, r.quality, dict(r.stats)
+            except OverBudget:
+                finished, quality = False, float("nan")
+                stats = {
+                    "edge_sets": -1,
+                    "closure_sets": state["total"],
+                    "evaluated": state["done"],
+                }
+            t = time.perf_counter() - start
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
         rows.append(
@@ -137,14 +159,18 @@ def polygons_section(sizes) -> dict:
                 "edges": len(part.edges),
                 "seconds": t,
                 "peak_mib": peak / 2**20,
-                "quality": r.quality,
-                **r.stats,
+                "finished": finished,
+                "quality": quality,
+                **stats,
             }
         )
-    x = np.log([r["edges"] for r in rows])
-    y = np.log([r["seconds"] for r in rows])
-    slope = float(np.polyfit(x, y, 1)[0]) if len(rows) > 1 else float("nan")
-    return {"polygons": rows, "time_growth_exponent": slope}
+    done = [r for r in rows if r["finished"]]
+    slope = float("nan")
+    if len(done) > 1:
+        x = np.log([r["edges"] for r in done])
+        y = np.log([r["seconds"] for r in done])
+        slope = float(np.polyfit(x, y, 1)[0])
+    return {"polygons": rows, "time_growth_exponent": slope, "budget_s": budget}
 
 
 def markdown(rep: dict) -> str:
@@ -193,14 +219,20 @@ def markdown(rep: dict) -> str:
         "",
         "## Random polygons",
         "",
-        "| edges | seconds | peak MiB | edge sets | closure sets | evaluated | Q |",
+        "| edges | seconds | peak RSS MiB (process) | edge sets | closure sets | evaluated | Q |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in g["polygons"]:
-        lines.append(
-            f"| {r['edges']} | {r['seconds']:.2f} | {r['peak_mib']:.1f} | {r['edge_sets']} | "
-            f"{r['closure_sets']} | {r['evaluated']} | {r['quality']:.5f} |"
-        )
+        if r["finished"]:
+            lines.append(
+                f"| {r['edges']} | {r['seconds']:.2f} | {r['peak_mib']:.1f} | {r['edge_sets']} | "
+                f"{r['closure_sets']} | {r['evaluated']} | {r['quality']:.5f} |"
+            )
+        else:
+            lines.append(
+                f"| {r['edges']} | stopped at {g['budget_s']:.0f} s | {r['peak_mib']:.1f} | - | "
+                f"{r['closure_sets']} | {r['evaluated']} so far | - |"
+            )
     lines += [
         "",
         f"Fitted growth: time ~ edges^{g['time_growth_exponent']:.2f} "
@@ -215,13 +247,14 @@ def main() -> None:
     parser.add_argument("--sets", type=int, default=1000)
     parser.add_argument("--brute", type=int, default=20)
     parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64])
+    parser.add_argument("--budget", type=float, default=120.0, help="seconds per polygon")
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute),
         "paper_object": paper_section(5),
-        "random_polygons": polygons_section(args.sizes),
+        "random_polygons": polygons_section(args.sizes, args.budget),
     }
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "report.json").write_text(json.dumps(rep, indent=2))
