@@ -13,7 +13,6 @@ import platform
 import statistics
 import sys
 import time
-import resource
 import warnings
 from pathlib import Path
 
