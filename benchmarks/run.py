@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import sys
 import time
@@ -151,8 +152,8 @@ def polygons_section(sizes, budget: float) -> dict:
                     "evaluated": state["done"],
                 }
             t = time.perf_counter() - start
-            _, peak = tracemalloc.get_traced_memory()
-            tracemalloc.stop()
+        # peak resident memory of the whole process so far (NumPy, CasADi and all)
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         rows.append(
             {
                 "edges": len(part.edges),
