@@ -23,7 +23,6 @@ test: $(STAMP)
 demo: $(STAMP)
 	mkdir -p out
 	$(VENV)/bin/formclosure solve examples/paper_object.json --margin 0.05 --plot out/paper_object.png
-	@echo "picture: out/paper_object.png"
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -188,7 +190,9 @@ CASADI_TWINS = [
 )
 def test_casadi_matches_numpy_twin(np_fn, ca_fn, shapes):
     assert isinstance(ca_fn, ca.Function)
-    assert ca_fn.name_in() == [ca_fn.name_in(i) for i in range(ca_fn.n_in())]
+    # named inputs, the same names as the NumPy twin's arguments
+    assert ca_fn.name_in() == list(inspect.signature(np_fn).parameters)
+    assert ca_fn.name() == np_fn.__name__
     m = 300
     args = [rng.uniform(-2, 2, (m,) + sh) for sh in shapes]
     want = np_fn(*args)
