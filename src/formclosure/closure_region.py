@@ -90,8 +90,3 @@ def class_margin(angles, lo, hi, orientation: float) -> tuple[float, np.ndarray]
     values = np.min(tau @ g.T, axis=1)
     k = int(np.argmax(values))
     return float(values[k]), tau[k]
-
-
-def class_has_closure(angles, lo, hi, orientation: float) -> bool:
-    """True when some torques in the box give form closure in this orientation class."""
-    return class_margin(angles, lo, hi, orientation)[0] > POSITIVE_TOL

@@ -37,7 +37,7 @@ import numpy as np
 
 from formclosure import candidates as cand
 from formclosure.certificate import Certificate, certify
-from formclosure.closure_region import class_has_closure
+from formclosure.closure_region import POSITIVE_TOL, class_margin
 from formclosure.edge_table import EdgeTable
 from formclosure.force_space import ForceSpace, force_space
 from formclosure.generated.numpy import lagrange
@@ -50,6 +50,7 @@ STRUCTURES = (
     "two free torques, three equal faces",
     "two free torques, two equal faces (F = 0)",
     "three free torques",
+    "deepest point of the closure region",
 )
 
 
@@ -182,20 +183,25 @@ def edge_optimal_contacts(angles, lo, hi, edges=(0, 1, 2, 3)) -> EdgeOptimalResu
     hi = np.asarray(hi, dtype=float)
     edges = tuple(int(e) for e in edges)
     fs = force_space(angles)
-    if len(set(edges)) < 3 and len(set(np.round(np.mod(angles, 2 * np.pi), 15))) < 3:
+    if len(set(edges)) < 3:
         return _no_closure(edges, lo, hi, fs, "no form closure: fewer than three contact edges")
     if not fs.closure_possible:
         return _no_closure(
             edges, lo, hi, fs, "no form closure: the origin is not strictly inside P_f"
         )
-    classes = [c for c in ORIENTATIONS if class_has_closure(angles, lo, hi, c)]
+    margins = {c: class_margin(angles, lo, hi, c) for c in ORIENTATIONS}
+    classes = [c for c in ORIENTATIONS if margins[c][0] > POSITIVE_TOL]
     if not classes:
         return _no_closure(
             edges, lo, hi, fs, "no form closure: no contact positions on these edges"
         )
     shared = cand.ClassProblem(angles, lo, hi, classes[0], orientations=tuple(classes))
     closed_forms = closed_form_candidates(shared)
-    results = [solve_class(angles, lo, hi, c, closed_forms) for c in classes]
+    # the deepest point of each class's closure region is a candidate too: Q > 0 there
+    results = [
+        solve_class(angles, lo, hi, c, closed_forms + [(margins[c][1][None, :], 5)])
+        for c in classes
+    ]
     k = int(np.argmax([r[0] for r in results]))
     value, point, tag, count, cert, iterations, searched = results[k]
     total = sum(r[3] for r in results)
@@ -205,7 +211,7 @@ def edge_optimal_contacts(angles, lo, hi, edges=(0, 1, 2, 3)) -> EdgeOptimalResu
             fs.case, 0, "none", (), (), None, iterations, total, False, np.inf, searched
         )
         return _no_closure(
-            edges, lo, hi, fs, "no form closure: no contact positions on these edges", diag
+            edges, lo, hi, fs, "not certified: closure exists but no candidate has Q > 0", diag
         )
     diag = Diagnostics(
         case=fs.case,
