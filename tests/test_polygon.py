@@ -12,7 +12,7 @@ import formclosure as fc
 
 
 def test_validation_errors():
-    with pytest.raises(fc.InvalidPolygon, match="three"):
+    with pytest.raises(fc.InvalidPolygon, match="three"), pytest.warns(fc.GeometryWarning):
         fc.Polygon([(0, 0), (1, 0), (1, 0)])
     with pytest.raises(fc.InvalidPolygon, match="vertex 2 is .*finite"):
         fc.Polygon([(0, 0), (math.inf, 0), (1, 1)])
