@@ -35,14 +35,7 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_hostile_file(tmp_path, name):
-    content, words = CASES[name]
-    path = tmp_path / name
-    if isinstance(content, bytes):
-        path.write_bytes(content)
-    else:
-        path.write_text(content)
+def solve_within_a_minute(path):
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "formclosure.cli", "solve", str(path)],
@@ -51,6 +44,18 @@ def test_hostile_file(tmp_path, name):
         timeout=120,
     )
     assert time.perf_counter() - start < 60
+    return done
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_hostile_file(tmp_path, name):
+    content, words = CASES[name]
+    path = tmp_path / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    done = solve_within_a_minute(path)
     assert done.returncode == 2, (done.stdout, done.stderr)
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
@@ -64,12 +69,5 @@ def test_huge_outline_is_refused_quickly(tmp_path):
 
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     np.savetxt(path, np.column_stack([np.cos(t), np.sin(t)]), delimiter=",", fmt="%.9f")
-    start = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, "-m", "formclosure.cli", "solve", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert time.perf_counter() - start < 60
+    done = solve_within_a_minute(path)
     assert done.returncode == 2 and "limit is 10000" in done.stderr

@@ -124,10 +124,12 @@ def test_random_polygons_match_exhaustive_ipopt():
     assert not failures, "\n".join(failures)
 
 
-def test_part_without_closure():
-    # a triangle: every set of three edges with one doubled is a triangle of forces
-    r = fc.optimal_grasp(fc.Polygon([(0, 0), (4, 0), (0, 3)]))
-    assert r.quality >= 0.0
+def test_triangle_and_part_without_closure():
+    # a triangle is held by four contacts only with two of them on one edge
+    part = fc.Polygon([(0, 0), (4, 0), (0, 3)])
+    r = fc.optimal_grasp(part, margin=0.1)
+    assert r.form_closure and len(set(r.edges)) == 3
+    assert r.quality == pytest.approx(exhaustive_ipopt(part.edge_table(0.1)), abs=1e-7)
     r = fc.optimal_grasp(fc.EdgeTable([0.0, 0.5, 1.0], [-1, -1, -1], [1, 1, 1]))
     assert not r.form_closure and "no form-closure grasp" in r.status
     assert r.stats["closure_sets"] == 0
