@@ -37,12 +37,29 @@ def face_distance() -> sp.Expr:
     return face_det() / sp.sqrt(n.dot(n))
 
 
+def contact_torque() -> tuple[list[sp.Symbol], list[sp.Symbol], sp.Symbol, sp.Expr]:
+    """tau = (p - c) x f with f = (cos a, sin a): the torque of a unit contact force at p."""
+    p = [sp.Symbol("p_x", real=True), sp.Symbol("p_y", real=True)]
+    c = [sp.Symbol("c_x", real=True), sp.Symbol("c_y", real=True)]
+    a = sp.Symbol("a", real=True)
+    return p, c, a, (p[0] - c[0]) * sp.sin(a) - (p[1] - c[1]) * sp.cos(a)
+
+
 def kernels() -> list[Kernel]:
+    point, center, a, tau = contact_torque()
     n = face_normal()
     det = face_det()
     d2 = face_distance_squared()
     d = face_distance()
     return [
+        Kernel(
+            name="contact_torque",
+            doc="Torque (p - c) x f about the centre of mass c of a unit force f = (cos a, sin a) "
+            "applied at p.",
+            source="contact torque, Section III-A",
+            inputs=[("point", point), ("center", center), ("angle", [a])],
+            outputs=[("torque", [tau])],
+        ),
         Kernel(
             name="face_plane",
             doc="Determinant det(w_i, w_j, w_k) and normal n of the face {i, j, k}.",

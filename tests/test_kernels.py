@@ -46,6 +46,15 @@ def fd_gradient(f, a, t, h=1e-6):
     return np.stack(cols, axis=-1)
 
 
+def test_contact_torque_is_the_cross_product():
+    p = rng.uniform(-5, 5, (N, 2))
+    c = rng.uniform(-5, 5, (N, 2))
+    a = rng.uniform(-4, 4, N)
+    f = np.stack([np.cos(a), np.sin(a)], axis=-1)
+    ref = np.cross(np.pad(p - c, ((0, 0), (0, 1))), np.pad(f, ((0, 0), (0, 1))))[:, 2]
+    np.testing.assert_allclose(faces_np.contact_torque(p, c, a), ref, atol=1e-12)
+
+
 def test_face_plane_matches_cross_products():
     a = rng.uniform(-4, 4, (N, 3))
     t = rng.uniform(-3, 3, (N, 3))
@@ -154,23 +163,30 @@ CASES = {  # unknowns, faces (objective first); the roles of derivation/lagrange
 def test_evaluation_function_is_gradient_determinant(s):
     """F (eq. 26-28) = det [grad D_obj, grad (D_obj - D_c) ...] over the unknown torques."""
     unknowns, faces = CASES[s]
-    a = rng.uniform(-4, 4, (N, 4))
-    t = rng.uniform(-2, 2, (N, 4))
+    local = np.random.default_rng(28 + s)
+    a = local.uniform(-4, 4, (N, 4))
+    t = local.uniform(-2, 2, (N, 4))
 
     def dist(face):
         return lambda a, t: ref_distance(a[:, list(face)], t[:, list(face)])
 
-    grads = [fd_gradient(dist(f), a, t, h=1e-5)[:, unknowns] for f in faces]
-    cols = [grads[0]] + [grads[0] - g for g in grads[1:]]
-    ref = np.linalg.det(np.stack(cols, axis=-1))
-    f = getattr(lag_np, f"evaluation_function_s{s}")(a, t)
-    scale = np.prod([np.linalg.norm(c, axis=-1) for c in cols], axis=0) + 1e-12
-    good = scale < 1e3  # finite differences are poor where the faces are nearly flat
+    def reference(h):
+        grads = [fd_gradient(dist(f), a, t, h=h)[:, unknowns] for f in faces]
+        cols = [grads[0]] + [grads[0] - g for g in grads[1:]]
+        scale = np.prod([np.linalg.norm(c, axis=-1) for c in cols], axis=0) + 1e-12
+        return np.linalg.det(np.stack(cols, axis=-1)), scale
+
+    ref, scale = reference(1e-5)
+    ref2, _ = reference(2e-5)
+    # finite differences are only a reference where they are stable (not near flat faces)
+    good = (scale < 1e3) & (np.abs(ref - ref2) < 1e-7 * scale)
     assert good.sum() > N // 2
-    np.testing.assert_allclose((f - ref)[good] / scale[good], 0.0, atol=1e-5)
+    f = getattr(lag_np, f"evaluation_function_s{s}")(a, t)
+    np.testing.assert_allclose((f - ref)[good] / scale[good], 0.0, atol=1e-6)
 
 
 CASADI_TWINS = [
+    (faces_np.contact_torque, faces_ca.contact_torque, [(2,), (2,), ()]),
     (faces_np.face_plane, faces_ca.face_plane, [(3,), (3,)]),
     (faces_np.face_distance_squared, faces_ca.face_distance_squared, [(3,), (3,)]),
     (faces_np.face_distance_gradient, faces_ca.face_distance_gradient, [(3,), (3,)]),

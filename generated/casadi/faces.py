@@ -13,6 +13,46 @@ CasADi backend: SX functions with named inputs and outputs.
 import casadi as ca
 
 
+def _build_contact_torque() -> ca.Function:
+    """Torque (p - c) x f about the centre of mass c of a unit force f = (cos a, sin a) applied at p.
+
+    Symbolic source: derivation/wrench_faces.py (contact torque, Section III-A).
+
+    Args:
+        point: (2,) p_x, p_y
+        center: (2,) c_x, c_y
+        angle: (1,) a
+
+    Returns:
+        torque: (1,)
+    """
+
+    # Inputs
+    point = ca.SX.sym("point", 2)
+    p_x = point[0]
+    p_y = point[1]
+    center = ca.SX.sym("center", 2)
+    c_x = center[0]
+    c_y = center[1]
+    angle = ca.SX.sym("angle", 1)
+    a = angle[0]
+
+    # Intermediate terms
+
+    # Output terms
+    torque = ca.vertcat(-(c_x - p_x) * ca.sin(a) + (c_y - p_y) * ca.cos(a))
+    return ca.Function(
+        "contact_torque",
+        [point, center, angle],
+        [torque],
+        ["point", "center", "angle"],
+        ["torque"],
+    )
+
+
+contact_torque = _build_contact_torque()
+
+
 def _build_face_plane() -> ca.Function:
     """Determinant det(w_i, w_j, w_k) and normal n of the face {i, j, k}.
 

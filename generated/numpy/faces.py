@@ -17,6 +17,36 @@ def _stack(terms: list) -> np.ndarray:
     return np.stack(np.broadcast_arrays(*terms), axis=-1)
 
 
+def contact_torque(point: np.ndarray, center: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Torque (p - c) x f about the centre of mass c of a unit force f = (cos a, sin a) applied at p.
+
+    Symbolic source: derivation/wrench_faces.py (contact torque, Section III-A).
+
+    Args:
+        point: (..., 2) p_x, p_y
+        center: (..., 2) c_x, c_y
+        angle: (...) a
+
+    Returns:
+        torque: (...)
+    """
+
+    # Inputs
+    point = np.asarray(point, dtype=float)
+    p_x = point[..., 0]
+    p_y = point[..., 1]
+    center = np.asarray(center, dtype=float)
+    c_x = center[..., 0]
+    c_y = center[..., 1]
+    a = np.asarray(angle, dtype=float)
+
+    # Intermediate terms
+
+    # Output terms
+    torque = np.broadcast_arrays(-(c_x - p_x) * np.sin(a) + (c_y - p_y) * np.cos(a), p_x)[0] * 1.0
+    return torque
+
+
 def face_plane(angles: np.ndarray, torques: np.ndarray) -> np.ndarray:
     """Determinant det(w_i, w_j, w_k) and normal n of the face {i, j, k}.
 

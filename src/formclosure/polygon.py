@@ -10,6 +10,7 @@ import numpy as np
 
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidPolygon, LimitExceeded
+from formclosure.generated.numpy import faces as faces_kernels
 
 COLLINEAR_TOL = 1e-12  # |sin| of the turn below which two consecutive edges are one edge
 MAX_VERTICES = 10_000  # the self-intersection check is quadratic in the number of vertices
@@ -225,9 +226,9 @@ class Polygon:
         return out
 
     def torque(self, point: np.ndarray, normal: np.ndarray) -> float:
-        """tau = (p - c) x f about the centre of mass."""
-        r = np.asarray(point) - self.center
-        return float(r[0] * normal[1] - r[1] * normal[0])
+        """tau = (p - c) x f about the centre of mass, f the unit force along ``normal``."""
+        angle = np.arctan2(normal[1], normal[0])
+        return float(faces_kernels.contact_torque(point, self.center, angle))
 
     def edge_table(self, margin: float = 0.0, torque_scale: float | str = 1.0) -> EdgeTable:
         """The Fig. 6 table: inward normal angle and real torque range R_i of every usable edge.
