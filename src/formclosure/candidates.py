@@ -173,37 +173,35 @@ def two_free_three_faces(
 
 
 def polish_equal_faces(
-    problem: ClassProblem, pts: np.ndarray, free: np.ndarray, faces: np.ndarray
+    problem: ClassProblem, pts: np.ndarray, free: np.ndarray, faces: np.ndarray, steps: int = 3
 ) -> np.ndarray:
-    """Newton steps on D_f0 - D_f1 = D_f0 - D_f2 = 0 in the free torques (kept if better).
+    """Newton steps on D_f0 - D_fj = 0 (all listed faces equal) in the free torques.
 
-    ``free``: ``(N, 2)`` unknown contacts per point; ``faces``: ``(N, 3)`` the equal faces.
+    ``free``: ``(N, s)`` unknown contacts per point; ``faces``: ``(N, s + 1)`` the faces that are
+    to be at equal distance: a square system.  A step is kept only where it lowers the residual.
     """
     if pts.shape[0] == 0:
         return pts
-    k = np.arange(pts.shape[0])
+    k = np.arange(pts.shape[0])[:, None]
 
     def residual(t):
-        d = face_distances(problem.angles, t, problem.orientation)
-        d = np.take_along_axis(d, faces, axis=1)
+        d = np.take_along_axis(face_distances(problem.angles, t, problem.orientation), faces, 1)
         with np.errstate(invalid="ignore"):
-            return np.stack([d[:, 0] - d[:, 1], d[:, 0] - d[:, 2]], axis=-1)
+            return d[:, :1] - d[:, 1:]
 
     r = residual(pts)
-    for _ in range(3):
+    for _ in range(steps):
         g = face_gradients(problem.angles, pts, problem.orientation)  # (N, face, torque)
         g = np.take_along_axis(g, faces[:, :, None], axis=1)
-        g = np.take_along_axis(g, free[:, None, :], axis=2)  # (N, 3 faces, 2 unknowns)
-        jac = np.stack([g[:, 0] - g[:, 1], g[:, 0] - g[:, 2]], axis=1)
-        det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
-        good = np.abs(det) > 1e-12
-        safe = np.where(good, det, 1.0)
+        g = np.take_along_axis(g, free[:, None, :], axis=2)  # (N, s + 1 faces, s unknowns)
+        jac = g[:, :1] - g[:, 1:]
         with np.errstate(invalid="ignore"):
-            step0 = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / safe
-            step1 = (-jac[:, 1, 0] * r[:, 0] + jac[:, 0, 0] * r[:, 1]) / safe
+            good = np.abs(np.linalg.det(jac)) > 1e-12
+        step = np.zeros(r.shape)
+        if good.any():
+            step[good] = np.linalg.solve(jac[good], r[good][:, :, None])[:, :, 0]
         trial = pts.copy()
-        trial[k, free[:, 0]] -= np.where(good, step0, 0.0)
-        trial[k, free[:, 1]] -= np.where(good, step1, 0.0)
+        trial[k, free] -= step
         trial = np.clip(trial, problem.lo, problem.hi)
         rt = residual(trial)
         better = np.nan_to_num(np.abs(rt).max(axis=1), nan=np.inf) < np.abs(r).max(axis=1)
@@ -263,21 +261,25 @@ def golden_search(
     return best_val, best_pt
 
 
-def best_per_row(problem: ClassProblem, rows: np.ndarray, pts: np.ndarray, n: int):
-    """Best candidate (value, point) of each base row; -inf where a row has none."""
-    vals = problem.quality(pts) if pts.shape[0] else np.zeros(0)
+def _best_of_rows(rows: np.ndarray, vals: np.ndarray, pts: np.ndarray, best_pt: np.ndarray):
+    """Largest value (and its point) per row; -inf and ``best_pt`` where a row has none."""
     vals = np.nan_to_num(vals, nan=-np.inf)
-    best = np.full(n, -np.inf)
-    best_pt = np.zeros((n, 4))
+    best = np.full(best_pt.shape[0], -np.inf)
+    best_pt = best_pt.copy()
     if rows.size:
         order = np.lexsort((-vals, rows))
-        r_sorted = rows[order]
-        first = np.ones(r_sorted.size, dtype=bool)
-        first[1:] = r_sorted[1:] != r_sorted[:-1]
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = rows[order][1:] != rows[order][:-1]
         sel = order[first]
         best[rows[sel]] = vals[sel]
         best_pt[rows[sel]] = pts[sel]
     return best, best_pt
+
+
+def best_per_row(problem: ClassProblem, rows: np.ndarray, pts: np.ndarray, n: int):
+    """Best candidate (value, point) of each base row; -inf where a row has none."""
+    vals = problem.quality(pts) if pts.shape[0] else np.zeros(0)
+    return _best_of_rows(rows, vals, pts, np.zeros((n, 4)))
 
 
 def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -320,16 +322,7 @@ def two_free_two_faces(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
         cand[np.arange(cand_rows.size), p_idx[cand_rows]] = np.concatenate([lo_p, hi_p, y])
         d = face_distances(problem.angles, cand, problem.orientation)
         d = np.take_along_axis(d, faces[cand_rows], axis=1).min(axis=1)
-        d = np.nan_to_num(d, nan=-np.inf)
-        best = np.full(n, -np.inf)
-        best_pt = t.copy()
-        order = np.lexsort((-d, cand_rows))
-        first = np.ones(order.size, dtype=bool)
-        first[1:] = cand_rows[order][1:] != cand_rows[order][:-1]
-        sel = order[first]
-        best[cand_rows[sel]] = d[sel]
-        best_pt[cand_rows[sel]] = cand[sel]
-        return best, best_pt
+        return _best_of_rows(cand_rows, d, cand, t)
 
     _, pts = golden_search(problem, h, problem.lo[m_idx], problem.hi[m_idx], tol=1e-7)
     order = np.column_stack([m_idx, p_idx, faces[:, 1], faces[:, 0]])  # (h, i, j, k) of eq. 28
@@ -444,12 +437,11 @@ def three_free(problem: ClassProblem) -> tuple[np.ndarray, np.ndarray]:
     return rows_n, np.array([polish_vertex(problem, p) for p in pts])
 
 
-def polish_vertex(problem: ClassProblem, pt: np.ndarray, iterations: int = 5) -> np.ndarray:
+def polish_vertex(problem: ClassProblem, pt: np.ndarray) -> np.ndarray:
     """Newton steps on "every active face at the same distance" in the free torques.
 
     Applies where the active faces and free torques form a square system (k faces, k - 1 free
-    torques: three free torques and four equal faces, say); a step is kept only where it raises
-    the quality.
+    torques: three free torques and four equal faces, say); kept only if the quality rises.
     """
     d = face_distances(problem.angles, pt, problem.orientation)
     q = float(np.min(d))
@@ -462,19 +454,5 @@ def polish_vertex(problem: ClassProblem, pt: np.ndarray, iterations: int = 5) ->
     )
     if free.size == 0 or active.size - 1 != free.size:
         return pt
-    for _ in range(iterations):
-        d = face_distances(problem.angles, pt, problem.orientation)
-        g = face_gradients(problem.angles, pt, problem.orientation)
-        r = d[active[0]] - d[active[1:]]
-        jac = (g[active[0]] - g[active[1:]])[:, free]
-        try:
-            step = np.linalg.solve(jac, r)
-        except np.linalg.LinAlgError:
-            break
-        trial = pt.copy()
-        trial[free] -= step
-        trial = np.clip(trial, problem.lo, problem.hi)
-        if not problem.quality(trial) > problem.quality(pt):
-            break
-        pt = trial
-    return pt
+    polished = polish_equal_faces(problem, pt[None, :], free[None, :], active[None, :], steps=5)[0]
+    return polished if problem.quality(polished) > problem.quality(pt) else pt

@@ -14,7 +14,7 @@ import numpy as np
 from formclosure.edge_optimal import edge_optimal
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import FormClosureError
-from formclosure.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
+from formclosure.object_optimal import ObjectOptimalResult, grasp_contacts, optimal_grasp
 from formclosure.polygon import GeometryWarning, Polygon
 from formclosure.readers import read_part
 
@@ -147,16 +147,14 @@ class Progress:
 def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> ObjectOptimalResult:
     names = [s.strip() for s in labels.split(",") if s.strip()]
     r = edge_optimal(table, names)
-    contacts = []
-    for e, t in zip(r.edges, r.torques, strict=True):
-        point = None
-        if isinstance(part, Polygon) and r.quality > 0:
-            p = part.contact_point(table.labels[e], float(t), margin, torque_scale)
-            point = (float(p[0]), float(p[1]))
-        contacts.append(Contact(e, table.labels[e], float(table.angles[e]), float(t), point))
+    contacts = (
+        grasp_contacts(part, table, r.edges, r.torques, margin, torque_scale)
+        if r.quality > 0
+        else ()
+    )
     stats = {"edge_sets": 1, "closure_sets": int(r.quality > 0), "evaluated": 1}
     return ObjectOptimalResult(
-        r.quality, r.edges, r.torques, r.upper_bound, tuple(contacts), stats, r.status, table, r
+        r.quality, r.edges, r.torques, r.upper_bound, contacts, stats, r.status, table, r
     )
 
 

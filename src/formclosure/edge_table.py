@@ -88,7 +88,9 @@ class EdgeTable:
             raise InvalidEdgeSet(f"edge index {edge} is outside 0..{len(self) - 1}")
         return int(edge)
 
-    def contact_data(self, edges: Sequence[int | str]) -> tuple[tuple[int, ...], np.ndarray, ...]:
+    def contact_data(
+        self, edges: Sequence[int | str]
+    ) -> tuple[tuple[int, ...], np.ndarray, np.ndarray, np.ndarray]:
         """Indices, angles, tau_min, tau_max of four contacts on ``edges`` (repeats allowed)."""
         if isinstance(edges, str) or len(edges) != 4:
             raise InvalidEdgeSet(f"give exactly four contact edges, got {edges!r}")

@@ -53,6 +53,18 @@ class ObjectOptimalResult:
         return self.quality > 0.0
 
 
+def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
+    """The four contacts of a grasp, with their points on the outline when ``part`` has one."""
+    contacts = []
+    for e, t in zip(edges, torques, strict=True):
+        point = None
+        if isinstance(part, Polygon):
+            p = part.contact_point(table.labels[e], float(t), margin, torque_scale)
+            point = (float(p[0]), float(p[1]))
+        contacts.append(Contact(int(e), table.labels[e], float(table.angles[e]), float(t), point))
+    return tuple(contacts)
+
+
 def edge_sets(n: int) -> np.ndarray:
     """``(S, 4)`` edge indices: all sets of four edges, then all sets of three edges with one
     of them holding two contacts (each row sorted)."""
@@ -143,19 +155,13 @@ def optimal_grasp(
             "no form-closure grasp with four frictionless contacts exists on this part",
             table,
         )
-    contacts = []
-    for e, t in zip(best_set, best.torques, strict=True):
-        point = None
-        if isinstance(part, Polygon):
-            p = part.contact_point(table.labels[e], float(t), margin, torque_scale)
-            point = (float(p[0]), float(p[1]))
-        contacts.append(Contact(int(e), table.labels[e], float(table.angles[e]), float(t), point))
+    contacts = grasp_contacts(part, table, best_set, best.torques, margin, torque_scale)
     return ObjectOptimalResult(
         best_q,
         tuple(int(e) for e in best_set),
         best.torques,
         best.upper_bound,
-        tuple(contacts),
+        contacts,
         stats,
         "optimal" if method == "analytic" and best.status == "optimal" else best.status,
         table,
