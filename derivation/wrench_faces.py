@@ -37,6 +37,25 @@ def face_distance() -> sp.Expr:
     return face_det() / sp.sqrt(n.dot(n))
 
 
+def face_plane_affine() -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """(det, n) = offset + jacobian . (tau_i, tau_j, tau_k): both are affine in the torques.
+
+    Returns the offset (value at zero torques) and the row-major 4 x 3 Jacobian; the derivation
+    checks that the second derivatives vanish, so the affine form is exact.
+    """
+    n = face_normal()
+    rows = [face_det(), n[0], n[1], n[2]]
+    zero = {t: 0 for t in T}
+    for r in rows:
+        for t1 in T:
+            for t2 in T:
+                if sp.simplify(sp.diff(r, t1, t2)) != 0:
+                    raise AssertionError(f"{r} is not affine in the torques")
+    offset = [sp.simplify(r.subs(zero)) for r in rows]
+    jacobian = [sp.simplify(sp.diff(r, t)) for r in rows for t in T]
+    return offset, jacobian
+
+
 def contact_torque() -> tuple[list[sp.Symbol], list[sp.Symbol], sp.Symbol, sp.Expr]:
     """tau = (p - c) x f with f = (cos a, sin a): the torque of a unit contact force at p."""
     p = [sp.Symbol("p_x", real=True), sp.Symbol("p_y", real=True)]
@@ -51,6 +70,7 @@ def kernels() -> list[Kernel]:
     det = face_det()
     d2 = face_distance_squared()
     d = face_distance()
+    offset, jacobian = face_plane_affine()
     return [
         Kernel(
             name="contact_torque",
@@ -66,6 +86,14 @@ def kernels() -> list[Kernel]:
             source="face determinant and normal, eq. (5)",
             inputs=[("angles", A), ("torques", T)],
             outputs=[("det_normal", [det, n[0], n[1], n[2]])],
+        ),
+        Kernel(
+            name="face_plane_affine",
+            doc="The face plane (det, n_x, n_y, n_z) of {i, j, k} as offset + jacobian . "
+            "(tau_i, tau_j, tau_k); jacobian is row-major (det, n_x, n_y, n_z) x torques.",
+            source="face determinant and normal, eq. (5), affine in the torques",
+            inputs=[("angles", A)],
+            outputs=[("offset", offset), ("jacobian", jacobian)],
         ),
         Kernel(
             name="face_distance_squared",

@@ -55,9 +55,16 @@ def test_example2_beats_the_printed_point(fig6):
 
 
 def test_example4_two_contacts_on_one_edge(fig6):
+    """Two contacts on E5 are interchangeable, and the optimum is not unique (MATH.md): E2, E8
+    and one E5 contact sit at their lower ends; the other E5 contact may move without changing
+    Q, as far as the paper's point (at E5's upper end)."""
     r = fc.edge_optimal(fig6, ["E2", "E5", "E5", "E8"])
     assert r.diagnostics.case == 1  # C_13 >= Q_f and C_24 >= Q_f (triangular P_f)
-    np.testing.assert_allclose(r.torques, [0.0179, 0.2943, 1.5872, -0.6937], atol=1e-4)
+    tau = r.torques
+    np.testing.assert_allclose([tau[0], tau[3], min(tau[1], tau[2])], [0.0179, -0.6937, 0.2943])
+    _, angles, _, _ = fig6.contact_data(["E2", "E5", "E5", "E8"])
+    paper = fc.quality(angles, [0.0179, 0.2943, 1.5872, -0.6937])
+    assert r.quality == pytest.approx(paper, abs=1e-9)
 
 
 def test_brute_force_never_beats_analytic(fig6):

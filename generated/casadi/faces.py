@@ -114,6 +114,65 @@ def _build_face_plane() -> ca.Function:
 face_plane = _build_face_plane()
 
 
+def _build_face_plane_affine() -> ca.Function:
+    """The face plane (det, n_x, n_y, n_z) of {i, j, k} as offset + jacobian . (tau_i, tau_j, tau_k); jacobian is row-major (det, n_x, n_y, n_z) x torques.
+
+    Symbolic source: derivation/wrench_faces.py (face determinant and normal, eq. (5), affine in the torques).
+
+    Args:
+        angles: (3,) a_i, a_j, a_k
+
+    Returns:
+        offset: (4,)
+        jacobian: (12,)
+    """
+
+    # Inputs
+    angles = ca.SX.sym("angles", 3)
+    a_i = angles[0]
+    a_j = angles[1]
+    a_k = angles[2]
+
+    # Intermediate terms
+    _tmp0 = ca.sin(a_i - a_j)
+    _tmp1 = -a_k
+    _tmp2 = ca.sin(_tmp1 + a_j)
+    _tmp3 = ca.sin(_tmp1 + a_i)
+    _tmp4 = ca.sin(a_j)
+    _tmp5 = -ca.sin(a_k)
+    _tmp6 = ca.sin(a_i)
+    _tmp7 = ca.cos(a_j)
+    _tmp8 = -ca.cos(a_k)
+    _tmp9 = ca.cos(a_i)
+
+    # Output terms
+    offset = ca.vertcat(0, 0, 0, -_tmp0 - _tmp2 + _tmp3)
+    jacobian = ca.vertcat(
+        -_tmp2,
+        _tmp3,
+        -_tmp0,
+        -_tmp4 - _tmp5,
+        _tmp5 + _tmp6,
+        _tmp4 - _tmp6,
+        _tmp7 + _tmp8,
+        -_tmp8 - _tmp9,
+        -_tmp7 + _tmp9,
+        0,
+        0,
+        0,
+    )
+    return ca.Function(
+        "face_plane_affine",
+        [angles],
+        [offset, jacobian],
+        ["angles"],
+        ["offset", "jacobian"],
+    )
+
+
+face_plane_affine = _build_face_plane_affine()
+
+
 def _build_face_distance_squared() -> ca.Function:
     """Squared distance D_ijk^2 from the origin to the face plane and its gradient with respect to (tau_i, tau_j, tau_k).
 

@@ -101,6 +101,58 @@ def face_plane(angles: np.ndarray, torques: np.ndarray) -> np.ndarray:
     return det_normal
 
 
+def face_plane_affine(angles: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The face plane (det, n_x, n_y, n_z) of {i, j, k} as offset + jacobian . (tau_i, tau_j, tau_k); jacobian is row-major (det, n_x, n_y, n_z) x torques.
+
+    Symbolic source: derivation/wrench_faces.py (face determinant and normal, eq. (5), affine in the torques).
+
+    Args:
+        angles: (..., 3) a_i, a_j, a_k
+
+    Returns:
+        offset: (..., 4)
+        jacobian: (..., 12)
+    """
+
+    # Inputs
+    angles = np.asarray(angles, dtype=float)
+    a_i = angles[..., 0]
+    a_j = angles[..., 1]
+    a_k = angles[..., 2]
+
+    # Intermediate terms
+    _tmp0 = np.sin(a_i - a_j)
+    _tmp1 = -a_k
+    _tmp2 = np.sin(_tmp1 + a_j)
+    _tmp3 = np.sin(_tmp1 + a_i)
+    _tmp4 = np.sin(a_j)
+    _tmp5 = -np.sin(a_k)
+    _tmp6 = np.sin(a_i)
+    _tmp7 = np.cos(a_j)
+    _tmp8 = -np.cos(a_k)
+    _tmp9 = np.cos(a_i)
+
+    # Output terms
+    offset = _stack([0, 0, 0, -_tmp0 - _tmp2 + _tmp3])
+    jacobian = _stack(
+        [
+            -_tmp2,
+            _tmp3,
+            -_tmp0,
+            -_tmp4 - _tmp5,
+            _tmp5 + _tmp6,
+            _tmp4 - _tmp6,
+            _tmp7 + _tmp8,
+            -_tmp8 - _tmp9,
+            -_tmp7 + _tmp9,
+            0,
+            0,
+            0,
+        ]
+    )
+    return offset, jacobian
+
+
 def face_distance_squared(angles: np.ndarray, torques: np.ndarray) -> tuple[np.ndarray, ...]:
     """Squared distance D_ijk^2 from the origin to the face plane and its gradient with respect to (tau_i, tau_j, tau_k).
 

@@ -5,7 +5,12 @@ Polygonal Objects".  The numeric kernels are generated from SymPy derivations (`
 into ``formclosure.generated``; the runtime needs only NumPy, SciPy and CasADi.
 """
 
-from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal
+from formclosure.edge_optimal import (
+    EdgeOptimalBatch,
+    EdgeOptimalResult,
+    edge_optimal,
+    edge_optimal_many,
+)
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import (
     FormClosureError,
@@ -26,6 +31,7 @@ __all__ = [
     "ObjectOptimalResult",
     "Polygon",
     "optimal_grasp",
+    "EdgeOptimalBatch",
     "EdgeOptimalResult",
     "EdgeTable",
     "FormClosureError",
@@ -35,6 +41,7 @@ __all__ = [
     "LimitExceeded",
     "PartFileError",
     "edge_optimal",
+    "edge_optimal_many",
     "force_space",
     "quality",
 ]

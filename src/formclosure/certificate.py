@@ -5,20 +5,26 @@ one, hence pseudo-concave where positive; the minimum of pseudo-concave function
 globally maximised at any point where multipliers ``mu >= 0`` (``sum mu = 1``) on the active
 faces make ``sum mu_l grad D_l`` a normal of the box.  Finding such multipliers (a non-negative
 least-squares problem) certifies that no better grasp exists on these edges in this class.
+
+Many candidates are certified at once.  The multipliers the solver already has (from Newton's
+method on the structure) are tried first; where they do not give a zero residual the exact
+non-negative least-squares problem is solved by enumerating its supports (at most five of the
+eight columns: four active faces, four torques at a bound), all candidates together.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from itertools import combinations
 
 import numpy as np
-from scipy.optimize import nnls
 
-from formclosure.wrench import face_distances, face_gradients
+from formclosure.face_affine import ClassFaces, face_planes
 
-FACE_TOL = 1e-8
-BOUND_TOL = 1e-10
-RESIDUAL_TOL = 1e-6
+FACE_TOL = 1e-9  # relative: a face within this of the minimum is active
+BOUND_TOL = 1e-10  # relative to the range: a torque this close to an extreme is at it
+RESIDUAL_TOL = 1e-8  # relative to the largest active gradient
 
 
 @dataclass(frozen=True)
@@ -31,30 +37,120 @@ class Certificate:
     multipliers: tuple[float, ...]
 
 
-def certify(angles, lo, hi, orientation: float, torques: np.ndarray) -> Certificate:
-    """KKT certificate for ``torques`` in the given orientation class."""
-    d = face_distances(angles, torques, orientation)
-    q = float(np.min(d))
-    active = np.flatnonzero(d <= q + FACE_TOL * max(1.0, abs(q)))
+@dataclass(frozen=True)
+class Certificates:
+    """Certificates of ``N`` candidates (one per row)."""
+
+    certified: np.ndarray  # (N,) bool
+    residual: np.ndarray  # (N,)
+    quality: np.ndarray  # (N,) min_l D_l at the candidate
+    active: np.ndarray  # (N, 4) bool
+    at_lower: np.ndarray  # (N, 4) bool
+    at_upper: np.ndarray  # (N, 4) bool
+    multipliers: np.ndarray  # (N, 4) on the faces (0 on inactive ones)
+
+    def row(self, k: int) -> Certificate:
+        active = np.flatnonzero(self.active[k])
+        return Certificate(
+            bool(self.certified[k]),
+            float(self.residual[k]),
+            tuple(int(f) for f in active),
+            tuple(int(m) for m in np.flatnonzero(self.at_lower[k])),
+            tuple(int(m) for m in np.flatnonzero(self.at_upper[k])),
+            tuple(float(self.multipliers[k, f]) for f in active),
+        )
+
+
+def _residual(grad, mu, at_lo, at_hi):
+    """Distance of ``sum mu grad D`` from the box's normal cone, per candidate."""
+    g = np.einsum("nf,nfm->nm", mu, grad)
+    r = np.where(at_lo & at_hi, 0.0, np.where(at_lo, np.maximum(g, 0.0), g))
+    r = np.where(at_hi & ~at_lo, np.minimum(g, 0.0), r)
+    return np.sqrt((r**2).sum(axis=1))
+
+
+@cache
+def _supports() -> list[np.ndarray]:
+    """Column subsets of the 8 columns (4 faces, 4 bounds), grouped by size 1..5."""
+    return [np.array(list(combinations(range(8), k))) for k in range(1, 6)]
+
+
+def _nnls_residual(grad, active, at_lo, at_hi) -> tuple[np.ndarray, np.ndarray]:
+    """Exact non-negative least squares by support enumeration (small batches).
+
+    Columns: ``(grad D_l, 1)`` for active faces, ``(s_m e_m, 0)`` for torques at a bound
+    (``s_m = +1`` at the lower, ``-1`` at the upper one; a fixed torque's row is dropped);
+    target ``(0, 0, 0, 0, 1)``.  Returns the least residual and its face multipliers.
+    """
+    n = grad.shape[0]
+    both = at_lo & at_hi
+    rows = np.where(both[:, None, :], 0.0, np.swapaxes(grad, 1, 2))  # (n, 4 torques, 4 faces)
+    cols = np.zeros((n, 5, 8))
+    cols[:, :4, :4] = rows
+    cols[:, 4, :4] = 1.0
+    cols[:, :4, 4:] = np.eye(4) * np.where(at_lo, 1.0, -1.0)[:, None, :]
+    cols[:, :4, 4:] = np.where(both[:, None, :], 0.0, cols[:, :4, 4:])
+    usable = np.concatenate([active, at_lo | at_hi], axis=1)
+    target = np.zeros(5)
+    target[4] = 1.0
+    best = np.full(n, np.inf)
+    best_mu = np.zeros((n, 4))
+    for support in _supports():
+        a = cols[:, :, support]  # (n, 5, S, k)
+        a = np.moveaxis(a, 2, 1)  # (n, S, 5, k)
+        ok = np.all(usable[:, support], axis=2)
+        ata = np.einsum("nsik,nsil->nskl", a, a)
+        atb = a[:, :, 4, :]
+        k = support.shape[1]
+        det_ok = np.abs(np.linalg.det(ata)) > 1e-14 * (1.0 + np.abs(ata).max(axis=(2, 3))) ** k
+        ata = np.where(det_ok[..., None, None], ata, np.eye(k))
+        x = np.linalg.solve(ata, atb[..., None])[..., 0]
+        ok &= det_ok & np.all(x >= -1e-12, axis=2)
+        r = np.einsum("nsik,nsk->nsi", a, np.maximum(x, 0.0)) - target
+        r = np.where(ok, np.sqrt((r**2).sum(axis=2)), np.inf)
+        j = np.argmin(r, axis=1)
+        rj = r[np.arange(n), j]
+        better = rj < best
+        best = np.where(better, rj, best)
+        mu = np.zeros((n, 8))
+        np.put_along_axis(mu, support[j], np.maximum(x[np.arange(n), j], 0.0), axis=1)
+        best_mu = np.where(better[:, None], mu[:, :4], best_mu)
+    return best, best_mu
+
+
+def certify_many(
+    faces: ClassFaces, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray, mu: np.ndarray | None
+) -> Certificates:
+    """KKT certificates of candidates ``tau (N, 4)``, trying multipliers ``mu (N, 4)`` first."""
+    der = faces.derivatives(tau)
+    d = der.d
+    q = d.min(axis=1)
+    active = d <= (q + FACE_TOL * np.maximum(1.0, np.abs(q)))[:, None]
     width = np.maximum(hi - lo, 1e-300)
-    at_lo = np.flatnonzero(torques - lo <= BOUND_TOL * np.maximum(1.0, width))
-    at_hi = np.flatnonzero(hi - torques <= BOUND_TOL * np.maximum(1.0, width))
-    if q <= 0:
-        return Certificate(False, np.inf, tuple(active), tuple(at_lo), tuple(at_hi), ())
-    grad = face_gradients(angles, torques, orientation)
-    cols = [np.append(grad[f], 1.0) for f in active]
-    cols += [np.append(np.eye(4)[m], 0.0) for m in at_lo]
-    cols += [np.append(-np.eye(4)[m], 0.0) for m in at_hi]
-    mat = np.array(cols).T
-    target = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
-    sol, residual = nnls(mat, target)
-    scale = max(1.0, float(np.max(np.abs(grad[active]))))
-    ok = bool(residual <= RESIDUAL_TOL * scale)
-    return Certificate(
-        ok,
-        float(residual),
-        tuple(int(f) for f in active),
-        tuple(int(m) for m in at_lo),
-        tuple(int(m) for m in at_hi),
-        tuple(float(v) for v in sol[: len(active)]),
-    )
+    near = BOUND_TOL * np.maximum(1.0, width)
+    at_lo = tau - lo <= near
+    at_hi = hi - tau <= near
+    grad = np.where(active[:, :, None], der.grad, 0.0)
+    scale = np.maximum(1.0, np.abs(grad).max(axis=(1, 2)))
+    if mu is None:
+        mu = active / active.sum(axis=1, keepdims=True)
+    guess = np.where(active, np.maximum(mu, 0.0), 0.0)
+    total = guess.sum(axis=1, keepdims=True)
+    guess = np.where(total > 0, guess / np.where(total > 0, total, 1.0), active / 4.0)
+    residual = _residual(grad, guess, at_lo, at_hi)
+    retry = np.flatnonzero((residual > RESIDUAL_TOL * scale) & (q > 0))
+    if retry.size:
+        r, m = _nnls_residual(grad[retry], active[retry], at_lo[retry], at_hi[retry])
+        improve = r < residual[retry]
+        residual[retry[improve]] = r[improve]
+        guess[retry[improve]] = m[improve]
+    certified = (q > 0) & (residual <= RESIDUAL_TOL * scale)
+    return Certificates(certified, residual, q, active, at_lo, at_hi, guess)
+
+
+def certify(angles, lo, hi, orientation: float, torques: np.ndarray) -> Certificate:
+    """KKT certificate for ``torques`` in the given orientation class (one candidate)."""
+    angles = np.asarray(angles, dtype=float)[None]
+    faces = ClassFaces.build(face_planes(angles), np.array([float(orientation)]))
+    lo, hi = np.asarray(lo, dtype=float)[None], np.asarray(hi, dtype=float)[None]
+    return certify_many(faces, lo, hi, np.asarray(torques, dtype=float)[None], None).row(0)

@@ -1,56 +1,51 @@
-"""Edge-optimal grasp G_e on a given set of contact edges (Algorithm 2, extended).
+"""Edge-optimal grasps G_e on many sets of contact edges at once (Algorithm 2, batched).
 
-Within one orientation class (sign of the signed volume V) the optimum is a point where some
-torques are at an extreme of their real range, the others free, and a set of faces is at the
-common minimal distance Q.  Algorithm 2 enumerates such structures through Propositions 1-3;
-here every structure that the optimality conditions allow is solved:
+Every stage works on a leading set axis; only the sets still undecided after a stage go on:
 
-1. all four torques at extremes (step 4b-i);
-2. one free torque, two faces at equal distance (Proposition 1; closed form, eq. 32);
-3. two free torques, three faces at equal distance (s = 2 with a torque fixed; closed form);
-4. two free torques, two faces at equal distance and F = 0 (s = 1, eq. 28; 1-D search, step 6a);
-5. three free torques (s = 2, 3; 1-D search over the closed forms, step 7a).
+1. force space (Section V-A): Q_f (eq. 6) and the case s (Prop. 2); a set with fewer than three
+   distinct edges or with the origin not strictly inside P_f has no form closure;
+2. closure classes (``closure_region.class_margins``): which orientation classes (sign of V)
+   hold any closure grasp, exactly; a set with none has no form closure;
+3. per (set, class): the optimum by structure identification, Newton on the structure's
+   Lagrange system and the KKT certificate (``class_optimum``);
+4. a class whose certificate still fails is solved by the enumeration of every structure
+   (``enumeration``: the closed forms and the 1-D searches of steps 6a and 7a);
+5. the edge optimum is the better class; it is certified when every class with closure is.
 
-Why the list is complete: a face is never the only active face for a free torque (at a
-stationary point of D_hij along tau_h the plane through w_i w_j is perpendicular to the
-perpendicular from the origin to that line, so the neighbouring face through w_i w_j is at most
-as far, and both tangent to the ball means a flat tetrahedron); so every free torque lies in at
-least two active faces, which with a square Lagrange system leaves exactly the structures above,
-and scaling all torques up never lowers Q, so four free torques are never needed.
-
-Order of work: structures 1-3 are closed forms and are solved first; the best point is then
-certified (``certificate``): the KKT conditions are sufficient because every D_l is
-pseudo-concave inside a class.  When the certificate fails, Newton's method on the Lagrange
-system (eq. 26-27, ``lagrange_newton``) is tried for the structure with one more free torque
-(the bound whose multiplier has the wrong sign is among those tried); only when that is not
-certified either are structures 4 and 5 searched exhaustively (1-D searches).  A result that is
-still not certified is reported as such (``diagnostics.certified``), never hidden.
+``edge_optimal`` is the batch of one.  ``method="enumeration"`` runs step 4 for every class
+(the paper's route, kept for reproduction and comparison).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import combinations
 
 import numpy as np
 
-from formclosure import candidates as cand
+from formclosure import enumeration
 from formclosure.certificate import Certificate, certify
-from formclosure.closure_region import POSITIVE_TOL, class_margin
+from formclosure.class_optimum import class_optima
+from formclosure.closure_region import POSITIVE_TOL, class_margins
 from formclosure.edge_table import EdgeTable
-from formclosure.force_space import ForceSpace, force_space
+from formclosure.errors import InvalidEdgeSet
+from formclosure.force_space import GAP_LIMIT, case_s, upper_bounds
 from formclosure.generated.numpy import lagrange
-from formclosure.lagrange_newton import solve_structure
 from formclosure.wrench import ORIENTATIONS
 
-STRUCTURES = (
-    "all contacts at extremes",
-    "one free torque, two equal faces",
-    "two free torques, three equal faces",
-    "two free torques, two equal faces (F = 0)",
-    "three free torques",
-    "deepest point of the closure region",
+METHODS = ("batched", "enumeration")
+STATUS = {
+    "optimal": "optimal",
+    "not certified": "not certified",
+    "edges": "no form closure: fewer than three contact edges",
+    "gap": "no form closure: the origin is not strictly inside P_f",
+    "box": "no form closure: no contact positions on these edges",
+    "none": "not certified: closure exists but no candidate has Q > 0",
+}
+STAGES = (
+    "interior point",
+    "Newton on the identified structure's Lagrange system",
+    "Newton on nearby structures",
 )
 
 
@@ -60,11 +55,11 @@ class Diagnostics:
 
     case: int  # s of Proposition 2 from the force directions (0: no closure possible)
     orientation: int  # sign of V of the optimum (0 without closure)
-    structure: str  # which optimality structure produced the optimum
+    structure: str  # which optimality structure the optimum has
     at_extremes: tuple[int, ...]  # contacts (positions in ``edges``) fixed at an extreme
     active_faces: tuple[int, ...]  # faces (by the contact they omit) at distance Q
     evaluation_function: float | None  # F of eq. (28) where the structure has one
-    root_iterations: int  # 1-D search iterations (steps 6a, 7a)
+    root_iterations: int  # interior-point iterations, or 1-D search iterations (enumeration)
     candidates: int  # candidate points evaluated
     certified: bool  # KKT certificate of global optimality in the class
     certificate_residual: float
@@ -87,8 +82,17 @@ class EdgeOptimalResult:
         return self.quality > 0.0
 
 
-def _no_closure(edges, lo, hi, fs: ForceSpace, status: str, diag=None) -> EdgeOptimalResult:
-    return EdgeOptimalResult(0.0, 0.5 * (lo + hi), edges, status, fs.upper_bound, diag)
+def structure_name(n_free: int, n_active: int) -> str:
+    """The optimality structure of Algorithm 2 with these counts (``enumeration.STRUCTURES``)."""
+    names = {
+        (0, None): enumeration.STRUCTURES[0],
+        (1, 2): enumeration.STRUCTURES[1],
+        (2, 3): enumeration.STRUCTURES[2],
+        (2, 2): enumeration.STRUCTURES[3],
+        (3, None): enumeration.STRUCTURES[4],
+    }
+    key = (n_free, None) if n_free in (0, 3) else (n_free, n_active)
+    return names.get(key, f"{n_free} free torques, {n_active} equal faces")
 
 
 def _evaluation_function(angles, torques, cert: Certificate) -> float | None:
@@ -101,130 +105,241 @@ def _evaluation_function(angles, torques, cert: Certificate) -> float | None:
     return float(lagrange.evaluation_function_s1(angles[order], torques[order]))
 
 
-def closed_form_candidates(problem: cand.ClassProblem) -> list[tuple[np.ndarray, int]]:
-    """Structures 1-3 (tagged): the same points serve both orientation classes."""
-    out = [(cand.corners(problem)[1], 0)]
-    jobs = [(m, problem.extremes(tuple(x for x in range(4) if x != m))) for m in range(4)]
-    out.append((cand.one_free(problem, jobs)[1], 1))
-    jobs = [
-        (m, p, problem.extremes(tuple(x for x in range(4) if x not in (m, p))))
-        for m, p in combinations(range(4), 2)
-    ]
-    out.append((cand.two_free_three_faces(problem, jobs)[1], 2))
-    return out
+@dataclass(frozen=True)
+class EdgeOptimalBatch:
+    """Edge optima of ``S`` edge sets: arrays along the set axis, ``result(k)`` for one set."""
 
+    quality: np.ndarray  # (S,)
+    torques: np.ndarray  # (S, 4)
+    certified: np.ndarray  # (S,) bool
+    upper_bound: np.ndarray  # (S,) Q_f
+    status: tuple[str, ...]
+    edges: np.ndarray  # (S, 4)
+    angles: np.ndarray = field(repr=False)
+    tau_min: np.ndarray = field(repr=False)
+    tau_max: np.ndarray = field(repr=False)
+    case: np.ndarray = field(repr=False)
+    orientation: np.ndarray = field(repr=False)
+    iterations: np.ndarray = field(repr=False)
+    candidates: np.ndarray = field(repr=False)
+    problem_sets: np.ndarray = field(repr=False)  # (P,) the set of each (set, class) problem
+    problem_paths: tuple[tuple[str, ...], ...] = field(repr=False)  # what each problem ran
 
-def solve_class(angles, lo, hi, orientation: float, closed_forms):
-    """Best point, its structure and certificate in one orientation class."""
-    problem = cand.ClassProblem(angles, lo, hi, orientation)
-    found: list[tuple[np.ndarray, int]] = []
+    def searched(self, k: int) -> tuple[str, ...]:
+        """The stages run for set ``k`` (over its classes, in order)."""
+        out: list[str] = []
+        for p in np.flatnonzero(self.problem_sets == k):
+            out += [x for x in self.problem_paths[p] if x not in out]
+        return tuple(out)
 
-    def add(pts: np.ndarray, structure: int) -> None:
-        if pts.shape[0]:
-            found.append((pts, structure))
+    def __len__(self) -> int:
+        return int(self.quality.size)
 
-    def best():
-        pts = np.concatenate([p for p, _ in found])
-        tags = np.concatenate([np.full(p.shape[0], s) for p, s in found])
-        vals = np.nan_to_num(problem.quality(pts), nan=-np.inf)
-        k = int(np.argmax(vals))
-        return float(vals[k]), pts[k], int(tags[k]), pts.shape[0]
-
-    for pts, tag in closed_forms:
-        add(pts, tag)
-    searched = [STRUCTURES[0], STRUCTURES[1], STRUCTURES[2]]
-    value, point, tag, count = best()
-    cert = certify(angles, lo, hi, orientation, point)
-    if not cert.certified and value > 0:
-        # Newton on the structure with one more free torque (a released bound), same faces
+    def result(self, k: int) -> EdgeOptimalResult:
+        """The usual :class:`EdgeOptimalResult` of set ``k``, with its diagnostics."""
+        edges = tuple(int(e) for e in self.edges[k])
+        status, q, tau = self.status[k], float(self.quality[k]), self.torques[k].copy()
+        a, lo, hi = self.angles[k], self.tau_min[k], self.tau_max[k]
+        if self.orientation[k] == 0:
+            diag = None
+            if status == STATUS["none"]:
+                diag = Diagnostics(
+                    int(self.case[k]),
+                    0,
+                    "none",
+                    (),
+                    (),
+                    None,
+                    int(self.iterations[k]),
+                    int(self.candidates[k]),
+                    False,
+                    np.inf,
+                    self.searched(k),
+                )
+            return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
+        cert = certify(a, lo, hi, float(self.orientation[k]), tau)
         fixed = cert.at_lower + cert.at_upper
-        free_now = [m for m in range(4) if m not in fixed]
-        for m in fixed:
-            free = free_now + [m]
-            tau = solve_structure(angles, lo, hi, orientation, point, free, cert.active_faces)
-            if tau is not None:
-                add(tau[None, :], 3 if len(free) == 2 else 4)
-        searched.append("Newton on the structure with one bound released")
-        value, point, tag, count = best()
-        cert = certify(angles, lo, hi, orientation, point)
-    if not cert.certified:
-        add(cand.two_free_two_faces(problem)[1], 3)
-        searched.append(STRUCTURES[3])
-        value, point, tag, count = best()
-        cert = certify(angles, lo, hi, orientation, point)
-    if not cert.certified:
-        add(cand.three_free(problem)[1], 4)
-        searched.append(STRUCTURES[4])
-        value, point, tag, count = best()
-        cert = certify(angles, lo, hi, orientation, point)
-    return value, point, tag, count, cert, problem.root_iterations, tuple(searched)
+        diag = Diagnostics(
+            case=int(self.case[k]),
+            orientation=int(self.orientation[k]),
+            structure=structure_name(4 - len(set(fixed)), len(cert.active_faces)),
+            at_extremes=tuple(sorted(set(fixed))),
+            active_faces=cert.active_faces,
+            evaluation_function=_evaluation_function(a, tau, cert),
+            root_iterations=int(self.iterations[k]),
+            candidates=int(self.candidates[k]),
+            certified=bool(self.certified[k]),
+            certificate_residual=cert.residual,
+            searched=self.searched(k),
+        )
+        return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
 
 
-def edge_optimal(table: EdgeTable, edges: Sequence[int | str]) -> EdgeOptimalResult:
+def _enumerate(angles, lo, hi, orientation: float, deepest: np.ndarray):
+    """One class by the enumeration of every structure: (quality, torques, certified, info)."""
+    shared = enumeration.cand.ClassProblem(angles, lo, hi, orientation)
+    closed = enumeration.closed_form_candidates(shared) + [(deepest[None, :], 5)]
+    value, point, _, count, cert, iterations, searched = enumeration.solve_class(
+        angles, lo, hi, orientation, closed
+    )
+    return value, point, cert.certified, iterations, count, searched
+
+
+def edge_optimal_contacts_many(
+    angles, lo, hi, edges=None, method: str = "batched"
+) -> EdgeOptimalBatch:
+    """Edge optima of ``S`` sets of four contacts given as raw data (``(S, 4)`` each).
+
+    ``edges (S, 4)`` names the contact edges (repeats: two contacts on one edge); by default
+    every contact is on its own edge.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    angles = np.asarray(angles, dtype=float).reshape(-1, 4)
+    lo = np.asarray(lo, dtype=float).reshape(-1, 4)
+    hi = np.asarray(hi, dtype=float).reshape(-1, 4)
+    n = angles.shape[0]
+    edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
+    # 1. force space
+    gap, q_f = upper_bounds(angles)
+    case = case_s(angles, gap, q_f)
+    ordered = np.sort(edges, axis=1)
+    distinct = 1 + (np.diff(ordered, axis=1) != 0).sum(axis=1)
+    status = np.where(distinct < 3, "edges", np.where(gap < GAP_LIMIT, "", "gap")).astype(object)
+    quality = np.zeros(n)
+    torques = 0.5 * (lo + hi)
+    certified = np.zeros(n, dtype=bool)
+    orientation = np.zeros(n, dtype=int)
+    iterations = np.zeros(n, dtype=int)
+    candidates = np.zeros(n, dtype=int)
+    # 2. closure classes
+    open_sets = np.flatnonzero(status == "")
+    margin, deepest = class_margins(angles[open_sets], lo[open_sets], hi[open_sets])
+    has = margin > POSITIVE_TOL  # (S', 2)
+    status[open_sets[~has.any(axis=1)]] = "box"
+    rows, cls = np.nonzero(has)
+    sets = open_sets[rows]
+    signs = np.array(ORIENTATIONS)[cls]
+    points = deepest[rows, cls]
+    # 3. per (set, class): structure identification, Newton, certificate
+    q_p = np.full(sets.size, -np.inf)
+    tau_p = np.zeros((sets.size, 4))
+    cert_p = np.zeros(sets.size, dtype=bool)
+    iter_p = np.zeros(sets.size, dtype=int)
+    cand_p = np.zeros(sets.size, dtype=int)
+    path_p: list[tuple[str, ...]] = [()] * sets.size
+    if method == "batched" and sets.size:
+        opt = class_optima(angles[sets], lo[sets], hi[sets], signs, points)
+        q_p, tau_p, cert_p = opt.quality, opt.torques, opt.certificates.certified.copy()
+        iter_p, cand_p = opt.iterations, opt.iterations + 1
+        path_p = [STAGES if r else STAGES[:2] for r in opt.retried]
+    # 4. enumeration where the certificate failed (every class with method="enumeration")
+    for p in np.flatnonzero(~cert_p):
+        s = sets[p]
+        value, point, ok, its, count, path = _enumerate(
+            angles[s], lo[s], hi[s], float(signs[p]), points[p]
+        )
+        if ok or value > q_p[p]:
+            q_p[p], tau_p[p], cert_p[p] = value, point, ok
+        iter_p[p] += its
+        cand_p[p] += count
+        path_p[p] = path_p[p] + tuple(path)
+    # 5. the better class per set (the last of each set in (set, quality) order)
+    np.add.at(iterations, sets, iter_p)
+    np.add.at(candidates, sets, cand_p)
+    best = np.full(n, -1)
+    order = np.lexsort((q_p, sets))
+    last = np.append(sets[order][1:] != sets[order][:-1], True) if order.size else order
+    best[sets[order][last]] = order[last]
+    all_certified = np.ones(n, dtype=bool)
+    np.logical_and.at(all_certified, sets, cert_p)
+    win = np.flatnonzero(best >= 0)
+    bp = best[win]
+    good = q_p[bp] > 0.0
+    quality[win[good]] = q_p[bp[good]]
+    torques[win[good]] = tau_p[bp[good]]
+    orientation[win[good]] = signs[bp[good]].astype(int)
+    certified[win[good]] = all_certified[win[good]]
+    status[win[good]] = np.where(all_certified[win[good]], "optimal", "not certified")
+    status[win[~good]] = "none"
+    return EdgeOptimalBatch(
+        quality,
+        torques,
+        certified,
+        q_f,
+        tuple(STATUS[s] for s in status),
+        edges,
+        angles,
+        lo,
+        hi,
+        np.where(status == "gap", 0, case),
+        orientation,
+        iterations,
+        candidates,
+        sets,
+        tuple(path_p),
+    )
+
+
+def _edge_indices(table: EdgeTable, sets) -> np.ndarray:
+    """``(S, 4)`` 0-based edge indices from an index array or a list of label tuples."""
+    if isinstance(sets, np.ndarray) and np.issubdtype(sets.dtype, np.integer):
+        idx = sets.reshape(-1, 4) if sets.size % 4 == 0 and sets.ndim <= 2 else None
+        if idx is None or (sets.ndim == 2 and sets.shape[1] != 4):
+            raise InvalidEdgeSet(f"edge sets must have shape (S, 4), got {sets.shape}")
+        bad = (idx < 0) | (idx >= len(table))
+        if bad.any():
+            k = np.argwhere(bad)[0]
+            raise InvalidEdgeSet(
+                f"set {k[0]}: edge index {idx[k[0], k[1]]} is outside 0..{len(table) - 1}"
+            )
+        return idx.astype(np.int64)
+    return np.array([table.contact_data(s)[0] for s in sets], dtype=np.int64).reshape(-1, 4)
+
+
+def edge_optimal_many(table: EdgeTable, sets, method: str = "batched") -> EdgeOptimalBatch:
+    """Edge-optimal grasps on many sets of four edges of ``table`` at once.
+
+    Args:
+        table: the part's edge table.
+        sets: ``(S, 4)`` 0-based edge indices, or a sequence of four-edge tuples (indices or
+            labels); repeats allowed (two contacts on one edge).
+        method: ``"batched"`` (default) or ``"enumeration"`` (every structure, set by set).
+    """
+    idx = _edge_indices(table, sets)
+    return edge_optimal_contacts_many(
+        table.angles[idx], table.tau_min[idx], table.tau_max[idx], idx, method
+    )
+
+
+def edge_optimal(
+    table: EdgeTable, edges: Sequence[int | str], method: str = "batched"
+) -> EdgeOptimalResult:
     """Edge-optimal grasp G_e: the torques on ``edges`` that maximise Q (Definition 1).
 
     Args:
         table: the part's edge table.
         edges: four edges (0-based indices or labels), repeats allowed (two contacts on one
             edge).
+        method: ``"batched"`` (default) or ``"enumeration"``.
 
     Returns:
         The optimum; ``quality == 0`` with a status saying why when the edges allow no
         form-closure grasp.
     """
     idx, angles, lo, hi = table.contact_data(edges)
-    return edge_optimal_contacts(angles, lo, hi, idx)
+    return edge_optimal_contacts(angles, lo, hi, idx, method)
 
 
-def edge_optimal_contacts(angles, lo, hi, edges=(0, 1, 2, 3)) -> EdgeOptimalResult:
+def edge_optimal_contacts(
+    angles, lo, hi, edges=(0, 1, 2, 3), method: str = "batched"
+) -> EdgeOptimalResult:
     """:func:`edge_optimal` on raw contact data: four angles and real torque ranges."""
-    angles = np.asarray(angles, dtype=float)
-    lo = np.asarray(lo, dtype=float)
-    hi = np.asarray(hi, dtype=float)
-    edges = tuple(int(e) for e in edges)
-    fs = force_space(angles)
-    if len(set(edges)) < 3:
-        return _no_closure(edges, lo, hi, fs, "no form closure: fewer than three contact edges")
-    if not fs.closure_possible:
-        return _no_closure(
-            edges, lo, hi, fs, "no form closure: the origin is not strictly inside P_f"
-        )
-    margins = {c: class_margin(angles, lo, hi, c) for c in ORIENTATIONS}
-    classes = [c for c in ORIENTATIONS if margins[c][0] > POSITIVE_TOL]
-    if not classes:
-        return _no_closure(
-            edges, lo, hi, fs, "no form closure: no contact positions on these edges"
-        )
-    shared = cand.ClassProblem(angles, lo, hi, classes[0], orientations=tuple(classes))
-    closed_forms = closed_form_candidates(shared)
-    # the deepest point of each class's closure region is a candidate too: Q > 0 there
-    results = [
-        solve_class(angles, lo, hi, c, closed_forms + [(margins[c][1][None, :], 5)])
-        for c in classes
-    ]
-    k = int(np.argmax([r[0] for r in results]))
-    value, point, tag, count, cert, iterations, searched = results[k]
-    total = sum(r[3] for r in results)
-    iterations = sum(r[5] for r in results)
-    if value <= 0.0:
-        diag = Diagnostics(
-            fs.case, 0, "none", (), (), None, iterations, total, False, np.inf, searched
-        )
-        return _no_closure(
-            edges, lo, hi, fs, "not certified: closure exists but no candidate has Q > 0", diag
-        )
-    diag = Diagnostics(
-        case=fs.case,
-        orientation=int(classes[k]),
-        structure=STRUCTURES[tag],
-        at_extremes=tuple(sorted(cert.at_lower + cert.at_upper)),
-        active_faces=cert.active_faces,
-        evaluation_function=_evaluation_function(angles, point, cert),
-        root_iterations=iterations,
-        candidates=total,
-        certified=cert.certified,
-        certificate_residual=cert.residual,
-        searched=searched,
+    batch = edge_optimal_contacts_many(
+        np.asarray(angles, dtype=float)[None],
+        np.asarray(lo, dtype=float)[None],
+        np.asarray(hi, dtype=float)[None],
+        np.asarray(edges, dtype=np.int64)[None],
+        method,
     )
-    status = "optimal" if cert.certified else "not certified"
-    return EdgeOptimalResult(value, point, edges, status, fs.upper_bound, diag)
+    return batch.result(0)

@@ -54,6 +54,17 @@ def upper_bounds(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return g, np.maximum(q_f, 0.0)
 
 
+def case_s(angles: np.ndarray, gap: np.ndarray, q_f: np.ndarray) -> np.ndarray:
+    """The case s of Proposition 2 for ``(..., 4)`` angles: ``1 + [C_13 < Q_f] + [C_24 < Q_f]``
+    (Def. 5), 0 where the origin is not strictly inside P_f."""
+    angles = np.asarray(angles, dtype=float)
+    order, _ = angular_order(angles)
+    s = np.take_along_axis(angles, order, axis=-1)
+    c13 = kernels.internal_bound(s[..., [0, 2]])
+    c24 = kernels.internal_bound(s[..., [1, 3]])
+    return np.where(gap < np.pi, 1 + (c13 < q_f - 1e-12) + (c24 < q_f - 1e-12), 0)
+
+
 def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
     """Contacts whose directional range R_d is infinite (one finite extreme, eq. 9-10).
 

@@ -5,6 +5,11 @@ whose force directions hold the origin strictly inside P_f are ordered by the up
 (eq. 6) and evaluated with the edge-optimal solver until the best quality reaches the next bound.
 Ties in Q_f are broken by the edge indices (lexicographic), and a set replaces the incumbent
 only when it is strictly better, so the result is deterministic.
+
+The sets are solved in blocks (16, 32, 64, ... at a time, with the batched solver); after each
+block the paper's rule is replayed set by set, so the grasp and the statistics (``evaluated``)
+are those of the sequential algorithm.  Sets of the last block beyond the stopping point cannot
+change the result: their Q is at most their Q_f, which is at most the incumbent.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from itertools import combinations
 import numpy as np
 
 from formclosure.crosscheck import ipopt_contacts
-from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts
+from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidEdgeTable, LimitExceeded
 from formclosure.force_space import GAP_LIMIT, upper_bounds
@@ -23,6 +28,7 @@ from formclosure.polygon import Polygon
 
 METHODS = ("analytic", "ipopt")
 MAX_EDGES = 80  # C(80, 4) + 3 C(80, 3) = 1.8 million edge sets: about 200 MB to rank
+FIRST_BLOCK = 16
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,31 @@ def _scaled_table(table: EdgeTable, margin: float, torque_scale) -> EdgeTable:
     return EdgeTable(table.angles, lam * lo, lam * hi, table.labels)
 
 
+def _evaluate(table: EdgeTable, sets: np.ndarray, q_f: np.ndarray, method: str):
+    """Edge optima of a block of sets (step 5.1) as :class:`EdgeOptimalResult` objects."""
+    if method == "analytic":
+        batch = edge_optimal_contacts_many(
+            table.angles[sets], table.tau_min[sets], table.tau_max[sets], sets
+        )
+        return [_LazyResult(batch, k) for k in range(len(batch))]
+    out = []
+    for s, bound in zip(sets, q_f, strict=True):
+        q, tau, status = ipopt_contacts(table.angles[s], table.tau_min[s], table.tau_max[s])
+        out.append(EdgeOptimalResult(q, tau, tuple(int(e) for e in s), status, float(bound)))
+    return out
+
+
+class _LazyResult:
+    """One set of a batch; the full result (with diagnostics) is built only when needed."""
+
+    def __init__(self, batch, k: int) -> None:
+        self.batch, self.k = batch, k
+        self.quality = float(batch.quality[k])
+
+    def resolve(self) -> EdgeOptimalResult:
+        return self.batch.result(self.k)
+
+
 def optimal_grasp(
     part: Polygon | EdgeTable,
     margin: float = 0.0,
@@ -125,25 +156,29 @@ def optimal_grasp(
     keep = gaps < GAP_LIMIT
     sets, q_f = sets[keep], q_f[keep]
     rank = np.lexsort([sets[:, 3], sets[:, 2], sets[:, 1], sets[:, 0], -q_f])
-    bounded = [(-float(q_f[k]), tuple(int(e) for e in sets[k])) for k in rank]  # step 4
-    best_q, best, best_set, evaluated = 0.0, None, None, 0
-    for k, (neg_qf, s) in enumerate(bounded):
-        if best_q > 0.0 and best_q >= -neg_qf:
+    sets, q_f = sets[rank], q_f[rank]  # step 4
+    best_q, best, best_set, evaluated, pos, block = 0.0, None, None, 0, 0, FIRST_BLOCK
+    while pos < len(sets):
+        if best_q > 0.0 and best_q >= q_f[pos]:
             break  # step 5.3: no later set can do better
-        sel = list(s)
-        if method == "analytic":
-            r = edge_optimal_contacts(table.angles[sel], table.tau_min[sel], table.tau_max[sel], s)
-        else:
-            q, tau, status = ipopt_contacts(
-                table.angles[sel], table.tau_min[sel], table.tau_max[sel]
-            )
-            r = EdgeOptimalResult(q, tau, s, status, -neg_qf)
-        evaluated += 1
-        if r.quality > best_q:
-            best_q, best, best_set = r.quality, r, s
+        chunk = sets[pos : pos + block]
+        results = _evaluate(table, chunk, q_f[pos : pos + block], method)  # step 5.1
+        # replay the sequential rule: the incumbent before each set, the first set it stops at
+        quality = np.array([r.quality for r in results])
+        before = np.maximum.accumulate(np.concatenate([[best_q], quality]))[:-1]
+        stop = (before > 0.0) & (before >= q_f[pos : pos + block])
+        n_eval = int(np.argmax(stop)) if stop.any() else len(chunk)
+        if n_eval and quality[:n_eval].max() > best_q:
+            j = int(np.argmax(quality[:n_eval]))
+            best_q, best, best_set = float(quality[j]), results[j], tuple(int(e) for e in chunk[j])
+        evaluated += n_eval
+        pos += n_eval
+        block *= 2
         if progress is not None:
-            progress(k + 1, len(bounded))
-    stats = {"edge_sets": int(keep.size), "closure_sets": len(bounded), "evaluated": evaluated}
+            progress(pos, len(sets))
+        if n_eval < len(chunk):
+            break
+    stats = {"edge_sets": int(keep.size), "closure_sets": len(sets), "evaluated": evaluated}
     if best is None:
         return ObjectOptimalResult(
             0.0,
@@ -155,6 +190,8 @@ def optimal_grasp(
             "no form-closure grasp with four frictionless contacts exists on this part",
             table,
         )
+    if isinstance(best, _LazyResult):
+        best = best.resolve()
     contacts = grasp_contacts(part, table, best_set, best.torques, margin, torque_scale)
     return ObjectOptimalResult(
         best_q,

@@ -1,0 +1,101 @@
+"""The optimum of many problems (edge set, orientation class) at once, certified.
+
+1. ``interior_point`` climbs from a point of the closure region to the class optimum; its
+   multipliers say which optimality structure of Algorithm 2 holds (which faces are at the
+   common distance Q, which torques sit at an extreme);
+2. ``structure_newton`` solves that structure's Lagrange system (eq. 26-27) to machine
+   precision;
+3. ``certificate`` checks the KKT conditions, which are sufficient inside a class.
+
+Where the certificate fails (a bound or face that is active with a zero multiplier, or an
+interior-point run that had not finished), the structures read from nearby distances are solved
+and certified too, all failing problems together; the certified best is kept.  Problems that
+are still not certified are reported as such: the caller hands them to the enumeration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formclosure.certificate import Certificates, certify_many
+from formclosure.face_affine import ClassFaces, face_planes
+from formclosure.interior_point import fixed_torques, interior_point, interior_start
+from formclosure.structure_newton import Structure, identify, nearby_structures, polish
+
+
+@dataclass(frozen=True)
+class ClassOptima:
+    """Per problem: the best certified point found, or the best point when none certified."""
+
+    quality: np.ndarray  # (N,)
+    torques: np.ndarray  # (N, 4)
+    certificates: Certificates
+    iterations: np.ndarray  # (N,) interior-point iterations
+    retried: np.ndarray  # (N,) bool: the nearby structures were needed
+
+
+def _merge(better: np.ndarray, rows: np.ndarray, target: Certificates, source: Certificates):
+    for name in ("certified", "residual", "quality", "active", "at_lower", "at_upper"):
+        getattr(target, name)[rows[better]] = getattr(source, name)[better]
+    target.multipliers[rows[better]] = source.multipliers[better]
+
+
+def class_optima(
+    angles: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    orientation: np.ndarray,
+    closure_point: np.ndarray,
+) -> ClassOptima:
+    """Certified optima of ``N`` problems: four contacts ``(N, 4)`` in class ``orientation (N,)``.
+
+    ``closure_point (N, 4)`` is a point of the class's closure region (``class_margins``).
+    """
+    faces = ClassFaces.build(face_planes(angles), orientation)
+    fixed = fixed_torques(lo, hi)
+    start = interior_start(faces, lo, hi, closure_point)
+    ipm = interior_point(faces, lo, hi, start)
+    structure = identify(faces, lo, hi, ipm)
+    structure = Structure(structure.active, structure.at_lower | fixed, structure.at_upper & ~fixed)
+    z = np.maximum(ipm.face_multipliers, 0.0)
+    mu = z / np.maximum(z.sum(axis=1, keepdims=True), 1e-300)
+    tau, mu = polish(faces, lo, hi, ipm.tau, mu, ipm.t, structure)
+    cert = certify_many(faces, lo, hi, tau, mu)
+    retry = np.flatnonzero(~cert.certified)
+    retried = np.zeros(lo.shape[0], dtype=bool)
+    if retry.size:
+        retried[retry] = True
+        sub = faces.take(retry)
+        lo_r, hi_r, fixed_r = lo[retry], hi[retry], fixed[retry]
+        hyps = nearby_structures(sub, lo_r, hi_r, ipm.tau[retry])
+        h = len(hyps)
+        stacked = Structure(
+            np.concatenate([s.active for s in hyps]),
+            np.concatenate([s.at_lower | fixed_r for s in hyps]),
+            np.concatenate([s.at_upper & ~fixed_r for s in hyps]),
+        )
+        rep = np.tile(np.arange(retry.size), h)
+        sub_h = sub.take(rep)
+        tau_h, mu_h = polish(
+            sub_h,
+            lo_r[rep],
+            hi_r[rep],
+            ipm.tau[retry][rep],
+            mu[retry][rep],
+            ipm.t[retry][rep],
+            stacked,
+        )
+        cert_h = certify_many(sub_h, lo_r[rep], hi_r[rep], tau_h, mu_h)
+        # per problem, the certified hypothesis of largest quality
+        score = np.where(cert_h.certified, cert_h.quality, -np.inf).reshape(h, retry.size)
+        pick = np.argmax(score, axis=0)
+        rows = pick * retry.size + np.arange(retry.size)
+        found = np.isfinite(score[pick, np.arange(retry.size)])
+        chosen = Certificates(
+            *(getattr(cert_h, f)[rows] for f in Certificates.__dataclass_fields__)
+        )
+        _merge(found, retry, cert, chosen)
+        tau[retry[found]] = tau_h[rows[found]]
+    return ClassOptima(cert.quality.copy(), tau, cert, ipm.iterations, retried)

@@ -1,0 +1,145 @@
+"""Faces of P_w as affine maps of the torques, for evaluation over many edge sets at once.
+
+For face ``F_l`` (the face without contact ``l``) the determinant and the normal are affine in
+the torques (eq. 5; the generated ``face_plane_affine`` gives their coefficients): inside an
+orientation class ``c`` the inward determinant is ``a_l = g_l . tau`` with
+``g_l = c (-1)^l d det_l / d tau`` and the normal is ``n_l = B_l tau + (0, 0, n_z)``.  So
+
+    D_l = a_l / rho_l,  rho_l = |n_l|                                  (eq. 5)
+    grad rho_l = B_l^T n_l / rho_l
+    grad D_l = (g_l - D_l grad rho_l) / rho_l
+    hess D_l = -(grad D_l grad rho_l^T + grad rho_l grad D_l^T + D_l hess rho_l) / rho_l,
+    hess rho_l = (B_l^T B_l - grad rho_l grad rho_l^T) / rho_l
+
+(the quotient and chain rules; ``tests/test_face_affine.py`` checks them against the generated
+``face_distance_gradient`` and finite differences).  Arrays carry a leading problem axis ``N``:
+one problem is one edge set in one orientation class.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formclosure.generated.numpy import faces as faces_kernels
+
+FACES = np.array([(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)])
+FACE_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class FacePlanes:
+    """Affine coefficients of the four faces of many edge sets.
+
+    ``det_rows (..., 4 faces, 4 contacts)``: ``(-1)^l det_l = det_rows[l] . tau``;
+    ``normal_rows (..., 4 faces, 2, 4)``: the x, y rows of ``n_l``; ``normal_z (..., 4)``.
+    """
+
+    det_rows: np.ndarray
+    normal_rows: np.ndarray
+    normal_z: np.ndarray
+
+    def take(self, index: np.ndarray) -> FacePlanes:
+        return FacePlanes(self.det_rows[index], self.normal_rows[index], self.normal_z[index])
+
+
+def face_planes(angles: np.ndarray) -> FacePlanes:
+    """Affine face coefficients for ``(..., 4)`` contact angles (generated kernel)."""
+    angles = np.asarray(angles, dtype=float)
+    offset, jac = faces_kernels.face_plane_affine(angles[..., FACES])  # (..., 4, 4), (..., 4, 12)
+    jac = jac.reshape(jac.shape[:-1] + (4, 3))  # (..., face, row, face vertex)
+    full = np.zeros(jac.shape[:-1] + (4,))
+    for face, verts in enumerate(FACES):
+        full[..., face, :, verts] = np.moveaxis(jac[..., face, :, :], -1, 0)
+    det_rows = FACE_SIGN[:, None] * full[..., 0, :]
+    return FacePlanes(det_rows, full[..., 1:3, :], offset[..., 3])
+
+
+@dataclass(frozen=True)
+class ClassFaces:
+    """The faces of ``N`` problems (edge set and orientation class), ready to evaluate.
+
+    ``rows (N, 12, 4)`` stacks, per problem, the inward determinant rows ``g_l`` (rows 0-3:
+    ``a_l = g_l . tau``) and the x, y rows of the normals (rows ``4 + 2 l + c``), so that one
+    matrix product evaluates every face.
+    """
+
+    rows: np.ndarray  # (N, 12, 4)
+    nz: np.ndarray  # (N, 4) z component of the normals
+    btb: np.ndarray  # (N, 4, 16) B_l^T B_l, flattened
+
+    @staticmethod
+    def build(planes: FacePlanes, orientation: np.ndarray) -> ClassFaces:
+        g = np.asarray(orientation, dtype=float)[:, None, None] * planes.det_rows
+        b = planes.normal_rows  # (N, 4, 2, 4)
+        n = g.shape[0]
+        rows = np.concatenate([g, b.reshape(n, 8, 4)], axis=1)
+        btb = np.matmul(np.swapaxes(b, 2, 3), b).reshape(n, 4, 16)
+        return ClassFaces(rows, planes.normal_z, btb)
+
+    @property
+    def g(self) -> np.ndarray:
+        return self.rows[:, :4]
+
+    def take(self, index: np.ndarray) -> ClassFaces:
+        return ClassFaces(self.rows[index], self.nz[index], self.btb[index])
+
+    def distances(self, tau: np.ndarray) -> np.ndarray:
+        """``D_l`` at torques ``(N, 4)`` or at trial points ``(N, K, 4)``: ``(N, [K,] 4)``."""
+        if tau.ndim == 2:
+            vals = np.matmul(self.rows, tau[:, :, None])[..., 0]  # (N, 12)
+            nz2 = self.nz**2
+        else:
+            vals = np.matmul(tau, np.swapaxes(self.rows, 1, 2))  # (N, K, 12)
+            nz2 = (self.nz**2)[:, None, :]
+        a = vals[..., :4]
+        nxy = vals[..., 4:]
+        rho2 = nxy[..., 0::2] ** 2 + nxy[..., 1::2] ** 2 + nz2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(rho2 > 0.0, a / np.sqrt(rho2), -np.inf)
+
+    def derivatives(self, tau: np.ndarray) -> FaceDerivatives:
+        """D, grad D and the pieces of hess D at torques ``(N, 4)``."""
+        n_prob = tau.shape[0]
+        vals = np.matmul(self.rows, tau[:, :, None])[..., 0]
+        a = vals[:, :4]
+        n = vals[:, 4:].reshape(n_prob, 4, 2)
+        rho = np.sqrt(n[..., 0] ** 2 + n[..., 1] ** 2 + self.nz**2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(rho > 0.0, 1.0 / rho, 0.0)
+        d = np.where(rho > 0.0, a * inv, -np.inf)
+        b = self.rows[:, 4:].reshape(n_prob, 4, 2, 4)
+        v = (b[:, :, 0] * n[..., 0:1] + b[:, :, 1] * n[..., 1:2]) * inv[..., None]  # grad rho
+        grad = (self.rows[:, :4] - np.where(rho > 0.0, d, 0.0)[..., None] * v) * inv[..., None]
+        return FaceDerivatives(d, grad, v, inv, self.btb)
+
+
+@dataclass(frozen=True)
+class FaceDerivatives:
+    """``D (N, 4)``, ``grad D (N, 4, 4)`` and what the Hessians are made of."""
+
+    d: np.ndarray
+    grad: np.ndarray
+    grad_rho: np.ndarray
+    inv_rho: np.ndarray
+    btb: np.ndarray  # (N, 4, 16)
+
+    def take(self, index: np.ndarray) -> FaceDerivatives:
+        return FaceDerivatives(
+            self.d[index],
+            self.grad[index],
+            self.grad_rho[index],
+            self.inv_rho[index],
+            self.btb[index],
+        )
+
+    def weighted_hessian(self, weights: np.ndarray) -> np.ndarray:
+        """``sum_l weights_l hess D_l``: ``(N, 4, 4)`` for weights ``(N, 4)``."""
+        d = np.where(np.isfinite(self.d), self.d, 0.0)
+        w1 = (weights * self.inv_rho)[:, :, None]
+        w2 = weights * d * self.inv_rho**2
+        cross = np.matmul(np.swapaxes(w1 * self.grad, 1, 2), self.grad_rho)
+        curv = np.matmul(w2[:, None, :], self.btb).reshape(-1, 4, 4)
+        curv -= np.matmul(np.swapaxes(w2[:, :, None] * self.grad_rho, 1, 2), self.grad_rho)
+        return -(cross + np.swapaxes(cross, 1, 2) + curv)
