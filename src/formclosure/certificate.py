@@ -148,6 +148,55 @@ def certify_many(
     return Certificates(certified, residual, q, active, at_lo, at_hi, guess)
 
 
+def class_upper_bound(
+    faces: ClassFaces, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray, mu: np.ndarray
+) -> np.ndarray:
+    """A proven upper bound on the class optimum from multipliers ``mu (N, 4)`` at ``tau``.
+
+    With ``lambda_l = mu_l / rho_l(tau)`` and the tangent of the convex ``rho_l`` at ``tau``,
+    every torque vector of the box that reaches level q in the class (``a_l >= q rho_l``) makes
+
+        F(q, tau') = sum_l lambda_l (a_l(tau') - q (rho_l(tau) + grad rho_l(tau) . (tau' - tau)))
+
+    non-negative; F is linear in tau', so ``max over the box of F(q, .) < 0`` proves that the
+    class stays below q.  ``max_box F(q, .)`` is convex and piecewise linear in q with breaks
+    where a coefficient changes sign, so the least such q is found exactly.  At a KKT point it
+    equals the quality there; near one it exceeds it by about the KKT residual.  Returns
+    ``inf`` where the multipliers prove nothing.
+    """
+    der = faces.derivatives(tau)
+    lam = np.maximum(mu, 0.0) * der.inv_rho
+    a_coef = np.matmul(lam[:, None, :], faces.g)[:, 0]  # sum lambda_l g_l
+    b_coef = np.matmul(lam[:, None, :], der.grad_rho)[:, 0]  # sum lambda_l grad rho_l
+    c_coef = (lam * faces.nz**2 * der.inv_rho).sum(axis=1)  # sum lambda_l (rho - grad.tau)
+    q0 = np.where(np.isfinite(der.d), der.d, -np.inf).min(axis=1)
+
+    def f_max(q):  # (N, K) for levels q (N, K)
+        c = a_coef[:, None, :] - q[..., None] * b_coef[:, None, :]
+        return np.maximum(c * lo[:, None, :], c * hi[:, None, :]).sum(axis=2) - q * c_coef[:, None]
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        breaks = np.where(np.abs(b_coef) > 0.0, a_coef / b_coef, np.inf)
+    top = np.maximum(q0, 0.0) + 2.0  # Q <= Q_f <= 1: beyond this nothing matters
+    breaks = np.where((breaks > q0[:, None]) & (breaks < top[:, None]), breaks, top[:, None])
+    levels = np.sort(np.concatenate([q0[:, None], breaks, top[:, None]], axis=1), axis=1)
+    values = f_max(levels)
+    negative = values < 0.0
+    first = np.argmax(negative, axis=1)
+    rows = np.arange(levels.shape[0])
+    prev = np.maximum(first - 1, 0)
+    q_a, q_b = levels[rows, prev], levels[rows, first]
+    f_a, f_b = values[rows, prev], values[rows, first]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.where(f_a > f_b, q_a + f_a * (q_b - q_a) / (f_a - f_b), q_b)
+    root = np.where(first == 0, levels[:, 0], root)
+    bound = np.where(negative.any(axis=1) & (lam.sum(axis=1) > 0.0), root, np.inf)
+    # a margin for rounding in F (terms of size |a| and q |rho|)
+    size = np.abs(a_coef).sum(axis=1) * np.maximum(np.abs(lo), np.abs(hi)).max(axis=1)
+    weight = np.maximum((lam / np.maximum(der.inv_rho, 1e-300)).sum(axis=1), 1e-300)
+    return bound + 1e-14 * (1.0 + size / weight)
+
+
 def certify(angles, lo, hi, orientation: float, torques: np.ndarray) -> Certificate:
     """KKT certificate for ``torques`` in the given orientation class (one candidate)."""
     angles = np.asarray(angles, dtype=float)[None]

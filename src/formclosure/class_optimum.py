@@ -5,7 +5,8 @@
    common distance Q, which torques sit at an extreme);
 2. ``structure_newton`` solves that structure's Lagrange system (eq. 26-27) to machine
    precision;
-3. ``certificate`` checks the KKT conditions, which are sufficient inside a class.
+3. ``certificate`` checks the KKT conditions, which are sufficient inside a class, and gives a
+   proven upper bound on the class optimum from the multipliers (``class_upper_bound``).
 
 Where the certificate fails (a bound or face that is active with a zero multiplier, or an
 interior-point run that had not finished), the structures read from nearby distances are solved
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formclosure.certificate import Certificates, certify_many
+from formclosure.certificate import Certificates, certify_many, class_upper_bound
 from formclosure.face_affine import ClassFaces, face_planes
 from formclosure.interior_point import fixed_torques, interior_point, interior_start
 from formclosure.structure_newton import Structure, identify, nearby_structures, polish
@@ -32,6 +33,7 @@ class ClassOptima:
     quality: np.ndarray  # (N,)
     torques: np.ndarray  # (N, 4)
     certificates: Certificates
+    upper_bound: np.ndarray  # (N,) proven bound on the class optimum (``class_upper_bound``)
     iterations: np.ndarray  # (N,) interior-point iterations
     retried: np.ndarray  # (N,) bool: the nearby structures were needed
 
@@ -48,15 +50,19 @@ def class_optima(
     hi: np.ndarray,
     orientation: np.ndarray,
     closure_point: np.ndarray,
+    planes=None,
+    backend: str | None = None,
 ) -> ClassOptima:
     """Certified optima of ``N`` problems: four contacts ``(N, 4)`` in class ``orientation (N,)``.
 
-    ``closure_point (N, 4)`` is a point of the class's closure region (``class_margins``).
+    ``closure_point (N, 4)`` is a point of the class's closure region (``class_margins``);
+    ``planes`` the problems' ``FacePlanes`` when already computed; ``backend`` that of the
+    interior-point method (``interior_point.backend_in_use``).
     """
-    faces = ClassFaces.build(face_planes(angles), orientation)
+    faces = ClassFaces.build(face_planes(angles) if planes is None else planes, orientation)
     fixed = fixed_torques(lo, hi)
     start = interior_start(faces, lo, hi, closure_point)
-    ipm = interior_point(faces, lo, hi, start)
+    ipm = interior_point(faces, lo, hi, start, backend)
     structure = identify(faces, lo, hi, ipm)
     structure = Structure(structure.active, structure.at_lower | fixed, structure.at_upper & ~fixed)
     z = np.maximum(ipm.face_multipliers, 0.0)
@@ -98,4 +104,6 @@ def class_optima(
         )
         _merge(found, retry, cert, chosen)
         tau[retry[found]] = tau_h[rows[found]]
-    return ClassOptima(cert.quality.copy(), tau, cert, ipm.iterations, retried)
+    bound = class_upper_bound(faces, lo, hi, tau, cert.multipliers)
+    bound = np.where(cert.certified, np.minimum(bound, cert.quality), bound)
+    return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried)

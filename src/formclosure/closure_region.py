@@ -136,7 +136,7 @@ def bounding_pair(g: np.ndarray) -> np.ndarray:
 
 
 def class_margins(
-    angles: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    angles: np.ndarray, lo: np.ndarray, hi: np.ndarray, planes=None
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`class_margin` for ``(S, 4)`` edge sets and both classes at once.
 
@@ -144,13 +144,15 @@ def class_margins(
     of the bounding pair are equal; the best of them under ``min_l`` is the optimum (module
     docstring).  Returns ``margin (S, 2)`` and a maximiser ``(S, 2, 4)`` per class, in the order
     of ``ORIENTATIONS``; a positive margin means the class holds a form-closure grasp.  Valid
-    where the origin is strictly inside P_f (the two-dimensional null space).
+    where the origin is strictly inside P_f (the two-dimensional null space).  ``planes``: the
+    sets' ``face_affine.FacePlanes`` when already computed.
     """
     angles = np.asarray(angles, dtype=float)
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     n_sets = lo.shape[0]
-    rows = face_affine_planes(angles).det_rows  # (S, 4, 4): (-1)^l det_l = rows[l] . tau
+    planes = face_affine_planes(angles) if planes is None else planes
+    rows = planes.det_rows  # (S, 4, 4): (-1)^l det_l = rows[l] . tau
     norms = np.linalg.norm(rows, axis=2)
     g = rows / np.where(norms > 0.0, norms, 1.0)[..., None]
     vertices, free, base = _box_points()

@@ -8,9 +8,12 @@ Every stage works on a leading set axis; only the sets still undecided after a s
    hold any closure grasp, exactly; a set with none has no form closure;
 3. per (set, class): the optimum by structure identification, Newton on the structure's
    Lagrange system and the KKT certificate (``class_optimum``);
-4. a class whose certificate still fails is solved by the enumeration of every structure
-   (``enumeration``: the closed forms and the 1-D searches of steps 6a and 7a);
-5. the edge optimum is the better class; it is certified when every class with closure is.
+4. a class is settled when its KKT certificate holds or its proven upper bound is within
+   ``GAP_TOL`` of its value, and a class whose bound is below the set's best value cannot
+   matter; any other class is solved by the enumeration of every structure (``enumeration``:
+   the closed forms and the 1-D searches of steps 6a and 7a);
+5. the edge optimum is the better class; it is certified when every class is settled or
+   bounded below it, and ``Diagnostics.gap`` is the proven distance to the true optimum.
 
 ``edge_optimal`` is the batch of one.  ``method="enumeration"`` runs step 4 for every class
 (the paper's route, kept for reproduction and comparison).
@@ -24,16 +27,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formclosure import enumeration
-from formclosure.certificate import Certificate, certify
+from formclosure.certificate import Certificate, Certificates, certify_many
 from formclosure.class_optimum import class_optima
 from formclosure.closure_region import POSITIVE_TOL, class_margins
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidEdgeSet
+from formclosure.face_affine import ClassFaces, face_planes
 from formclosure.force_space import GAP_LIMIT, case_s, upper_bounds
 from formclosure.generated.numpy import lagrange
 from formclosure.wrench import ORIENTATIONS
 
 METHODS = ("batched", "enumeration")
+GAP_TOL = 1e-10  # a class whose proven bound is this close to its value is solved
 STATUS = {
     "optimal": "optimal",
     "not certified": "not certified",
@@ -64,6 +69,7 @@ class Diagnostics:
     certified: bool  # KKT certificate of global optimality in the class
     certificate_residual: float
     searched: tuple[str, ...] = field(default=())
+    gap: float = 0.0  # proven: no grasp on these edges is better than quality + gap
 
 
 @dataclass(frozen=True)
@@ -122,6 +128,8 @@ class EdgeOptimalBatch:
     orientation: np.ndarray = field(repr=False)
     iterations: np.ndarray = field(repr=False)
     candidates: np.ndarray = field(repr=False)
+    gap: np.ndarray = field(repr=False)  # (S,) proven bound minus quality (inf: none)
+    certificates: Certificates = field(repr=False)  # (S rows) of the winning class
     problem_sets: np.ndarray = field(repr=False)  # (P,) the set of each (set, class) problem
     problem_paths: tuple[tuple[str, ...], ...] = field(repr=False)  # what each problem ran
 
@@ -139,7 +147,7 @@ class EdgeOptimalBatch:
         """The usual :class:`EdgeOptimalResult` of set ``k``, with its diagnostics."""
         edges = tuple(int(e) for e in self.edges[k])
         status, q, tau = self.status[k], float(self.quality[k]), self.torques[k].copy()
-        a, lo, hi = self.angles[k], self.tau_min[k], self.tau_max[k]
+        a = self.angles[k]
         if self.orientation[k] == 0:
             diag = None
             if status == STATUS["none"]:
@@ -157,7 +165,7 @@ class EdgeOptimalBatch:
                     self.searched(k),
                 )
             return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
-        cert = certify(a, lo, hi, float(self.orientation[k]), tau)
+        cert = self.certificates.row(k)
         fixed = cert.at_lower + cert.at_upper
         diag = Diagnostics(
             case=int(self.case[k]),
@@ -171,6 +179,7 @@ class EdgeOptimalBatch:
             certified=bool(self.certified[k]),
             certificate_residual=cert.residual,
             searched=self.searched(k),
+            gap=float(self.gap[k]),
         )
         return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
 
@@ -186,12 +195,13 @@ def _enumerate(angles, lo, hi, orientation: float, deepest: np.ndarray):
 
 
 def edge_optimal_contacts_many(
-    angles, lo, hi, edges=None, method: str = "batched"
+    angles, lo, hi, edges=None, method: str = "batched", backend: str | None = None
 ) -> EdgeOptimalBatch:
     """Edge optima of ``S`` sets of four contacts given as raw data (``(S, 4)`` each).
 
     ``edges (S, 4)`` names the contact edges (repeats: two contacts on one edge); by default
-    every contact is on its own edge.
+    every contact is on its own edge.  ``backend``: ``"numpy"``, ``"compiled"`` or ``None``
+    (``FORMCLOSURE_BACKEND``, default: compiled when numba is installed).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -214,33 +224,42 @@ def edge_optimal_contacts_many(
     candidates = np.zeros(n, dtype=int)
     # 2. closure classes
     open_sets = np.flatnonzero(status == "")
-    margin, deepest = class_margins(angles[open_sets], lo[open_sets], hi[open_sets])
+    planes = face_planes(angles[open_sets])
+    margin, deepest = class_margins(angles[open_sets], lo[open_sets], hi[open_sets], planes)
     has = margin > POSITIVE_TOL  # (S', 2)
     status[open_sets[~has.any(axis=1)]] = "box"
     rows, cls = np.nonzero(has)
     sets = open_sets[rows]
     signs = np.array(ORIENTATIONS)[cls]
     points = deepest[rows, cls]
-    # 3. per (set, class): structure identification, Newton, certificate
+    # 3. per (set, class): structure identification, Newton, certificate, bound
     q_p = np.full(sets.size, -np.inf)
     tau_p = np.zeros((sets.size, 4))
     cert_p = np.zeros(sets.size, dtype=bool)
+    bound_p = np.full(sets.size, np.inf)
+    mu_p = np.full((sets.size, 4), 0.25)
     iter_p = np.zeros(sets.size, dtype=int)
     cand_p = np.zeros(sets.size, dtype=int)
     path_p: list[tuple[str, ...]] = [()] * sets.size
+    planes_p = planes.take(rows)
     if method == "batched" and sets.size:
-        opt = class_optima(angles[sets], lo[sets], hi[sets], signs, points)
-        q_p, tau_p, cert_p = opt.quality, opt.torques, opt.certificates.certified.copy()
+        opt = class_optima(angles[sets], lo[sets], hi[sets], signs, points, planes_p, backend)
+        q_p, tau_p, bound_p = opt.quality, opt.torques, opt.upper_bound
+        mu_p = opt.certificates.multipliers.copy()
+        cert_p = opt.certificates.certified | (bound_p <= q_p + GAP_TOL)
         iter_p, cand_p = opt.iterations, opt.iterations + 1
         path_p = [STAGES if r else STAGES[:2] for r in opt.retried]
-    # 4. enumeration where the certificate failed (every class with method="enumeration")
-    for p in np.flatnonzero(~cert_p):
+    # 4. the enumeration for classes neither settled nor bounded below the set's best
+    best_q = np.zeros(n)
+    np.maximum.at(best_q, sets, np.where(cert_p, q_p, 0.0))
+    for p in np.flatnonzero(~cert_p & (bound_p > best_q[sets])):
         s = sets[p]
         value, point, ok, its, count, path = _enumerate(
             angles[s], lo[s], hi[s], float(signs[p]), points[p]
         )
         if ok or value > q_p[p]:
             q_p[p], tau_p[p], cert_p[p] = value, point, ok
+            bound_p[p] = value if ok else np.inf
         iter_p[p] += its
         cand_p[p] += count
         path_p[p] = path_p[p] + tuple(path)
@@ -251,16 +270,39 @@ def edge_optimal_contacts_many(
     order = np.lexsort((q_p, sets))
     last = np.append(sets[order][1:] != sets[order][:-1], True) if order.size else order
     best[sets[order][last]] = order[last]
-    all_certified = np.ones(n, dtype=bool)
-    np.logical_and.at(all_certified, sets, cert_p)
     win = np.flatnonzero(best >= 0)
     bp = best[win]
+    top = np.full(n, -np.inf)
+    top[win] = q_p[bp]
+    # every class is settled, or proven unable to beat the best one
+    settled = cert_p | (bound_p <= top[sets] + GAP_TOL)
+    all_certified = np.ones(n, dtype=bool)
+    np.logical_and.at(all_certified, sets, settled)
+    worst = np.full(n, -np.inf)
+    np.maximum.at(worst, sets, np.maximum(bound_p, q_p))
+    gap = np.zeros(n)
+    gap[win] = np.maximum(worst[win] - q_p[bp], 0.0)
     good = q_p[bp] > 0.0
     quality[win[good]] = q_p[bp[good]]
     torques[win[good]] = tau_p[bp[good]]
     orientation[win[good]] = signs[bp[good]].astype(int)
     certified[win[good]] = all_certified[win[good]]
     status[win[good]] = np.where(all_certified[win[good]], "optimal", "not certified")
+    # the winning classes' certificates, for the diagnostics
+    wp = bp[good]
+    faces_w = ClassFaces.build(planes_p.take(wp), signs[wp])
+    cert_w = certify_many(faces_w, lo[win[good]], hi[win[good]], tau_p[wp], mu_p[wp])
+    certificates = Certificates(
+        np.zeros(n, bool),
+        np.full(n, np.inf),
+        np.zeros(n),
+        np.zeros((n, 4), bool),
+        np.zeros((n, 4), bool),
+        np.zeros((n, 4), bool),
+        np.zeros((n, 4)),
+    )
+    for name in Certificates.__dataclass_fields__:
+        getattr(certificates, name)[win[good]] = getattr(cert_w, name)
     status[win[~good]] = "none"
     return EdgeOptimalBatch(
         quality,
@@ -276,6 +318,8 @@ def edge_optimal_contacts_many(
         orientation,
         iterations,
         candidates,
+        gap,
+        certificates,
         sets,
         tuple(path_p),
     )

@@ -96,8 +96,7 @@ class ClassFaces:
         a = vals[..., :4]
         nxy = vals[..., 4:]
         rho2 = nxy[..., 0::2] ** 2 + nxy[..., 1::2] ** 2 + nz2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(rho2 > 0.0, a / np.sqrt(rho2), -np.inf)
+        return np.where(rho2 > 0.0, a / np.sqrt(np.where(rho2 > 0.0, rho2, 1.0)), -np.inf)
 
     def derivatives(self, tau: np.ndarray) -> FaceDerivatives:
         """D, grad D and the pieces of hess D at torques ``(N, 4)``."""
@@ -106,8 +105,7 @@ class ClassFaces:
         a = vals[:, :4]
         n = vals[:, 4:].reshape(n_prob, 4, 2)
         rho = np.sqrt(n[..., 0] ** 2 + n[..., 1] ** 2 + self.nz**2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.where(rho > 0.0, 1.0 / rho, 0.0)
+        inv = np.where(rho > 0.0, 1.0 / np.where(rho > 0.0, rho, 1.0), 0.0)
         d = np.where(rho > 0.0, a * inv, -np.inf)
         b = self.rows[:, 4:].reshape(n_prob, 4, 2, 4)
         v = (b[:, :, 0] * n[..., 0:1] + b[:, :, 1] * n[..., 1:2]) * inv[..., None]  # grad rho

@@ -17,7 +17,9 @@ Problems that have converged leave the batch.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -109,11 +111,10 @@ def _solve(m: np.ndarray, rhs: np.ndarray, damping: np.ndarray) -> np.ndarray:
     scale = 1.0 / np.sqrt(np.abs(np.diagonal(m, axis1=1, axis2=2)) + 1e-300)
     ms = m * scale[:, :, None] * scale[:, None, :] + damping[:, None, None] * np.eye(5)
     rs = rhs * scale
-    with np.errstate(all="ignore"):
-        try:
-            x = np.linalg.solve(ms, rs[:, :, None])[..., 0]
-        except np.linalg.LinAlgError:
-            x = np.full_like(rs, np.nan)
+    try:
+        x = np.linalg.solve(ms, rs[:, :, None])[..., 0]
+    except np.linalg.LinAlgError:
+        x = np.full_like(rs, np.nan)
     bad = ~(np.isfinite(x).all(axis=1) & ((x * rs).sum(axis=1) > 0.0))
     if bad.any():
         lam, vec = np.linalg.eigh(ms[bad] - damping[bad, None, None] * np.eye(5))
@@ -125,15 +126,13 @@ def _solve(m: np.ndarray, rhs: np.ndarray, damping: np.ndarray) -> np.ndarray:
 
 def _longest_step(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
     """Largest alpha <= 1 with ``x + alpha dx >= (1 - KAPPA) x`` (rows)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(dx < 0.0, -KAPPA * x / dx, np.inf)
+    ratio = np.where(dx < 0.0, -KAPPA * x / dx, np.inf)
     return np.minimum(1.0, ratio.min(axis=1))
 
 
 def _barrier(t, c, s_lo, s_hi, mu):
     """The barrier function ``-t - mu sum log(slacks)`` (``[..., K]`` trials)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        logs = np.log(c).sum(axis=-1) + np.log(s_lo).sum(axis=-1) + np.log(s_hi).sum(axis=-1)
+    logs = np.log(c).sum(axis=-1) + np.log(s_lo).sum(axis=-1) + np.log(s_hi).sum(axis=-1)
     return np.where(np.all(c > 0.0, axis=-1), -t - mu * logs, np.inf)
 
 
@@ -165,8 +164,43 @@ class _State:
 _FIELDS = ("lo", "hi", "free", "tau", "t", "z", "nu_lo", "nu_hi", "mu", "damping")
 
 
+BACKENDS = ("auto", "numpy", "compiled")
+
+
+@cache
+def _compiled():
+    """The numba kernel (``interior_point_compiled``), or None when numba is not installed."""
+    try:
+        from formclosure import interior_point_compiled
+    except ImportError:
+        return None
+    return interior_point_compiled
+
+
+def backend_in_use(backend: str | None = None) -> str:
+    """``"compiled"`` or ``"numpy"``: what ``interior_point`` runs for ``backend``.
+
+    ``None`` reads ``FORMCLOSURE_BACKEND`` (default ``"auto"``: compiled when numba is
+    installed).  Asking for ``"compiled"`` without numba is an error, not a silent fallback.
+    """
+    backend = backend or os.environ.get("FORMCLOSURE_BACKEND", "auto")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "numpy":
+        return "numpy"
+    if _compiled() is None:
+        if backend == "compiled":
+            raise RuntimeError("the compiled backend needs numba: pip install 'formclosure[fast]'")
+        return "numpy"
+    return "compiled"
+
+
 def interior_point(
-    faces: ClassFaces, lo: np.ndarray, hi: np.ndarray, start: np.ndarray
+    faces: ClassFaces,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    start: np.ndarray,
+    backend: str | None = None,
 ) -> InteriorPointResult:
     """Maximise ``min_l D_l`` over the box for ``N`` problems from interior points ``start``.
 
@@ -190,6 +224,29 @@ def interior_point(
     out = InteriorPointResult(
         tau, t, z, nu_lo, nu_hi, np.zeros(n_all, dtype=bool), np.zeros(n_all, dtype=int)
     )
+    if backend_in_use(backend) == "compiled":
+        params = (MAX_ITERATIONS, TOLERANCE, KAPPA, ARMIJO, BARRIER_TOL, MU_FACTOR, MU_MIN)
+        params = tuple(float(x) for x in params + (MAX_DAMPING, DAMP0))
+        tau, t, mu = tau.copy(), t.copy(), MU_START * mu
+        with np.errstate(all="ignore"):
+            _compiled().solve_all(
+                np.ascontiguousarray(faces.rows),
+                np.ascontiguousarray(faces.nz),
+                np.ascontiguousarray(faces.btb),
+                np.ascontiguousarray(lo, dtype=float),
+                np.ascontiguousarray(hi, dtype=float),
+                free,
+                tau,
+                t,
+                z,
+                nu_lo,
+                nu_hi,
+                mu,
+                out.converged,
+                out.iterations,
+                params,
+            )
+        return InteriorPointResult(tau, t, z, nu_lo, nu_hi, out.converged, out.iterations)
     st = _State(
         np.arange(n_all),
         faces,
@@ -207,14 +264,15 @@ def interior_point(
     live = np.isfinite(t) & (t > 0.0)
     if not live.all():
         st = st.take(np.flatnonzero(live))
-    for _ in range(MAX_ITERATIONS):
-        if st.index.size == 0:
-            break
-        keep = _iterate(st, out)
-        if keep.size < st.index.size:
-            _store(st, out)
-            if keep.size < 0.75 * st.index.size or keep.size == 0:
-                st = st.take(keep)
+    with np.errstate(all="ignore"):  # rows that fail show as non-finite and are damped
+        for _ in range(MAX_ITERATIONS):
+            if st.index.size == 0:
+                break
+            keep = _iterate(st, out)
+            if keep.size < st.index.size:
+                _store(st, out)
+                if keep.size < 0.75 * st.index.size or keep.size == 0:
+                    st = st.take(keep)
     _store(st, out)
     return out
 
@@ -260,13 +318,14 @@ def _iterate(st: _State, out: InteriorPointResult) -> np.ndarray:
     alpha_dual = _longest_step(duals, np.concatenate([dz, dl, dh], axis=1))
     slacks = np.concatenate([s_lo, s_hi], axis=1)
     alpha_max = _longest_step(slacks, np.concatenate([dtau, -dtau], axis=1))
-    alpha = _line_search(st, c, s_lo, s_hi, dtau, dt, rhs, dx, alpha_max)
+    alpha = np.where(done, 0.0, _line_search(st, c, s_lo, s_hi, dtau, dt, rhs, dx, alpha_max))
+    alpha_dual = np.where(done, 0.0, alpha_dual)
     st.tau = st.tau + alpha[:, None] * (dtau if not any_fixed else np.where(free, dtau, 0.0))
     st.t = st.t + alpha * dt
     st.z = st.z + alpha_dual[:, None] * dz
     st.nu_lo = st.nu_lo + alpha_dual[:, None] * dl
     st.nu_hi = st.nu_hi + alpha_dual[:, None] * dh
-    out.iterations[st.index] += 1
+    out.iterations[st.index[~done]] += 1
     # Levenberg-Marquardt (on the scaled matrix, whose diagonal is 1): damp where the model was
     # poor, relax where it was good; a problem that cannot move even so has stalled
     poor, good = alpha < 0.5 * alpha_max, alpha >= 0.99 * alpha_max

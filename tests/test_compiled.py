@@ -1,0 +1,84 @@
+"""The compiled interior-point kernel against the NumPy reference, and the proven class bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from formclosure.certificate import class_upper_bound
+from formclosure.closure_region import class_margins
+from formclosure.crosscheck import _solver
+from formclosure.edge_optimal import edge_optimal_contacts_many
+from formclosure.face_affine import ClassFaces, face_planes
+from formclosure.force_space import upper_bounds
+from formclosure.interior_point import backend_in_use, interior_point, interior_start
+from formclosure.samples import random_edge_sets
+
+SETS = random_edge_sets(400, seed=13)
+ANGLES = np.array([s[1] for s in SETS])
+LO = np.array([s[2] for s in SETS])
+HI = np.array([s[3] for s in SETS])
+
+
+def problems():
+    gap, _ = upper_bounds(ANGLES)
+    ok = np.flatnonzero(gap < np.pi - 1e-12)
+    margin, point = class_margins(ANGLES[ok], LO[ok], HI[ok])
+    rows, cls = np.nonzero(margin > 1e-12)
+    sets = ok[rows]
+    sign = np.where(cls == 0, 1.0, -1.0)
+    faces = ClassFaces.build(face_planes(ANGLES[sets]), sign)
+    start = interior_start(faces, LO[sets], HI[sets], point[rows, cls])
+    return sets, sign, faces, start
+
+
+def test_make_install_provides_the_compiled_backend():
+    assert backend_in_use("auto") == "compiled"
+    assert backend_in_use("numpy") == "numpy"
+    with pytest.raises(ValueError, match="backend must be one of"):
+        backend_in_use("fortran")
+
+
+def test_compiled_iterates_follow_the_numpy_reference():
+    sets, _, faces, start = problems()
+    lo, hi = LO[sets], HI[sets]
+    ref = interior_point(faces, lo, hi, start, backend="numpy")
+    fast = interior_point(faces, lo, hi, start, backend="compiled")
+    # same algorithm: the same values to rounding, mostly in the same number of iterations
+    assert np.abs(ref.t - fast.t).max() < 1e-8
+    assert np.mean(ref.iterations == fast.iterations) > 0.6
+    assert np.mean(ref.converged == fast.converged) > 0.95
+
+
+def test_compiled_and_numpy_edge_optima_agree():
+    ref = edge_optimal_contacts_many(ANGLES, LO, HI, backend="numpy")
+    fast = edge_optimal_contacts_many(ANGLES, LO, HI, backend="compiled")
+    np.testing.assert_allclose(fast.quality, ref.quality, atol=1e-12)
+    assert fast.status == ref.status
+    assert fast.certified[fast.quality > 0].all()
+
+
+def test_class_upper_bound_is_never_below_the_class_optimum():
+    """Against IPOPT in the same class, at the solver's optimum and at poor points."""
+    sets, sign, faces, start = problems()
+    lo, hi = LO[sets], HI[sets]
+    ipm = interior_point(faces, lo, hi, start)
+    mu = ipm.face_multipliers / ipm.face_multipliers.sum(axis=1, keepdims=True)
+    at_optimum = class_upper_bound(faces, lo, hi, ipm.tau, mu)
+    at_start = class_upper_bound(faces, lo, hi, start, np.full_like(mu, 0.25))
+    q_ipm = faces.distances(ipm.tau).min(axis=1)
+    for k in range(0, sets.size, 3):
+        sol = _solver()(
+            x0=np.append(ipm.tau[k], q_ipm[k]),
+            p=np.append(ANGLES[sets[k]], sign[k]),
+            lbx=np.append(lo[k], 0.0),
+            ubx=np.append(hi[k], np.inf),
+            lbg=0.0,
+            ubg=np.inf,
+        )
+        tau = np.clip(np.array(sol["x"]).ravel()[:4], lo[k], hi[k])
+        q_true = max(float(faces.take(np.array([k])).distances(tau[None]).min()), q_ipm[k])
+        assert at_optimum[k] >= q_true - 1e-12, k
+        assert at_start[k] >= q_true - 1e-12, k
+    # at converged optima the bound is tight
+    assert np.median(at_optimum[ipm.converged] - q_ipm[ipm.converged]) < 1e-10
