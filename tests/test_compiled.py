@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from formclosure.certificate import class_upper_bound
+from formclosure.certificate import certify_many, class_upper_bound
 from formclosure.closure_region import class_margins
 from formclosure.crosscheck import _solver
 from formclosure.edge_optimal import edge_optimal_contacts_many
@@ -13,6 +13,7 @@ from formclosure.face_affine import ClassFaces, face_planes
 from formclosure.force_space import upper_bounds
 from formclosure.interior_point import backend_in_use, interior_point, interior_start
 from formclosure.samples import random_edge_sets
+from formclosure.structure_newton import identify, polish
 
 SETS = random_edge_sets(400, seed=13)
 ANGLES = np.array([s[1] for s in SETS])
@@ -48,6 +49,26 @@ def test_compiled_iterates_follow_the_numpy_reference():
     assert np.abs(ref.t - fast.t).max() < 1e-8
     assert np.mean(ref.iterations == fast.iterations) > 0.6
     assert np.mean(ref.converged == fast.converged) > 0.95
+
+
+def test_compiled_polish_follows_the_numpy_reference():
+    sets, _, faces, start = problems()
+    lo, hi = LO[sets], HI[sets]
+    ipm = interior_point(faces, lo, hi, start, backend="numpy")
+    structure = identify(faces, lo, hi, ipm)
+    mu = ipm.face_multipliers / ipm.face_multipliers.sum(axis=1, keepdims=True)
+    args = (faces, lo, hi, ipm.tau, mu, ipm.t, structure)
+    tau_ref, mu_ref = polish(*args, backend="numpy")
+    tau_fast, mu_fast = polish(*args, backend="compiled")
+    ref = certify_many(faces, lo, hi, tau_ref, mu_ref)
+    fast = certify_many(faces, lo, hi, tau_fast, mu_fast)
+    # where Newton converges the two agree to rounding; where it does not (a wrongly read
+    # structure) rounding decides where it goes, and neither result is certified
+    assert ref.certified.mean() > 0.95
+    assert np.mean(ref.certified == fast.certified) > 0.99
+    both = ref.certified & fast.certified
+    # (the torques of an optimum need not be unique: compare the qualities)
+    np.testing.assert_allclose(fast.quality[both], ref.quality[both], atol=1e-13)
 
 
 def test_compiled_and_numpy_edge_optima_agree():

@@ -67,7 +67,7 @@ def class_optima(
     structure = Structure(structure.active, structure.at_lower | fixed, structure.at_upper & ~fixed)
     z = np.maximum(ipm.face_multipliers, 0.0)
     mu = z / np.maximum(z.sum(axis=1, keepdims=True), 1e-300)
-    tau, mu = polish(faces, lo, hi, ipm.tau, mu, ipm.t, structure)
+    tau, mu = polish(faces, lo, hi, ipm.tau, mu, ipm.t, structure, backend)
     cert = certify_many(faces, lo, hi, tau, mu)
     retry = np.flatnonzero(~cert.certified)
     retried = np.zeros(lo.shape[0], dtype=bool)
@@ -92,6 +92,7 @@ def class_optima(
             mu[retry][rep],
             ipm.t[retry][rep],
             stacked,
+            backend,
         )
         cert_h = certify_many(sub_h, lo_r[rep], hi_r[rep], tau_h, mu_h)
         # per problem, the certified hypothesis of largest quality

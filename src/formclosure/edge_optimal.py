@@ -38,6 +38,7 @@ from formclosure.generated.numpy import lagrange
 from formclosure.wrench import ORIENTATIONS
 
 METHODS = ("batched", "enumeration")
+CERT_FIELDS = tuple(Certificates.__dataclass_fields__)
 GAP_TOL = 1e-10  # a class whose proven bound is this close to its value is solved
 STATUS = {
     "optimal": "optimal",
@@ -238,6 +239,7 @@ def edge_optimal_contacts_many(
     cert_p = np.zeros(sets.size, dtype=bool)
     bound_p = np.full(sets.size, np.inf)
     mu_p = np.full((sets.size, 4), 0.25)
+    fresh = np.zeros(sets.size, dtype=bool)  # the class certificate below is the final one
     iter_p = np.zeros(sets.size, dtype=int)
     cand_p = np.zeros(sets.size, dtype=int)
     path_p: list[tuple[str, ...]] = [()] * sets.size
@@ -246,6 +248,7 @@ def edge_optimal_contacts_many(
         opt = class_optima(angles[sets], lo[sets], hi[sets], signs, points, planes_p, backend)
         q_p, tau_p, bound_p = opt.quality, opt.torques, opt.upper_bound
         mu_p = opt.certificates.multipliers.copy()
+        fresh[:] = True
         cert_p = opt.certificates.certified | (bound_p <= q_p + GAP_TOL)
         iter_p, cand_p = opt.iterations, opt.iterations + 1
         path_p = [STAGES if r else STAGES[:2] for r in opt.retried]
@@ -260,6 +263,7 @@ def edge_optimal_contacts_many(
         if ok or value > q_p[p]:
             q_p[p], tau_p[p], cert_p[p] = value, point, ok
             bound_p[p] = value if ok else np.inf
+            fresh[p] = False
         iter_p[p] += its
         cand_p[p] += count
         path_p[p] = path_p[p] + tuple(path)
@@ -288,10 +292,9 @@ def edge_optimal_contacts_many(
     orientation[win[good]] = signs[bp[good]].astype(int)
     certified[win[good]] = all_certified[win[good]]
     status[win[good]] = np.where(all_certified[win[good]], "optimal", "not certified")
-    # the winning classes' certificates, for the diagnostics
+    # the winning classes' certificates, for the diagnostics (computed anew where the
+    # enumeration replaced the point)
     wp = bp[good]
-    faces_w = ClassFaces.build(planes_p.take(wp), signs[wp])
-    cert_w = certify_many(faces_w, lo[win[good]], hi[win[good]], tau_p[wp], mu_p[wp])
     certificates = Certificates(
         np.zeros(n, bool),
         np.full(n, np.inf),
@@ -301,8 +304,14 @@ def edge_optimal_contacts_many(
         np.zeros((n, 4), bool),
         np.zeros((n, 4)),
     )
-    for name in Certificates.__dataclass_fields__:
-        getattr(certificates, name)[win[good]] = getattr(cert_w, name)
+    if wp.size:
+        if fresh[wp].all():
+            cert_w = Certificates(*(getattr(opt.certificates, f)[wp] for f in CERT_FIELDS))
+        else:
+            faces_w = ClassFaces.build(planes_p.take(wp), signs[wp])
+            cert_w = certify_many(faces_w, lo[win[good]], hi[win[good]], tau_p[wp], mu_p[wp])
+        for name in CERT_FIELDS:
+            getattr(certificates, name)[win[good]] = getattr(cert_w, name)
     status[win[~good]] = "none"
     return EdgeOptimalBatch(
         quality,

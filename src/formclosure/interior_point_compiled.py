@@ -314,6 +314,120 @@ def solve_all(
                 break
 
 
+@njit(cache=True)
+def _lu_solve_n(a, b, x, n):
+    """``a x = b`` (n x n) by Gaussian elimination with partial pivoting; False if singular."""
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[p, k]):
+                p = i
+        if a[p, k] == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+            b[k], b[p] = b[p], b[k]
+        for i in range(k + 1, n):
+            f = a[i, k] / a[k, k]
+            for j in range(k, n):
+                a[i, j] -= f * a[k, j]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * x[j]
+        x[i] = s / a[i, i]
+    return True
+
+
+@njit(cache=True)
+def newton_all(rows, nz, btb, x, active, fixed, bound, steps):
+    """``structure_newton``'s Newton steps on every problem's 9 x 9 system (x in place)."""
+    d = np.empty(4)
+    grad = np.empty((4, 4))
+    v = np.empty((4, 4))
+    inv = np.empty(4)
+    hess = np.empty((4, 4))
+    res = np.empty(9)
+    jac = np.empty((9, 9))
+    step = np.empty(9)
+    for p in range(x.shape[0]):
+        for _ in range(steps):
+            tau = x[p, :4]
+            _faces(rows[p], nz[p], tau, d, grad, v, inv)
+            for i in range(4):
+                for j in range(4):
+                    hess[i, j] = 0.0
+            for f in range(4):
+                mu = x[p, 4 + f]
+                w1 = mu * inv[f]
+                w2 = mu * (d[f] if np.isfinite(d[f]) else 0.0) * inv[f] * inv[f]
+                for i in range(4):
+                    for j in range(4):
+                        cross = w1 * (grad[f, i] * v[f, j] + grad[f, j] * v[f, i])
+                        hess[i, j] -= cross + w2 * (btb[p, f, 4 * i + j] - v[f, i] * v[f, j])
+            for i in range(9):
+                for j in range(9):
+                    jac[i, j] = 0.0
+            for f in range(4):
+                if active[p, f]:
+                    res[f] = d[f] - x[p, 8]
+                    for m in range(4):
+                        jac[f, m] = grad[f, m]
+                    jac[f, 8] = -1.0
+                else:
+                    res[f] = x[p, 4 + f]
+                    jac[f, 4 + f] = 1.0
+            total = -1.0
+            for f in range(4):
+                total += x[p, 4 + f]
+                jac[8, 4 + f] = 1.0
+            res[8] = total
+            for m in range(4):
+                if fixed[p, m]:
+                    res[4 + m] = x[p, m] - bound[p, m]
+                    jac[4 + m, m] = 1.0
+                else:
+                    s = 0.0
+                    for f in range(4):
+                        s += x[p, 4 + f] * grad[f, m]
+                        jac[4 + m, 4 + f] = grad[f, m]
+                    res[4 + m] = s
+                    for k in range(4):
+                        jac[4 + m, k] = hess[m, k]
+            finite = True
+            biggest = 0.0
+            for i in range(9):
+                finite = finite and np.isfinite(res[i])
+                biggest = max(biggest, abs(res[i]))
+                for j in range(9):
+                    finite = finite and np.isfinite(jac[i, j])
+            if not finite or biggest <= 1e-15:
+                break
+            a = jac.copy()
+            b = res.copy()
+            ok = _lu_solve_n(a, b, step, 9)
+            err = 0.0
+            jmax = 0.0
+            smax = 0.0
+            for i in range(9):
+                r = -res[i]
+                for j in range(9):
+                    r += jac[i, j] * step[j]
+                    jmax = max(jmax, abs(jac[i, j]))
+                err = max(err, abs(r))
+                smax = max(smax, abs(step[i]))
+            if not ok or not err <= backward_tol * (jmax * smax + biggest):
+                step[:] = np.linalg.pinv(jac, rcond=pinv_rcond) @ res
+            for i in range(9):
+                x[p, i] -= step[i]
+
+
+backward_tol = 1e-10  # structure_newton.BACKWARD_TOL (numba freezes globals at compile time)
+pinv_rcond = 1e-12  # structure_newton.PINV_RCOND
+
+
 def warm() -> None:
     """Compile (and cache on disk) the kernel by solving one small problem: ``make install``."""
     from formclosure.edge_optimal import edge_optimal_contacts_many

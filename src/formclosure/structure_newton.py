@@ -21,8 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.face_affine import ClassFaces
+from formclosure.interior_point import _compiled, backend_in_use
 
 STEPS = 4
+PINV_RCOND = 1e-12
+BACKWARD_TOL = 1e-10  # relative backward error above which a solve counts as singular
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,31 @@ def _residual_and_jacobian(faces: ClassFaces, x, structure: Structure, bound):
 
 def _least_squares_step(jac: np.ndarray, res: np.ndarray) -> np.ndarray:
     """Least-squares (minimum-norm) solutions of ``jac step = res`` by batched SVD."""
-    return np.matmul(np.linalg.pinv(jac, rcond=1e-12), res[:, :, None])[..., 0]
+    return np.matmul(np.linalg.pinv(jac, rcond=PINV_RCOND), res[:, :, None])[..., 0]
+
+
+def _newton_steps(faces: ClassFaces, x: np.ndarray, structure: Structure, bound) -> np.ndarray:
+    """``STEPS`` Newton steps on every problem's system (the NumPy reference)."""
+    for _ in range(STEPS):
+        res, jac = _residual_and_jacobian(faces, x, structure, bound)
+        finite = np.all(np.isfinite(res), axis=1) & np.all(np.isfinite(jac), axis=(1, 2))
+        res = np.where(finite[:, None], res, 0.0)
+        jac = np.where(finite[:, None, None], jac, np.eye(9))
+        if np.abs(res).max() <= 1e-15:
+            break
+        singular = np.linalg.det(jac) == 0.0
+        step = np.zeros_like(res)
+        ok = np.flatnonzero(~singular)
+        step[ok] = np.linalg.solve(jac[ok], res[ok][:, :, None])[..., 0]
+        # backward error of the solve: a near-singular (degenerate) structure takes the
+        # least-squares step instead
+        err = np.abs(np.matmul(jac, step[:, :, None])[..., 0] - res).max(axis=1)
+        size = np.abs(jac).max(axis=(1, 2)) * np.abs(step).max(axis=1) + np.abs(res).max(axis=1)
+        bad = singular | ~(err <= BACKWARD_TOL * size)
+        if bad.any():
+            step[bad] = _least_squares_step(jac[bad], res[bad])
+        x = x - step
+    return x
 
 
 def polish(
@@ -106,6 +133,7 @@ def polish(
     mu: np.ndarray,
     t: np.ndarray,
     structure: Structure,
+    backend: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Newton steps on the structure's Lagrange system; returns torques and multipliers.
 
@@ -124,25 +152,21 @@ def polish(
     bound = np.where(structure.at_upper, hi, np.where(in_active, lo, tau))
     x = np.concatenate([np.where(structure.fixed, bound, tau), mu, t[:, None]], axis=1)
     start_q = faces.distances(np.clip(tau, lo, hi)).min(axis=1)
-    for _ in range(STEPS):
-        res, jac = _residual_and_jacobian(faces, x, structure, bound)
-        finite = np.all(np.isfinite(res), axis=1) & np.all(np.isfinite(jac), axis=(1, 2))
-        res = np.where(finite[:, None], res, 0.0)
-        jac = np.where(finite[:, None, None], jac, np.eye(9))
-        if np.abs(res).max() <= 1e-15:
-            break
-        singular = np.linalg.det(jac) == 0.0
-        step = np.zeros_like(res)
-        ok = np.flatnonzero(~singular)
-        step[ok] = np.linalg.solve(jac[ok], res[ok][:, :, None])[..., 0]
-        # backward error of the solve: a near-singular (degenerate) structure takes the
-        # least-squares step instead
-        err = np.abs(np.matmul(jac, step[:, :, None])[..., 0] - res).max(axis=1)
-        size = np.abs(jac).max(axis=(1, 2)) * np.abs(step).max(axis=1) + np.abs(res).max(axis=1)
-        bad = singular | ~(err <= 1e-10 * size)
-        if bad.any():
-            step[bad] = _least_squares_step(jac[bad], res[bad])
-        x = x - step
+    if backend_in_use(backend) == "compiled":
+        x = np.ascontiguousarray(x)
+        with np.errstate(all="ignore"):
+            _compiled().newton_all(
+                np.ascontiguousarray(faces.rows),
+                np.ascontiguousarray(faces.nz),
+                np.ascontiguousarray(faces.btb),
+                x,
+                np.ascontiguousarray(structure.active),
+                np.ascontiguousarray(structure.fixed),
+                np.ascontiguousarray(bound, dtype=float),
+                STEPS,
+            )
+    else:
+        x = _newton_steps(faces, x, structure, bound)
     new_tau = np.clip(x[:, :4], lo, hi)
     new_q = faces.distances(new_tau).min(axis=1)
     better = np.nan_to_num(new_q, nan=-np.inf) >= start_q - 1e-14 * (1.0 + np.abs(start_q))
