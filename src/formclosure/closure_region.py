@@ -29,6 +29,7 @@ from formclosure.wrench import FACE_SIGN, ORIENTATIONS, face_planes
 
 POSITIVE_TOL = 1e-12
 PAIRS = tuple(combinations(range(4), 2))
+_PAIR_ROLES = np.array([(a, b, *sorted({0, 1, 2, 3} - {a, b})) for a, b in PAIRS])
 
 
 def determinant_rows(angles: np.ndarray) -> np.ndarray:
@@ -120,19 +121,14 @@ def bounding_pair(g: np.ndarray) -> np.ndarray:
     when both other rows are non-negative combinations ``alpha g_a + beta g_b``.
     """
     gram = np.einsum("slm,skm->slk", g, g)
-    score = []
-    for a, b in PAIRS:
-        gamma = gram[:, a, b]
-        det = np.maximum(1.0 - gamma**2, 1e-300)
-        worst = np.full(g.shape[0], np.inf)
-        for c in range(4):
-            if c in (a, b):
-                continue
-            p, q = gram[:, c, a], gram[:, c, b]
-            alpha, beta = (p - gamma * q) / det, (q - gamma * p) / det
-            worst = np.minimum(worst, np.minimum(alpha, beta))
-        score.append(worst)
-    return np.array(PAIRS)[np.argmax(np.stack(score, axis=1), axis=1)]
+    a, b, c1, c2 = _PAIR_ROLES.T  # per pair: its faces and the two others
+    gamma = gram[:, a, b]
+    det = np.maximum(1.0 - gamma**2, 1e-300)
+    worst = np.full(gamma.shape, np.inf)
+    for c in (c1, c2):
+        p, q = gram[:, c, a], gram[:, c, b]
+        worst = np.minimum(worst, np.minimum(p - gamma * q, q - gamma * p) / det)
+    return np.array(PAIRS)[np.argmax(worst, axis=1)]
 
 
 def class_margins(

@@ -26,6 +26,7 @@ from formclosure.generated.numpy import faces as faces_kernels
 
 FACES = np.array([(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)])
 FACE_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
+_FACE_INDEX = np.arange(4)[:, None]  # with FACES: (face, vertex) pairs for scattering
 
 
 @dataclass(frozen=True)
@@ -50,8 +51,8 @@ def face_planes(angles: np.ndarray) -> FacePlanes:
     offset, jac = faces_kernels.face_plane_affine(angles[..., FACES])  # (..., 4, 4), (..., 4, 12)
     jac = jac.reshape(jac.shape[:-1] + (4, 3))  # (..., face, row, face vertex)
     full = np.zeros(jac.shape[:-1] + (4,))
-    for face, verts in enumerate(FACES):
-        full[..., face, :, verts] = np.moveaxis(jac[..., face, :, :], -1, 0)
+    # advanced indices split by a slice put their (face, vertex) axes first
+    full[..., _FACE_INDEX, :, FACES] = np.moveaxis(jac, (-3, -1), (0, 1))
     det_rows = FACE_SIGN[:, None] * full[..., 0, :]
     return FacePlanes(det_rows, full[..., 1:3, :], offset[..., 3])
 
