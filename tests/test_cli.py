@@ -93,6 +93,8 @@ def check_schema(doc):
         "status",
         "quality",
         "upper_bound",
+        "upper_bound_global",
+        "gap",
         "edges",
         "contacts",
         "stats",
@@ -103,7 +105,9 @@ def check_schema(doc):
     for c in doc["contacts"]:
         assert set(c) == {"edge", "point", "normal", "angle", "torque"}
         assert abs(np.hypot(*c["normal"]) - 1) < 1e-12
-    assert set(doc["stats"]) == {"edge_sets", "closure_sets", "evaluated"}
+    assert doc["stats"]["search"] in ("best-first", "edges")
+    assert {"edge_sets", "solved"} <= set(doc["stats"])
+    assert 0.0 <= doc["gap"] <= 1e-9 and doc["upper_bound_global"] >= doc["quality"]
 
 
 def test_notes_for_dxf_and_holes(tmp_path):

@@ -27,7 +27,7 @@ def paper_part():
 
 @pytest.fixture(scope="module")
 def paper_grasp(paper_part):
-    return fc.optimal_grasp(paper_part, margin=0.05)
+    return fc.optimal_grasp(paper_part, margin=0.05, search="paper")
 
 
 def test_reconstructed_part_reproduces_fig6(paper_part):
@@ -44,8 +44,13 @@ def test_object_optimum_of_the_paper(paper_grasp):
     assert [c.label for c in r.contacts] == ["E1", "E4", "E6", "E7"]
     assert round(r.quality, 4) == 0.4040
     assert r.quality == pytest.approx(0.4040015, abs=1e-7)
-    assert r.stats == {"edge_sets": 238, "closure_sets": 98, "evaluated": 26}
-    assert r.status == "optimal"
+    assert {k: r.stats[k] for k in ("edge_sets", "closure_sets", "evaluated")} == {
+        "edge_sets": 238,
+        "closure_sets": 98,
+        "evaluated": 26,
+    }
+    assert r.stats["search"] == "paper" and r.stats["solved"] >= 26
+    assert r.status == "optimal" and r.gap <= 1e-9
     for c in r.contacts:  # the contact points lie on their edges, inside the margins
         edge = next(e for e in fc.Polygon(PAPER).edges if e.label == c.label)
         p = np.array(c.point)
@@ -130,6 +135,10 @@ def test_triangle_and_part_without_closure():
     r = fc.optimal_grasp(part, margin=0.1)
     assert r.form_closure and len(set(r.edges)) == 3
     assert r.quality == pytest.approx(exhaustive_ipopt(part.edge_table(0.1)), abs=1e-7)
-    r = fc.optimal_grasp(fc.EdgeTable([0.0, 0.5, 1.0], [-1, -1, -1], [1, 1, 1]))
+    table = fc.EdgeTable([0.0, 0.5, 1.0], [-1, -1, -1], [1, 1, 1])
+    r = fc.optimal_grasp(table, search="paper")
     assert not r.form_closure and "no form-closure grasp" in r.status
     assert r.stats["closure_sets"] == 0
+    r = fc.optimal_grasp(table)  # best-first proves the same without listing the sets
+    assert not r.form_closure and "no form-closure grasp" in r.status
+    assert r.upper_bound_global == 0.0 and r.stats["solved"] == 0

@@ -148,6 +148,26 @@ def certify_many(
     return Certificates(certified, residual, q, active, at_lo, at_hi, guess)
 
 
+def dual_terms(faces: ClassFaces, der, mu: np.ndarray):
+    """``sum lambda_l g_l``, ``sum lambda_l grad rho_l``, ``sum lambda_l (rho_l - grad rho_l .
+    tau)`` and ``lambda = mu / rho`` at the point of ``der`` (see :func:`class_upper_bound`)."""
+    lam = np.maximum(mu, 0.0) * der.inv_rho
+    a_coef = np.matmul(lam[:, None, :], faces.g)[:, 0]
+    b_coef = np.matmul(lam[:, None, :], der.grad_rho)[:, 0]
+    c_coef = (lam * faces.nz**2 * der.inv_rho).sum(axis=1)
+    return a_coef, b_coef, c_coef, lam
+
+
+def below_level(faces: ClassFaces, der, mu, lo, hi, level: np.ndarray) -> np.ndarray:
+    """Rows proven to stay below ``level``: ``max over the box of F(level, .) < 0`` (with a
+    margin for rounding), F as in :func:`class_upper_bound`."""
+    a_coef, b_coef, c_coef, _ = dual_terms(faces, der, mu)
+    c = a_coef - level[:, None] * b_coef
+    f = np.maximum(c * lo, c * hi).sum(axis=1) - level * c_coef
+    size = np.abs(c).sum(axis=1) * np.maximum(np.abs(lo), np.abs(hi)).max(axis=1)
+    return f < -1e-13 * (1.0 + size + np.abs(level * c_coef))
+
+
 def class_upper_bound(
     faces: ClassFaces, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray, mu: np.ndarray
 ) -> np.ndarray:
@@ -165,10 +185,7 @@ def class_upper_bound(
     ``inf`` where the multipliers prove nothing.
     """
     der = faces.derivatives(tau)
-    lam = np.maximum(mu, 0.0) * der.inv_rho
-    a_coef = np.matmul(lam[:, None, :], faces.g)[:, 0]  # sum lambda_l g_l
-    b_coef = np.matmul(lam[:, None, :], der.grad_rho)[:, 0]  # sum lambda_l grad rho_l
-    c_coef = (lam * faces.nz**2 * der.inv_rho).sum(axis=1)  # sum lambda_l (rho - grad.tau)
+    a_coef, b_coef, c_coef, lam = dual_terms(faces, der, mu)
     q0 = np.where(np.isfinite(der.d), der.d, -np.inf).min(axis=1)
 
     def f_max(q):  # (N, K) for levels q (N, K)

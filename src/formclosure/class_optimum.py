@@ -36,6 +36,7 @@ class ClassOptima:
     upper_bound: np.ndarray  # (N,) proven bound on the class optimum (``class_upper_bound``)
     iterations: np.ndarray  # (N,) interior-point iterations
     retried: np.ndarray  # (N,) bool: the nearby structures were needed
+    below_cutoff: np.ndarray  # (N,) bool: proven below the cutoff, not solved further
 
 
 def _merge(better: np.ndarray, rows: np.ndarray, target: Certificates, source: Certificates):
@@ -52,17 +53,50 @@ def class_optima(
     closure_point: np.ndarray,
     planes=None,
     backend: str | None = None,
+    cutoff: np.ndarray | None = None,
 ) -> ClassOptima:
     """Certified optima of ``N`` problems: four contacts ``(N, 4)`` in class ``orientation (N,)``.
 
     ``closure_point (N, 4)`` is a point of the class's closure region (``class_margins``);
     ``planes`` the problems' ``FacePlanes`` when already computed; ``backend`` that of the
-    interior-point method (``interior_point.backend_in_use``).
+    interior-point method (``interior_point.backend_in_use``).  With ``cutoff (N,)`` a problem
+    proven to stay below its cutoff stops early: its ``upper_bound`` is the cutoff, its point
+    only a lower bound (``below_cutoff``), not certified.
     """
     faces = ClassFaces.build(face_planes(angles) if planes is None else planes, orientation)
-    fixed = fixed_torques(lo, hi)
     start = interior_start(faces, lo, hi, closure_point)
-    ipm = interior_point(faces, lo, hi, start, backend)
+    ipm = interior_point(faces, lo, hi, start, backend, cutoff)
+    below = ipm.below_cutoff
+    if not below.any():
+        return _finish(faces, lo, hi, ipm, backend, below)
+    live = np.flatnonzero(~below)
+    part = _finish(faces.take(live), lo[live], hi[live], ipm.take(live), backend, below[live])
+    n = lo.shape[0]
+    z = np.maximum(ipm.face_multipliers, 0.0)
+    quality = np.maximum(faces.distances(ipm.tau).min(axis=1), 0.0)
+    cert = Certificates(
+        np.zeros(n, bool),
+        np.full(n, np.inf),
+        quality,
+        np.zeros((n, 4), bool),
+        np.zeros((n, 4), bool),
+        np.zeros((n, 4), bool),
+        z / np.maximum(z.sum(axis=1, keepdims=True), 1e-300),
+    )
+    for name in Certificates.__dataclass_fields__:
+        getattr(cert, name)[live] = getattr(part.certificates, name)
+    tau = ipm.tau.copy()
+    tau[live] = part.torques
+    bound = np.broadcast_to(np.inf if cutoff is None else cutoff, (n,)).astype(float)
+    bound[live] = part.upper_bound
+    retried = np.zeros(n, dtype=bool)
+    retried[live] = part.retried
+    return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
+
+
+def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
+    """Structure, Newton polish, certificate (and the nearby structures where it fails)."""
+    fixed = fixed_torques(lo, hi)
     structure = identify(faces, lo, hi, ipm)
     structure = Structure(structure.active, structure.at_lower | fixed, structure.at_upper & ~fixed)
     z = np.maximum(ipm.face_multipliers, 0.0)
@@ -107,4 +141,4 @@ def class_optima(
         tau[retry[found]] = tau_h[rows[found]]
     bound = class_upper_bound(faces, lo, hi, tau, cert.multipliers)
     bound = np.where(cert.certified, np.minimum(bound, cert.quality), bound)
-    return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried)
+    return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)

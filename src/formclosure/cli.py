@@ -52,6 +52,16 @@ def _margin(text: str) -> float:
     return value
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the time limit must be positive, got {text!r}")
+    return value
+
+
 def build_parser() -> Parser:
     parser = Parser(
         prog="formclosure",
@@ -102,6 +112,20 @@ def build_parser() -> Parser:
         metavar="E6,E1,E7,E4",
         help="four edge labels as in the edge table (repeat one for two contacts on an edge)",
     )
+    solve.add_argument(
+        "--search",
+        choices=("best-first", "paper"),
+        default="best-first",
+        help="whole-part search: best-first branch and bound with a proof (default), or the "
+        "paper's Algorithm 1 (Q_f order, for reproduction)",
+    )
+    solve.add_argument(
+        "--time-limit",
+        type=_seconds,
+        default=None,
+        metavar="S",
+        help="stop after about S seconds with the best grasp found and its certified gap",
+    )
     solve.add_argument("--json", action="store_true", help="print one JSON document")
     solve.add_argument("--plot", metavar="FILE", help="write a picture (.png, .svg or .pdf)")
     solve.add_argument(
@@ -121,21 +145,31 @@ def build_parser() -> Parser:
 
 
 class Progress:
-    """A progress bar on stderr, shown only after about a second and only on a terminal."""
+    """A progress line on stderr, shown only after about a second and only on a terminal:
+    the incumbent Q and the certified gap (best-first), or sets done (the paper's search)."""
 
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
         self.shown = False
 
-    def __call__(self, done: int, total: int) -> None:
+    def __call__(self, info: dict) -> None:
         if not self.enabled or time.perf_counter() - self.start < 1.0:
             return
-        width = 30
-        fill = int(width * done / max(total, 1))
-        sys.stderr.write(
-            f"\rsearching edge sets [{'#' * fill}{'.' * (width - fill)}] {done}/{total}"
-        )
+        if "total" in info:
+            width = 30
+            fill = int(width * info["done"] / max(info["total"], 1))
+            line = (
+                f"searching edge sets [{'#' * fill}{'.' * (width - fill)}] "
+                f"{info['done']}/{info['total']}  Q {info['quality']:.6f}"
+            )
+        else:
+            gap = info["upper_bound"] - info["quality"]
+            line = (
+                f"searching: Q {info['quality']:.6f}, gap {gap:.2e}, "
+                f"{info['solved']} sets solved, {info['bounded']} bounded"
+            )
+        sys.stderr.write("\r" + line.ljust(78))
         sys.stderr.flush()
         self.shown = True
 
@@ -152,9 +186,18 @@ def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> O
         if r.quality > 0
         else ()
     )
-    stats = {"edge_sets": 1, "closure_sets": int(r.quality > 0), "evaluated": 1}
+    stats = {"search": "edges", "edge_sets": 1, "solved": 1}
     return ObjectOptimalResult(
-        r.quality, r.edges, r.torques, r.upper_bound, contacts, stats, r.status, table, r
+        r.quality,
+        r.edges,
+        r.torques,
+        r.upper_bound,
+        contacts,
+        stats,
+        r.status,
+        table,
+        r,
+        r.quality + (r.diagnostics.gap if r.diagnostics else 0.0),
     )
 
 
@@ -166,6 +209,8 @@ def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None) -
         "status": result.status,
         "quality": result.quality,
         "upper_bound": result.upper_bound,
+        "upper_bound_global": result.upper_bound_global,
+        "gap": result.gap,
         "edges": [result.table.labels[e] for e in result.edges],
         "contacts": [
             {
@@ -197,10 +242,17 @@ def _print_table(doc: dict) -> None:
             print(f"{c['edge']:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}")
     s = doc["stats"]
     print()
-    print(
-        f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
-        f"evaluated {s['evaluated']}"
-    )
+    if s["search"] == "paper":
+        print(
+            f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
+            f"evaluated {s['evaluated']} (Algorithm 1), solved {s['solved']}"
+        )
+    elif s["search"] == "best-first":
+        print(
+            f"edge sets {s['edge_sets']}, bounded {s['bounded']}, solved {s['solved']}; "
+            f"no grasp better than {doc['upper_bound_global']:.7f} "
+            f"(certified gap {doc['gap']:.1e})"
+        )
     if doc["crosscheck"]:
         cc = doc["crosscheck"]
         verdict = "agree" if cc["agree"] else "DISAGREE"
@@ -224,7 +276,14 @@ def _solve(args) -> int:
         else:
             progress = Progress(not args.quiet)
             try:
-                result = optimal_grasp(part, args.margin, args.torque_scale, progress=progress)
+                result = optimal_grasp(
+                    part,
+                    args.margin,
+                    args.torque_scale,
+                    progress=progress,
+                    search=args.search,
+                    time_limit=args.time_limit,
+                )
             finally:
                 progress.close()
     notes += [str(w.message) for w in caught if issubclass(w.category, GeometryWarning)]
@@ -251,10 +310,14 @@ def _solve(args) -> int:
         if args.plot and result.form_closure:
             print(f"picture: {args.plot}")
     if not result.form_closure:
-        print(
-            f"formclosure: {args.part}: no form-closure grasp is possible: {result.status}",
-            file=sys.stderr,
-        )
+        if result.status.startswith("time limit"):
+            message = (
+                f"no grasp found within --time-limit {args.time_limit:g} s (the search had not "
+                "finished; give it more time)"
+            )
+        else:
+            message = f"no form-closure grasp is possible: {result.status}"
+        print(f"formclosure: {args.part}: {message}", file=sys.stderr)
         return 2
     return 0
 

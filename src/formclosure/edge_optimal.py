@@ -47,6 +47,7 @@ STATUS = {
     "gap": "no form closure: the origin is not strictly inside P_f",
     "box": "no form closure: no contact positions on these edges",
     "none": "not certified: closure exists but no candidate has Q > 0",
+    "below": "below the cutoff: proven not to reach it (not solved further)",
 }
 STAGES = (
     "interior point",
@@ -196,13 +197,22 @@ def _enumerate(angles, lo, hi, orientation: float, deepest: np.ndarray):
 
 
 def edge_optimal_contacts_many(
-    angles, lo, hi, edges=None, method: str = "batched", backend: str | None = None
+    angles,
+    lo,
+    hi,
+    edges=None,
+    method: str = "batched",
+    backend: str | None = None,
+    cutoff=None,
 ) -> EdgeOptimalBatch:
     """Edge optima of ``S`` sets of four contacts given as raw data (``(S, 4)`` each).
 
     ``edges (S, 4)`` names the contact edges (repeats: two contacts on one edge); by default
     every contact is on its own edge.  ``backend``: ``"numpy"``, ``"compiled"`` or ``None``
-    (``FORMCLOSURE_BACKEND``, default: compiled when numba is installed).
+    (``FORMCLOSURE_BACKEND``, default: compiled when numba is installed).  ``cutoff``
+    (scalar or ``(S,)``): a set proven unable to reach it is not solved further; its status
+    says so, its quality is only a lower bound and ``gap`` reaches up to the cutoff (the
+    whole-part search passes its incumbent).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -244,8 +254,20 @@ def edge_optimal_contacts_many(
     cand_p = np.zeros(sets.size, dtype=int)
     path_p: list[tuple[str, ...]] = [()] * sets.size
     planes_p = planes.take(rows)
+    pruned_p = np.zeros(sets.size, dtype=bool)
+    cut = None if cutoff is None else np.broadcast_to(np.asarray(cutoff, dtype=float), (n,))
     if method == "batched" and sets.size:
-        opt = class_optima(angles[sets], lo[sets], hi[sets], signs, points, planes_p, backend)
+        opt = class_optima(
+            angles[sets],
+            lo[sets],
+            hi[sets],
+            signs,
+            points,
+            planes_p,
+            backend,
+            None if cut is None else cut[sets],
+        )
+        pruned_p = opt.below_cutoff
         q_p, tau_p, bound_p = opt.quality, opt.torques, opt.upper_bound
         mu_p = opt.certificates.multipliers.copy()
         fresh[:] = True
@@ -255,7 +277,7 @@ def edge_optimal_contacts_many(
     # 4. the enumeration for classes neither settled nor bounded below the set's best
     best_q = np.zeros(n)
     np.maximum.at(best_q, sets, np.where(cert_p, q_p, 0.0))
-    for p in np.flatnonzero(~cert_p & (bound_p > best_q[sets])):
+    for p in np.flatnonzero(~cert_p & ~pruned_p & (bound_p > best_q[sets])):
         s = sets[p]
         value, point, ok, its, count, path = _enumerate(
             angles[s], lo[s], hi[s], float(signs[p]), points[p]
@@ -292,6 +314,15 @@ def edge_optimal_contacts_many(
     orientation[win[good]] = signs[bp[good]].astype(int)
     certified[win[good]] = all_certified[win[good]]
     status[win[good]] = np.where(all_certified[win[good]], "optimal", "not certified")
+    if pruned_p.any():  # a class stopped below the cutoff and nothing reached it
+        reached = np.zeros(n, dtype=bool)
+        np.logical_or.at(reached, sets, cert_p & (q_p >= cut[sets]))
+        stopped = np.zeros(n, dtype=bool)
+        np.logical_or.at(stopped, sets, pruned_p)
+        below = stopped & ~reached
+        status[below] = "below"
+        certified[below] = False
+        gap[below] = np.maximum(cut[below] - quality[below], 0.0)
     # the winning classes' certificates, for the diagnostics (computed anew where the
     # enumeration replaced the point)
     wp = bp[good]

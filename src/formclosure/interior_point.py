@@ -23,6 +23,7 @@ from functools import cache
 
 import numpy as np
 
+from formclosure.certificate import below_level
 from formclosure.face_affine import ClassFaces
 
 MAX_ITERATIONS = 80
@@ -50,6 +51,10 @@ class InteriorPointResult:
     upper_multipliers: np.ndarray  # (N, 4)
     converged: np.ndarray  # (N,) bool
     iterations: np.ndarray  # (N,) int
+    below_cutoff: np.ndarray | None = None  # (N,) bool: proven not to reach the cutoff
+
+    def take(self, rows: np.ndarray) -> InteriorPointResult:
+        return InteriorPointResult(*(getattr(self, f)[rows] for f in self.__dataclass_fields__))
 
 
 def fixed_torques(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -152,6 +157,7 @@ class _State:
     nu_hi: np.ndarray
     mu: np.ndarray
     damping: np.ndarray
+    cutoff: np.ndarray
 
     def take(self, rows: np.ndarray) -> _State:
         return _State(
@@ -161,7 +167,7 @@ class _State:
         )
 
 
-_FIELDS = ("lo", "hi", "free", "tau", "t", "z", "nu_lo", "nu_hi", "mu", "damping")
+_FIELDS = ("lo", "hi", "free", "tau", "t", "z", "nu_lo", "nu_hi", "mu", "damping", "cutoff")
 
 
 BACKENDS = ("auto", "numpy", "compiled")
@@ -201,6 +207,7 @@ def interior_point(
     hi: np.ndarray,
     start: np.ndarray,
     backend: str | None = None,
+    cutoff: np.ndarray | None = None,
 ) -> InteriorPointResult:
     """Maximise ``min_l D_l`` over the box for ``N`` problems from interior points ``start``.
 
@@ -208,8 +215,13 @@ def interior_point(
     parameter of a problem falls (``mu <- min(MU_FACTOR mu, mu^1.5)``) once its barrier problem
     is solved to ``BARRIER_TOL mu`` (IPOPT's monotone rule).  ``start (N, 4)`` must lie strictly
     inside the box in every contact that is not fixed and have ``min_l D_l > 0``.
+
+    ``cutoff (N,)``: a problem stops as soon as the dual bound at its iterate proves that its
+    optimum is below its cutoff (``below_cutoff``); the default never stops.
     """
     n_all = lo.shape[0]
+    cutoff = np.full(n_all, -np.inf) if cutoff is None else np.broadcast_to(cutoff, (n_all,))
+    cutoff = np.ascontiguousarray(cutoff, dtype=float)
     free = ~fixed_torques(lo, hi)
     tau = np.where(free, start, lo)
     d = faces.distances(tau)
@@ -222,7 +234,14 @@ def interior_point(
     nu_lo = np.where(free, mu[:, None] / s_lo, 0.0)
     nu_hi = np.where(free, mu[:, None] / s_hi, 0.0)
     out = InteriorPointResult(
-        tau, t, z, nu_lo, nu_hi, np.zeros(n_all, dtype=bool), np.zeros(n_all, dtype=int)
+        tau,
+        t,
+        z,
+        nu_lo,
+        nu_hi,
+        np.zeros(n_all, dtype=bool),
+        np.zeros(n_all, dtype=int),
+        np.zeros(n_all, dtype=bool),
     )
     if backend_in_use(backend) == "compiled":
         params = (MAX_ITERATIONS, TOLERANCE, KAPPA, ARMIJO, BARRIER_TOL, MU_FACTOR, MU_MIN)
@@ -245,8 +264,12 @@ def interior_point(
                 out.converged,
                 out.iterations,
                 params,
+                cutoff,
+                out.below_cutoff,
             )
-        return InteriorPointResult(tau, t, z, nu_lo, nu_hi, out.converged, out.iterations)
+        return InteriorPointResult(
+            tau, t, z, nu_lo, nu_hi, out.converged, out.iterations, out.below_cutoff
+        )
     st = _State(
         np.arange(n_all),
         faces,
@@ -260,6 +283,7 @@ def interior_point(
         nu_hi,
         MU_START * mu,
         np.zeros(n_all),
+        cutoff,
     )
     live = np.isfinite(t) & (t > 0.0)
     if not live.all():
@@ -287,6 +311,10 @@ def _iterate(st: _State, out: InteriorPointResult) -> np.ndarray:
     """One primal-dual step for every running problem; returns the rows still running."""
     free, any_fixed = st.free, not st.free.all()
     der = st.faces.derivatives(st.tau)
+    below = np.zeros(st.t.size, dtype=bool)
+    if np.isfinite(st.cutoff).any():
+        below = below_level(st.faces, der, st.z, st.lo, st.hi, st.cutoff)
+        out.below_cutoff[st.index[below]] = True
     c = np.maximum(der.d - st.t[:, None], 1e-16 * (1.0 + np.abs(st.t))[:, None])
     s_lo, s_hi = st.tau - st.lo, st.hi - st.tau
     if any_fixed:
@@ -299,7 +327,8 @@ def _iterate(st: _State, out: InteriorPointResult) -> np.ndarray:
         comp[:, 4:] = np.where(np.tile(free, 2), comp[:, 4:], st.mu[:, None])
     stationarity = np.maximum(np.abs(dual).max(axis=1), np.abs(st.z.sum(axis=1) - 1.0))
     done = np.maximum(stationarity, comp.max(axis=1)) <= TOLERANCE * (1.0 + np.abs(st.t))
-    out.converged[st.index[done]] = True
+    out.converged[st.index[done & ~below]] = True
+    done |= below
     # the barrier problem of mu is solved: decrease mu
     centred = np.maximum(stationarity, np.abs(comp - st.mu[:, None]).max(axis=1))
     centred = centred <= BARRIER_TOL * st.mu

@@ -86,6 +86,30 @@ def _lu_solve(a, b, x):
 
 
 @njit(cache=True)
+def _below_level(rows, nz, z, v, inv, lo, hi, q):
+    """``certificate.below_level`` for one problem at the current iterate."""
+    c0 = 0.0
+    lam = np.empty(4)
+    for f in range(4):
+        lam[f] = max(z[f], 0.0) * inv[f]
+        c0 += lam[f] * nz[f] * nz[f] * inv[f]
+    total = -q * c0
+    size = 0.0
+    biggest = 0.0
+    for m in range(4):
+        a = 0.0
+        b = 0.0
+        for f in range(4):
+            a += lam[f] * rows[f, m]
+            b += lam[f] * v[f, m]
+        c = a - q * b
+        total += max(c * lo[m], c * hi[m])
+        size += abs(c)
+        biggest = max(biggest, abs(lo[m]), abs(hi[m]))
+    return total < -1e-13 * (1.0 + size * biggest + abs(q * c0))
+
+
+@njit(cache=True)
 def _barrier(t, c, s_lo, s_hi, mu):
     logs = 0.0
     for f in range(4):
@@ -99,7 +123,23 @@ def _barrier(t, c, s_lo, s_hi, mu):
 
 @njit(cache=True)
 def solve_all(
-    rows, nz, btb, lo, hi, free, tau, t, z, nu_lo, nu_hi, mu, converged, iterations, params
+    rows,
+    nz,
+    btb,
+    lo,
+    hi,
+    free,
+    tau,
+    t,
+    z,
+    nu_lo,
+    nu_hi,
+    mu,
+    converged,
+    iterations,
+    params,
+    cutoff,
+    below,
 ):
     """Run the interior-point method on every problem (arrays updated in place)."""
     (max_iter, tol, kappa, armijo, barrier_tol, mu_factor, mu_min, max_damping, damp0) = params
@@ -131,6 +171,11 @@ def solve_all(
         damping = 0.0
         for _ in range(int(max_iter)):
             _faces(rows[p], nz[p], tau[p], d, grad, v, inv)
+            if cutoff[p] > -np.inf and _below_level(
+                rows[p], nz[p], z[p], v, inv, lo[p], hi[p], cutoff[p]
+            ):
+                below[p] = True
+                break
             tp = t[p]
             floor = 1e-16 * (1.0 + abs(tp))
             for f in range(4):

@@ -1,10 +1,17 @@
-"""Object-optimal grasp G_o over the whole part (Algorithm 1).
+"""Object-optimal grasp G_o over the whole part.
 
-All sets of four edges and of three edges with two contacts on one of them are formed; those
-whose force directions hold the origin strictly inside P_f are ordered by the upper bound Q_f
-(eq. 6) and evaluated with the edge-optimal solver until the best quality reaches the next bound.
-Ties in Q_f are broken by the edge indices (lexicographic), and a set replaces the incumbent
-only when it is strictly better, so the result is deterministic.
+Two searches over the same candidate sets (four edges, or three with two contacts on one):
+
+- ``search="best-first"`` (default): branch and bound over groups of edges with hull bounds
+  (``search``, ``bounds``); it never lists all sets and ends with a proof, the largest bound of
+  anything not solved (``upper_bound_global``).
+- ``search="paper"``: Algorithm 1 as published, kept for reproduction.
+
+Algorithm 1: all sets of four edges and of three edges with two contacts on one of them are
+formed; those whose force directions hold the origin strictly inside P_f are ordered by the
+upper bound Q_f (eq. 6) and evaluated with the edge-optimal solver until the best quality
+reaches the next bound. Ties in Q_f are broken by the edge indices (lexicographic), and a set
+replaces the incumbent only when it is strictly better, so the result is deterministic.
 
 The sets are solved in blocks (16, 32, 64, ... at a time, with the batched solver); after each
 block the paper's rule is replayed set by set, so the grasp and the statistics (``evaluated``)
@@ -14,11 +21,13 @@ change the result: their Q is at most their Q_f, which is at most the incumbent.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
 
+from formclosure import search
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
@@ -27,7 +36,10 @@ from formclosure.force_space import GAP_LIMIT, upper_bounds
 from formclosure.polygon import Polygon
 
 METHODS = ("analytic", "ipopt")
-MAX_EDGES = 80  # C(80, 4) + 3 C(80, 3) = 1.8 million edge sets: about 200 MB to rank
+SEARCHES = ("best-first", "paper")
+MAX_EDGES = 80  # search="paper": C(80, 4) + 3 C(80, 3) = 1.8 million edge sets, ~200 MB to rank
+MAX_SEARCH_EDGES = 4096  # best-first: group-bound tables of ~70 kB per edge (~290 MB)
+OPTIMAL_GAP = 1e-9  # the search's proven bound is this close to Q: optimal
 FIRST_BLOCK = 16
 
 
@@ -53,10 +65,16 @@ class ObjectOptimalResult:
     status: str
     table: EdgeTable = field(repr=False)
     edge_result: EdgeOptimalResult | None = field(default=None, repr=False)
+    upper_bound_global: float = 0.0  # no grasp on the part has Q above this (the proof)
 
     @property
     def form_closure(self) -> bool:
         return self.quality > 0.0
+
+    @property
+    def gap(self) -> float:
+        """Certified distance to the optimum: ``upper_bound_global - quality`` (>= 0)."""
+        return max(self.upper_bound_global - self.quality, 0.0)
 
 
 def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
@@ -96,29 +114,113 @@ def _scaled_table(table: EdgeTable, margin: float, torque_scale) -> EdgeTable:
     return EdgeTable(table.angles, lam * lo, lam * hi, table.labels)
 
 
-def _evaluate(table: EdgeTable, sets: np.ndarray, q_f: np.ndarray, method: str):
-    """Edge optima of a block of sets (step 5.1) as :class:`EdgeOptimalResult` objects."""
-    if method == "analytic":
-        batch = edge_optimal_contacts_many(
-            table.angles[sets], table.tau_min[sets], table.tau_max[sets], sets
-        )
-        return [_LazyResult(batch, k) for k in range(len(batch))]
-    out = []
-    for s, bound in zip(sets, q_f, strict=True):
-        q, tau, status = ipopt_contacts(table.angles[s], table.tau_min[s], table.tau_max[s])
-        out.append(EdgeOptimalResult(q, tau, tuple(int(e) for e in s), status, float(bound)))
-    return out
-
-
 class _LazyResult:
     """One set of a batch; the full result (with diagnostics) is built only when needed."""
 
     def __init__(self, batch, k: int) -> None:
         self.batch, self.k = batch, k
         self.quality = float(batch.quality[k])
+        self.gap = float(batch.gap[k])  # proven distance to the set's optimum
 
     def resolve(self) -> EdgeOptimalResult:
         return self.batch.result(self.k)
+
+
+def _solver(table: EdgeTable, method: str):
+    """``solve(sets) -> (quality, results)`` for the searches (step 5.1 of Algorithm 1)."""
+
+    def solve(sets: np.ndarray, cutoff: float | None = None):
+        if method == "analytic":
+            batch = edge_optimal_contacts_many(
+                table.angles[sets], table.tau_min[sets], table.tau_max[sets], sets, cutoff=cutoff
+            )
+            return batch.quality, [_LazyResult(batch, k) for k in range(len(batch))]
+        out = []
+        for s in sets:
+            q, tau, status = ipopt_contacts(table.angles[s], table.tau_min[s], table.tau_max[s])
+            bound = float(upper_bounds(table.angles[s])[1])
+            out.append(EdgeOptimalResult(q, tau, tuple(int(e) for e in s), status, bound))
+        return np.array([r.quality for r in out]), out
+
+    return solve
+
+
+def _paper_search(table: EdgeTable, solve, time_limit, progress):
+    """Algorithm 1: every set, ordered by Q_f, evaluated until the best reaches the next Q_f."""
+    if len(table) > MAX_EDGES:
+        raise LimitExceeded(
+            f"the part has {len(table)} usable edges; search='paper' lists every edge set and "
+            f"takes at most {MAX_EDGES} (use search='best-first', coarsen the chord tolerance, "
+            "or solve chosen edges with edge_optimal)"
+        )
+    start = time.perf_counter()
+    sets = edge_sets(len(table))
+    gaps, q_f = upper_bounds(table.angles[sets])  # steps 2-3
+    keep = gaps < GAP_LIMIT
+    n_all = int(keep.size)
+    sets, q_f = sets[keep], q_f[keep]
+    rank = np.lexsort([sets[:, 3], sets[:, 2], sets[:, 1], sets[:, 0], -q_f])
+    sets, q_f = sets[rank], q_f[rank]  # step 4
+    best_q, best, best_set, evaluated, solved, pos, block = 0.0, None, None, 0, 0, 0, FIRST_BLOCK
+    unproven = 0.0
+    finished = True
+    while pos < len(sets):
+        if best_q > 0.0 and best_q >= q_f[pos]:
+            break  # step 5.3: no later set can do better
+        if time_limit is not None and time.perf_counter() - start > time_limit:
+            finished = False
+            break
+        chunk = sets[pos : pos + block]
+        quality, results = solve(chunk)  # step 5.1
+        solved += len(chunk)
+        # replay the sequential rule: the incumbent before each set, the first set it stops at
+        before = np.maximum.accumulate(np.concatenate([[best_q], quality]))[:-1]
+        stop = (before > 0.0) & (before >= q_f[pos : pos + block])
+        n_eval = int(np.argmax(stop)) if stop.any() else len(chunk)
+        if n_eval and quality[:n_eval].max() > best_q:
+            j = int(np.argmax(quality[:n_eval]))
+            best_q, best, best_set = float(quality[j]), results[j], tuple(int(e) for e in chunk[j])
+        for k in range(n_eval):
+            unproven = max(unproven, min(q_f[pos + k], quality[k] + _gap(results[k])))
+        evaluated += n_eval
+        pos += n_eval
+        block *= 2
+        if progress is not None:
+            progress({"done": pos, "total": len(sets), "quality": best_q, "solved": solved})
+        if n_eval < len(chunk):
+            break
+    rest = q_f[pos] if pos < len(sets) else 0.0
+    stats = {
+        "search": "paper",
+        "edge_sets": n_all,
+        "closure_sets": len(sets),
+        "evaluated": evaluated,
+        "solved": solved,
+        "bounded": n_all,
+    }
+    return best_q, best, best_set, max(best_q, unproven, rest), finished, stats
+
+
+def _gap(result) -> float:
+    return float(getattr(result, "gap", 0.0))
+
+
+def _best_first_search(table: EdgeTable, solve, time_limit, progress):
+    if len(table) > MAX_SEARCH_EDGES:
+        raise LimitExceeded(
+            f"the part has {len(table)} usable edges; the best-first search takes at most "
+            f"{MAX_SEARCH_EDGES} (its group bounds need about 70 kB per edge; coarsen the chord "
+            "tolerance or simplify the outline)"
+        )
+    r = search.best_first(table, solve, time_limit, progress)
+    stats = {
+        "search": "best-first",
+        "edge_sets": search.set_count(len(table)),
+        "bounded": r.stats.bounded,
+        "solved": r.stats.solved,
+        "nodes": r.stats.nodes,
+    }
+    return r.quality, r.best, r.best_set, r.upper_bound_global, r.finished, stats
 
 
 def optimal_grasp(
@@ -127,72 +229,58 @@ def optimal_grasp(
     torque_scale: float | str = 1.0,
     method: str = "analytic",
     progress=None,
+    search: str = "best-first",
+    time_limit: float | None = None,
 ) -> ObjectOptimalResult:
-    """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table (Algorithm 1).
+    """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
     Args:
         part: the part outline, or its edge table.
         margin: security distance excluded at both ends of every edge.
         torque_scale: the metric constant lambda, or ``"radius"`` for a polygon.
-        method: ``"analytic"`` (Algorithm 2) or ``"ipopt"`` (the cross-check) in step 5.1.
-        progress: optional callable ``progress(done, total)`` called after each evaluation.
+        method: ``"analytic"`` (Algorithm 2, batched) or ``"ipopt"`` (the cross-check) for the
+            edge sets the search solves.
+        progress: optional callable ``progress(info)`` called as the search goes (``info``:
+            ``quality``, ``solved`` and ``upper_bound`` or ``done`` / ``total``).
+        search: ``"best-first"`` (branch and bound over bounds of groups of edges, with a
+            proof) or ``"paper"`` (Algorithm 1 exactly: Q_f order, for reproduction).
+        time_limit: seconds; the best grasp found by then is returned with its certified gap
+            and status ``"time limit"``.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if search not in SEARCHES:
+        raise ValueError(f"search must be one of {SEARCHES}, got {search!r}")
+    if time_limit is not None and not time_limit > 0:
+        raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     if isinstance(part, Polygon):
         table = part.edge_table(margin, torque_scale)
     elif isinstance(part, EdgeTable):
         table = _scaled_table(part, float(margin), torque_scale)
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
-    if len(table) > MAX_EDGES:
-        raise LimitExceeded(
-            f"the part has {len(table)} usable edges; the whole-part search takes at most "
-            f"{MAX_EDGES} (simplify the outline, coarsen the chord tolerance, or solve chosen "
-            "edges with edge_optimal)"
-        )
-    sets = edge_sets(len(table))
-    gaps, q_f = upper_bounds(table.angles[sets])  # steps 2-3
-    keep = gaps < GAP_LIMIT
-    sets, q_f = sets[keep], q_f[keep]
-    rank = np.lexsort([sets[:, 3], sets[:, 2], sets[:, 1], sets[:, 0], -q_f])
-    sets, q_f = sets[rank], q_f[rank]  # step 4
-    best_q, best, best_set, evaluated, pos, block = 0.0, None, None, 0, 0, FIRST_BLOCK
-    while pos < len(sets):
-        if best_q > 0.0 and best_q >= q_f[pos]:
-            break  # step 5.3: no later set can do better
-        chunk = sets[pos : pos + block]
-        results = _evaluate(table, chunk, q_f[pos : pos + block], method)  # step 5.1
-        # replay the sequential rule: the incumbent before each set, the first set it stops at
-        quality = np.array([r.quality for r in results])
-        before = np.maximum.accumulate(np.concatenate([[best_q], quality]))[:-1]
-        stop = (before > 0.0) & (before >= q_f[pos : pos + block])
-        n_eval = int(np.argmax(stop)) if stop.any() else len(chunk)
-        if n_eval and quality[:n_eval].max() > best_q:
-            j = int(np.argmax(quality[:n_eval]))
-            best_q, best, best_set = float(quality[j]), results[j], tuple(int(e) for e in chunk[j])
-        evaluated += n_eval
-        pos += n_eval
-        block *= 2
-        if progress is not None:
-            progress(pos, len(sets))
-        if n_eval < len(chunk):
-            break
-    stats = {"edge_sets": int(keep.size), "closure_sets": len(sets), "evaluated": evaluated}
+    run = _paper_search if search == "paper" else _best_first_search
+    best_q, best, best_set, upper, finished, stats = run(
+        table, _solver(table, method), time_limit, progress
+    )
     if best is None:
+        status = (
+            "no form-closure grasp with four frictionless contacts exists on this part"
+            if finished
+            else "time limit: no form-closure grasp found yet"
+        )
         return ObjectOptimalResult(
-            0.0,
-            (),
-            np.zeros(0),
-            0.0,
-            (),
-            stats,
-            "no form-closure grasp with four frictionless contacts exists on this part",
-            table,
+            0.0, (), np.zeros(0), 0.0, (), stats, status, table, None, float(upper)
         )
     if isinstance(best, _LazyResult):
         best = best.resolve()
     contacts = grasp_contacts(part, table, best_set, best.torques, margin, torque_scale)
+    if not finished:
+        status = "time limit"
+    elif method == "analytic" and best.status == "optimal" and upper <= best_q + OPTIMAL_GAP:
+        status = "optimal"
+    else:
+        status = best.status if best.status != "optimal" else "not certified"
     return ObjectOptimalResult(
         best_q,
         tuple(int(e) for e in best_set),
@@ -200,7 +288,8 @@ def optimal_grasp(
         best.upper_bound,
         contacts,
         stats,
-        "optimal" if method == "analytic" and best.status == "optimal" else best.status,
+        status,
         table,
         best,
+        float(upper),
     )

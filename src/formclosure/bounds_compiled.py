@@ -1,0 +1,233 @@
+"""The search's bounds compiled with numba: ``bounds.hull_bound``, ``GroupBound.bound`` and the
+expansion of small nodes into their edge sets, one item at a time.
+
+Same quantities, tolerances and pattern search as the NumPy functions, which stay the reference
+(``tests/test_search.py`` compares them).  The face planes are those of ``face_plane`` (the
+plane through three wrench points: normal (w_j - w_i) x (w_k - w_i), offset n . w_i).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
+from formclosure.face_affine import FACES
+
+_STEPS = np.array(REFINE_STEPS)
+
+
+@njit(cache=True)
+def _upper_bound(a4):
+    """Q_f (eq. 6) of four angles: cos(g / 2) for the largest gap g, 0 unless g < pi."""
+    s = np.sort(np.mod(a4, 2.0 * np.pi))
+    g = s[0] + 2.0 * np.pi - s[3]
+    for i in range(3):
+        g = max(g, s[i + 1] - s[i])
+    return np.cos(0.5 * g) if g < np.pi else 0.0
+
+
+@njit(cache=True)
+def _hull_side(cx, cy, tz, upper, faces, side_tol):
+    best = np.inf
+    for f in range(4):
+        i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
+        ux, uy, uz = cx[j] - cx[i], cy[j] - cy[i], tz[j] - tz[i]
+        vx, vy, vz = cx[k] - cx[i], cy[k] - cy[i], tz[k] - tz[i]
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        det = nx * cx[i] + ny * cy[i] + nz * tz[i]
+        side = nx * cx[f] + ny * cy[f] + nz * tz[f] - det
+        biggest = 0.0
+        for m in range(4):
+            biggest = max(biggest, abs(cx[m]), abs(cy[m]), abs(tz[m]))
+        size = (abs(nx) + abs(ny) + abs(nz)) * (1.0 + biggest)
+        if abs(nz) <= side_tol * size:
+            continue
+        up = 1.0 if nz > 0 else -1.0
+        if upper:
+            if not up * side <= side_tol * size:
+                continue
+            dist = up * det
+        else:
+            if not up * side >= -side_tol * size:
+                continue
+            dist = -up * det
+        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
+        best = min(best, dist / norm if norm > 0 else dist)
+    return best
+
+
+@njit(cache=True)
+def hull_bounds(angles, lo, hi, sets, out):
+    """``bounds.hull_bound`` of ``sets (M, 4)`` (edge indices into the arrays) into ``out``."""
+    cx = np.empty(4)
+    cy = np.empty(4)
+    a4 = np.empty(4)
+    t_lo = np.empty(4)
+    t_hi = np.empty(4)
+    faces = FACES_ARRAY
+    for s in range(sets.shape[0]):
+        for m in range(4):
+            e = sets[s, m]
+            a4[m] = angles[e]
+            cx[m] = np.cos(angles[e])
+            cy[m] = np.sin(angles[e])
+            t_lo[m] = lo[e]
+            t_hi[m] = hi[e]
+        q = min(
+            _upper_bound(a4),
+            _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL),
+            _hull_side(cx, cy, t_lo, False, faces, SIDE_TOL),
+        )
+        out[s] = max(q, 0.0)
+
+
+FACES_ARRAY = np.ascontiguousarray(FACES)
+
+
+@njit(cache=True)
+def _node_support(points, edges, count, u0, u1, u2):
+    h = -np.inf
+    for q in range(count):
+        e = edges[q]
+        for end in range(2):
+            h = max(h, u0 * points[e, end, 0] + u1 * points[e, end, 1] + u2 * points[e, end, 2])
+    return h
+
+
+@njit(cache=True)
+def group_bounds(table, lengths, directions, points, ranges, parent, out, out_dir, prune):
+    """``GroupBound.bound`` of nodes ``ranges (N, 4, 2)`` into ``out`` (and the direction that
+    gave it into ``out_dir``).
+
+    ``table (L, E, K)`` is the sparse table of range maxima (level l valid for the first
+    ``lengths[l]`` starts), ``points (E, 2, 3)`` both ends of every wrench segment, ``parent
+    (N, 3)`` the direction of each node's parent bound.  A node whose bound is already at most
+    ``prune`` (at the parent's direction, or on the grid) is not refined further.
+    """
+    n_dir = directions.shape[0]
+    edges = np.empty(4 * table.shape[1], dtype=np.int64)
+    steps = STEPS_ARRAY
+    neighbours = NEIGHBOURS_ARRAY
+    for p in range(ranges.shape[0]):
+        # the node's edges (equal ranges once)
+        count = 0
+        for slot in range(4):
+            if (
+                slot > 0
+                and ranges[p, slot, 0] == ranges[p, slot - 1, 0]
+                and (ranges[p, slot, 1] == ranges[p, slot - 1, 1])
+            ):
+                continue
+            for e in range(ranges[p, slot, 0], ranges[p, slot, 1]):
+                if count < edges.size:
+                    edges[count] = e
+                count += 1
+        small = count <= REFINE_EDGES
+        h0 = np.inf
+        if small:
+            h0 = _node_support(points, edges, count, parent[p, 0], parent[p, 1], parent[p, 2])
+            if h0 <= prune:
+                out[p] = max(h0, 0.0)
+                out_dir[p] = parent[p]
+                continue
+        levels = np.empty(4, dtype=np.int64)
+        for slot in range(4):
+            length = ranges[p, slot, 1] - ranges[p, slot, 0]
+            lv = 0
+            while (2 << lv) <= length:
+                lv += 1
+            levels[slot] = lv
+        best = np.inf
+        arg = 0
+        for k in range(n_dir):
+            h = -np.inf
+            for slot in range(4):
+                lv = levels[slot]
+                a = ranges[p, slot, 0]
+                b = ranges[p, slot, 1] - (1 << lv)
+                h = max(h, table[lv, a, k], table[lv, b, k])
+            if h < best:
+                best = h
+                arg = k
+        u = directions[arg].copy()
+        if small:
+            if h0 < best:
+                best = h0
+                u = parent[p].copy()
+        if small and best > prune:
+            for step in steps:
+                for _ in range(REFINE_REPEATS):
+                    if abs(u[0]) < 0.9:
+                        r0, r1, r2 = 1.0, 0.0, 0.0
+                    else:
+                        r0, r1, r2 = 0.0, 1.0, 0.0
+                    t1 = np.array(
+                        [u[1] * r2 - u[2] * r1, u[2] * r0 - u[0] * r2, u[0] * r1 - u[1] * r0]
+                    )
+                    t1 /= np.sqrt((t1**2).sum())
+                    t2 = np.array(
+                        [
+                            u[1] * t1[2] - u[2] * t1[1],
+                            u[2] * t1[0] - u[0] * t1[2],
+                            u[0] * t1[1] - u[1] * t1[0],
+                        ]
+                    )
+                    k_best = -1
+                    h_best = np.inf
+                    v_best = u.copy()
+                    for k in range(8):
+                        v = u + step * (neighbours[k, 0] * t1 + neighbours[k, 1] * t2)
+                        v /= np.sqrt((v**2).sum())
+                        h = _node_support(points, edges, count, v[0], v[1], v[2])
+                        if h < h_best:
+                            h_best = h
+                            k_best = k
+                            v_best = v
+                    if k_best >= 0 and h_best < best:
+                        best = h_best
+                        u = v_best
+        out[p] = max(best, 0.0)
+        out_dir[p] = u
+
+
+STEPS_ARRAY = _STEPS
+NEIGHBOURS_ARRAY = np.ascontiguousarray(NEIGHBOURS)
+
+
+@njit(cache=True)
+def _set_support(points, i0, i1, i2, i3, u):
+    h = -np.inf
+    for e in (i0, i1, i2, i3):
+        for end in range(2):
+            h = max(
+                h, u[0] * points[e, end, 0] + u[1] * points[e, end, 1] + u[2] * points[e, end, 2]
+            )
+    return h
+
+
+@njit(cache=True)
+def expand(ranges, out, points, parent, prune):
+    """The valid sets (at least three distinct edges) of nodes ``ranges (N, 4, 2)`` whose
+    support in their node's direction ``parent (N, 3)`` exceeds ``prune`` (the others are
+    bounded below it already).
+
+    Writes rows of ``out (capacity, 4)`` and returns how many; indices non-decreasing within
+    equal ranges, as ``search._expand``.
+    """
+    n = 0
+    for p in range(ranges.shape[0]):
+        u = parent[p]
+        r = ranges[p]
+        same1 = r[1, 0] == r[0, 0] and r[1, 1] == r[0, 1]
+        same2 = r[2, 0] == r[1, 0] and r[2, 1] == r[1, 1]
+        same3 = r[3, 0] == r[2, 0] and r[3, 1] == r[2, 1]
+        for i0 in range(r[0, 0], r[0, 1]):
+            for i1 in range(i0 if same1 else r[1, 0], r[1, 1]):
+                for i2 in range(i1 if same2 else r[2, 0], r[2, 1]):
+                    for i3 in range(i2 if same3 else r[3, 0], r[3, 1]):
+                        distinct = 1 + (i1 != i0) + (i2 != i1) + (i3 != i2)
+                        if distinct >= 3 and _set_support(points, i0, i1, i2, i3, u) > prune:
+                            out[n, 0], out[n, 1], out[n, 2], out[n, 3] = i0, i1, i2, i3
+                            n += 1
+    return n

@@ -1,0 +1,162 @@
+"""Upper bounds (never below the true Q) and the best-first search (equal to Algorithm 1)."""
+
+from __future__ import annotations
+
+import warnings
+from itertools import combinations_with_replacement
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+import formclosure as fc
+from formclosure import search
+from formclosure.bounds import hull_bound, sphere_directions, torque_axis_bound
+from formclosure.edge_optimal import edge_optimal_contacts_many
+from formclosure.samples import random_edge_sets, random_polygon
+
+SETS = random_edge_sets(800, seed=21)
+ANGLES = np.array([s[1] for s in SETS])
+LO = np.array([s[2] for s in SETS])
+HI = np.array([s[3] for s in SETS])
+
+
+@pytest.fixture(scope="module")
+def optima():
+    return edge_optimal_contacts_many(ANGLES, LO, HI).quality
+
+
+def test_hull_bound_is_the_hull_radius_and_above_q(optima):
+    hb = hull_bound(ANGLES, LO, HI)
+    assert np.all(hb >= optima - 1e-12)
+    assert np.all(np.maximum(torque_axis_bound(LO, HI), 0.0) >= hb - 1e-12)
+    for k in range(0, 800, 9):  # against an independent convex hull (qhull)
+        a = ANGLES[k]
+        ends = [np.column_stack([np.cos(a), np.sin(a), t]) for t in (LO[k], HI[k])]
+        try:
+            equations = ConvexHull(np.concatenate(ends)).equations
+            exact = max(0.0, float((-equations[:, 3]).min()))
+        except Exception:  # flat hull (e.g. two contacts on one edge and a line)
+            exact = 0.0
+        assert hb[k] == pytest.approx(exact, abs=1e-9), k
+
+
+def small_table(seed: int, n: int = 10) -> fc.EdgeTable:
+    rng = np.random.default_rng(seed)
+    a = np.sort(rng.uniform(0, 2 * np.pi, n))
+    lo = rng.uniform(-1.5, 0.5, n)
+    return fc.EdgeTable(a, lo, lo + rng.uniform(0.05, 2.0, n))
+
+
+def node_sets(ranges) -> np.ndarray:
+    return search._expand(tuple(tuple(r) for r in ranges))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_group_bounds_are_above_every_set_they_cover(seed):
+    table = small_table(seed)
+    order = search.cluster_order(table.angles, table.tau_min, table.tau_max)
+    a, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
+    rng = np.random.default_rng(seed)
+    nodes = []
+    for _ in range(60):
+        cuts = np.sort(rng.choice(np.arange(1, 10), 3, replace=False))
+        bounds = [0, *cuts, 10]
+        slots = sorted(rng.choice(4, 4))  # ranges repeat when two slots share one
+        nodes.append([(bounds[s], bounds[s + 1]) for s in slots])
+    ranges = np.array(nodes)
+    parent = sphere_directions(16)[rng.integers(0, 16, len(nodes))]
+    numpy_bound, _ = search._Bounds(a, lo, hi, "numpy").nodes(ranges, parent, -np.inf)
+    compiled_bound, _ = search._Bounds(a, lo, hi, "compiled").nodes(ranges, parent, -np.inf)
+    np.testing.assert_allclose(compiled_bound, numpy_bound, atol=1e-12)
+    for k, r in enumerate(nodes):
+        sets = node_sets(r)
+        if len(sets) == 0:
+            continue
+        q = edge_optimal_contacts_many(a[sets], lo[sets], hi[sets], sets).quality
+        assert numpy_bound[k] >= q.max() - 1e-12, (r, numpy_bound[k], q.max())
+        assert numpy_bound[k] >= hull_bound(a[sets], lo[sets], hi[sets]).max() - 1e-12
+
+
+def test_compiled_set_bounds_and_expansion_follow_numpy():
+    table = small_table(7, n=14)
+    a, lo, hi = table.angles, table.tau_min, table.tau_max
+    numpy_side = search._Bounds(a, lo, hi, "numpy")
+    compiled_side = search._Bounds(a, lo, hi, "compiled")
+    sets = np.array([c for c in combinations_with_replacement(range(14), 4)])
+    sets = sets[1 + (np.diff(sets, axis=1) != 0).sum(axis=1) >= 3]
+    np.testing.assert_allclose(compiled_side.sets(sets), numpy_side.sets(sets), atol=1e-13)
+    nodes = [((0, 3), (3, 6), (6, 10), (10, 14)), ((0, 7), (0, 7), (7, 14), (7, 14))]
+    up = np.array([[0.0, 0.0, 1.0], [0.3, 0.1, 0.9]])
+    for prune in (-np.inf, 0.3):
+        got = compiled_side.expand(nodes, up, prune)
+        want = numpy_side.expand(nodes, up, prune)
+        assert np.array_equal(np.sort(got, axis=0), np.sort(want, axis=0))
+    assert len(compiled_side.expand(nodes, up, -np.inf)) == sum(len(node_sets(r)) for r in nodes)
+
+
+def parts():
+    """Random parts of 4-24 edges, rectangles, regular polygons and parts with parallel
+    edges (a hexagon, an L-shape, a notched plate)."""
+    rng = np.random.default_rng(17)
+    out = [random_polygon(rng, n, convex=n % 3 == 0, scale=1.0) for n in (4, 7, 11, 16, 24)]
+    out.append(np.array([(0, 0), (3, 0), (3, 1), (0, 1)], float))
+    for n in (5, 8, 12):
+        t = 2 * np.pi * np.arange(n) / n
+        out.append(np.column_stack([np.cos(t), np.sin(t)]))
+    out.append(np.array([(0, 0), (4, 0), (4, 1), (1, 1), (1, 3), (0, 3)], float))
+    out.append(np.array([(0, 0), (6, 0), (6, 4), (4, 4), (4, 3), (2, 3), (2, 4), (0, 4)], float))
+    return out
+
+
+@pytest.mark.parametrize("k", range(11))
+@pytest.mark.filterwarnings("ignore::formclosure.GeometryWarning")
+def test_best_first_equals_the_paper_rule(k):
+    v = parts()[k]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fc.GeometryWarning)
+        part = fc.Polygon(v)
+    margin = 0.02 * np.ptp(v, axis=0).max()
+    paper = fc.optimal_grasp(part, margin, "radius", search="paper")
+    best = fc.optimal_grasp(part, margin, "radius")
+    assert best.quality == pytest.approx(paper.quality, abs=1e-9)
+    assert best.status == "optimal" and best.gap <= 1e-9
+    assert best.upper_bound_global >= best.quality
+    assert best.stats["solved"] <= paper.stats["solved"] + 16
+    numpy_run = search.best_first(
+        part.edge_table(margin, "radius"), _solver(part, margin), backend="numpy"
+    )
+    assert numpy_run.quality == pytest.approx(best.quality, abs=1e-12)
+    again = fc.optimal_grasp(part, margin, "radius")
+    assert again.edges == best.edges  # deterministic
+
+
+def _solver(part, margin):
+    from formclosure.object_optimal import _solver as make
+
+    return make(part.edge_table(margin, "radius"), "analytic")
+
+
+def test_time_limit_reports_a_certified_gap():
+    rng = np.random.default_rng(5)
+    part = fc.Polygon(random_polygon(rng, 300, convex=False, scale=1.0))
+    r = fc.optimal_grasp(part, 0.002, "radius", time_limit=0.5)
+    assert r.status.startswith("time limit")
+    assert r.upper_bound_global > r.quality + 1e-9 and np.isfinite(r.upper_bound_global)
+    assert r.gap == pytest.approx(r.upper_bound_global - r.quality)
+    if r.form_closure:  # what was found is a real grasp of that quality
+        assert fc.quality([c.angle for c in r.contacts], r.torques) == pytest.approx(r.quality)
+    with pytest.raises(ValueError, match="time_limit"):
+        fc.optimal_grasp(part, 0.002, "radius", time_limit=0)
+    with pytest.raises(ValueError, match="search must be"):
+        fc.optimal_grasp(part, 0.002, "radius", search="random")
+
+
+def test_progress_reports_incumbent_and_bound():
+    rng = np.random.default_rng(3)
+    part = fc.Polygon(random_polygon(rng, 40, convex=False, scale=1.0))
+    seen = []
+    r = fc.optimal_grasp(part, 0.005, "radius", progress=seen.append)
+    assert seen and all(s["upper_bound"] >= s["quality"] - 1e-12 for s in seen)
+    assert seen[-1]["quality"] == pytest.approx(r.quality)
+    assert [s["quality"] for s in seen] == sorted(s["quality"] for s in seen)
