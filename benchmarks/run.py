@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import platform
 import resource
@@ -113,10 +114,17 @@ def edge_sets_section(n: int, brute: int, enumerated: int, repeats: int) -> dict
 def paper_section(repeats: int) -> dict:
     verts = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
     part = fc.Polygon(verts)
-    fc.optimal_grasp(part, margin=0.05)  # warm
-    runs = [timed(fc.optimal_grasp, part, 0.05)[1] for _ in range(repeats)]
-    r_ip, t_ip = timed(fc.optimal_grasp, part, 0.05, 1.0, "ipopt")
-    r = fc.optimal_grasp(part, margin=0.05)
+    for search in ("paper", "best-first"):
+        fc.optimal_grasp(part, 0.05, search=search)  # warm
+    runs = [timed(fc.optimal_grasp, part, 0.05, 1.0, "analytic", None, "paper")[1]]
+    runs += [
+        timed(fc.optimal_grasp, part, 0.05, 1.0, "analytic", None, "paper")[1]
+        for _ in range(repeats - 1)
+    ]
+    bf_runs = [timed(fc.optimal_grasp, part, 0.05)[1] for _ in range(repeats)]
+    bf = fc.optimal_grasp(part, 0.05)
+    r_ip, t_ip = timed(fc.optimal_grasp, part, 0.05, 1.0, "ipopt", None, "paper")
+    r = fc.optimal_grasp(part, margin=0.05, search="paper")
     table = part.edge_table(0.05)
     t = time.perf_counter()
     best = 0.0
@@ -140,60 +148,71 @@ def paper_section(repeats: int) -> dict:
         "exhaustive_brute_force_ms": t_bf * 1e3,
         "exhaustive_brute_force_samples_per_edge": samples,
         "exhaustive_brute_force_quality": best,
+        "best_first_median_ms": statistics.median(bf_runs) * 1e3,
+        "best_first_quality": bf.quality,
+        "best_first_edges": [c.label for c in bf.contacts],
+        "best_first_stats": bf.stats,
+        "best_first_gap": bf.gap,
     }
 
 
-class OverBudget(Exception):
-    pass
+def _search_run(vertices, margin, search, budget, torque_scale="radius") -> dict:
+    """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS."""
+    warnings.simplefilter("ignore")
+    part = fc.Polygon(vertices)
+    # load the compiled kernels before the clock starts
+    fc.optimal_grasp(
+        fc.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)]), 0.01, torque_scale, search=search
+    )
+    start = time.perf_counter()
+    r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    return {
+        "edges": len(part.edges),
+        "usable_edges": len(r.table),
+        "search": search,
+        "seconds": seconds,
+        "peak_mib": peak / 2**20,
+        "quality": r.quality,
+        "status": r.status,
+        "gap": r.gap,
+        "contacts": [c.label for c in r.contacts],
+        **{k: v for k, v in r.stats.items() if k != "search"},
+    }
 
 
-def polygons_section(sizes, budget: float) -> dict:
-    """Algorithm 1 on random polygons; a search still running after ``budget`` s is stopped."""
+def _in_fresh_process(*args) -> dict:
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        return pool.apply(_search_run, args)
+
+
+def polygons_section(sizes, paper_sizes, budget: float) -> dict:
+    """Whole-part searches on seeded random star polygons, each in a fresh process."""
     rng = np.random.default_rng(5)
     rows = []
     for n in sizes:
-        v = random_polygon(rng, n, convex=False, scale=1.0)
-        state = {"done": 0, "total": 0}
-        start = time.perf_counter()
+        v = random_polygon(rng, n, convex=False, scale=1.0).tolist()
+        rows.append(_in_fresh_process(v, 0.005, "best-first", budget))
+        if n in paper_sizes:
+            rows.append(_in_fresh_process(v, 0.005, "paper", budget))
+    ratios = {}
+    for n in paper_sizes:
+        pair = {r["search"]: r for r in rows if r["edges"] == n}
+        if "paper" in pair and "best-first" in pair:
+            ratios[str(n)] = pair["paper"]["seconds"] / pair["best-first"]["seconds"]
+    return {"polygons": rows, "paper_over_best_first": ratios, "budget_s": budget}
 
-        def progress(done, total, state=state, start=start):
-            state.update(done=done, total=total)
-            if time.perf_counter() - start > budget:
-                raise OverBudget
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", fc.GeometryWarning)
-            part = fc.Polygon(v)
-            try:
-                r = fc.optimal_grasp(part, 0.005, "radius", progress=progress)
-                finished, quality, stats = True, r.quality, dict(r.stats)
-            except OverBudget:
-                finished, quality = False, float("nan")
-                stats = {
-                    "edge_sets": -1,
-                    "closure_sets": state["total"],
-                    "evaluated": state["done"],
-                }
-            t = time.perf_counter() - start
-        # peak resident memory of the whole process so far (NumPy, CasADi and all)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-        rows.append(
-            {
-                "edges": len(part.edges),
-                "seconds": t,
-                "peak_mib": peak / 2**20,
-                "finished": finished,
-                "quality": quality,
-                **stats,
-            }
-        )
-    done = [r for r in rows if r["finished"]]
-    slope = float("nan")
-    if len(done) > 1:
-        x = np.log([r["edges"] for r in done])
-        y = np.log([r["seconds"] for r in done])
-        slope = float(np.polyfit(x, y, 1)[0])
-    return {"polygons": rows, "time_growth_exponent": slope, "budget_s": budget}
+def bracket_section(budget: float) -> dict:
+    from formclosure.readers import read_part
+
+    part, notes = read_part(ROOT / "examples" / "bracket.dxf")
+    return {
+        "file": "examples/bracket.dxf",
+        "notes": notes,
+        **_in_fresh_process(part.vertices.tolist(), 0.0, "best-first", budget),
+    }
 
 
 def markdown(rep: dict) -> str:
@@ -240,35 +259,40 @@ def markdown(rep: dict) -> str:
         "",
         "## The paper's object",
         "",
-        f"- analytic Algorithm 1: median {p['analytic_median_ms']:.1f} ms over "
+        f"- Algorithm 1 (search='paper'): median {p['analytic_median_ms']:.1f} ms over "
         f"{p['analytic_runs']} warm runs (target 20 ms), Q = {p['quality']:.7f} on "
         f"{', '.join(p['edges'])}, stats {p['stats']}",
+        f"- best-first search: median {p['best_first_median_ms']:.1f} ms (target 5 ms), Q = "
+        f"{p['best_first_quality']:.7f} on {', '.join(p['best_first_edges'])}, solved "
+        f"{p['best_first_stats']['solved']} sets (target <= 26), gap {p['best_first_gap']:.1e}",
         f"- Algorithm 1 with IPOPT in step 5.1: {p['ipopt_algorithm1_ms']:.1f} ms, "
         f"Q = {p['ipopt_quality']:.7f}",
         f"- exhaustive brute force ({p['exhaustive_brute_force_samples_per_edge']} samples per "
         f"edge, every closure set): {p['exhaustive_brute_force_ms']:.0f} ms, "
         f"Q = {p['exhaustive_brute_force_quality']:.7f}",
         "",
-        "## Random polygons",
+        "## Whole parts (best-first search; Algorithm 1 where listed)",
         "",
-        "| edges | seconds | peak RSS MiB (process) | edge sets | closure sets | evaluated | Q |",
-        "|---|---|---|---|---|---|---|",
+        "Seeded random star polygons, margin 0.005, torque scale 'radius'; each run in a fresh "
+        f"process (peak RSS is that process's), time limit {g['budget_s']:.0f} s.",
+        "",
+        "| edges | search | seconds | peak RSS MiB | edge sets | bounded | solved | Q | gap "
+        "| status |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in g["polygons"]:
-        if r["finished"]:
-            lines.append(
-                f"| {r['edges']} | {r['seconds']:.2f} | {r['peak_mib']:.1f} | {r['edge_sets']} | "
-                f"{r['closure_sets']} | {r['evaluated']} | {r['quality']:.5f} |"
-            )
-        else:
-            lines.append(
-                f"| {r['edges']} | stopped at {g['budget_s']:.0f} s | {r['peak_mib']:.1f} | - | "
-                f"{r['closure_sets']} | {r['evaluated']} so far | - |"
-            )
+    for r in g["polygons"] + [rep["bracket"]]:
+        name = "bracket.dxf " if r is rep["bracket"] else ""
+        lines.append(
+            f"| {name}{r['edges']} | {r['search']} | {r['seconds']:.3f} | {r['peak_mib']:.0f} | "
+            f"{r['edge_sets']} | {r.get('bounded', '-')} | {r['solved']} | {r['quality']:.6f} "
+            f"| {r['gap']:.1e} | {r['status']} |"
+        )
+    lines += [""]
+    for n, ratio in g["paper_over_best_first"].items():
+        lines.append(f"- {n} edges: Algorithm 1 / best-first time = {ratio:.1f} (target >= 100)")
     lines += [
-        "",
-        f"Fitted growth: time ~ edges^{g['time_growth_exponent']:.2f} "
-        "(target for 64 edges: 1 s, 1 GiB)",
+        "- targets: 64 edges <= 1 s, 256 <= 5 s, 1,000 <= 30 s, peak RSS <= 1 GiB, every result "
+        "proven optimal (gap <= 1e-9); the bracket <= 5 s",
         "",
     ]
     return "\n".join(lines)
@@ -279,15 +303,17 @@ def main() -> None:
     parser.add_argument("--sets", type=int, default=1000)
     parser.add_argument("--brute", type=int, default=20)
     parser.add_argument("--enumerated", type=int, default=100)
-    parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64])
-    parser.add_argument("--budget", type=float, default=120.0, help="seconds per polygon")
+    parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64, 256, 1000])
+    parser.add_argument("--paper-sizes", type=int, nargs="*", default=[8, 16, 32, 64])
+    parser.add_argument("--budget", type=float, default=120.0, help="seconds per search")
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),
         "paper_object": paper_section(5),
-        "random_polygons": polygons_section(args.sizes, args.budget),
+        "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
+        "bracket": bracket_section(args.budget),
     }
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "report.json").write_text(json.dumps(rep, indent=2))

@@ -95,7 +95,9 @@ def check_schema(doc):
         "upper_bound",
         "upper_bound_global",
         "gap",
+        "torque_scale",
         "edges",
+        "edge_numbers",
         "contacts",
         "stats",
         "crosscheck",
@@ -103,7 +105,15 @@ def check_schema(doc):
     assert isinstance(doc["quality"], float) and isinstance(doc["form_closure"], bool)
     assert len(doc["contacts"]) == 4 and len(doc["edges"]) == 4
     for c in doc["contacts"]:
-        assert set(c) == {"edge", "point", "normal", "angle", "torque"}
+        assert set(c) == {
+            "edge",
+            "point",
+            "normal",
+            "angle",
+            "torque",
+            "source",
+            "outline_position",
+        }
         assert abs(np.hypot(*c["normal"]) - 1) < 1e-12
     assert doc["stats"]["search"] in ("best-first", "edges")
     assert {"edge_sets", "solved"} <= set(doc["stats"])
@@ -113,7 +123,7 @@ def check_schema(doc):
 def test_notes_for_dxf_and_holes(tmp_path):
     files = write_formats(tmp_path, SQUAREISH)
     done = run("solve", files["dxf"])
-    assert done.returncode == 0 and "largest area" in done.stderr
+    assert done.returncode == 0 and "1 other closed outline ignored" in done.stderr
     done = run("solve", files["geojson"])
     assert done.returncode == 0 and "holes ignored" in done.stderr
 
@@ -126,6 +136,8 @@ def test_paper_object_with_edges_and_crosscheck():
         "0.05",
         "--edges",
         "E2,E8,E5,E6",
+        "--torque-scale",
+        "1",
         "--json",
         "--crosscheck",
     )
@@ -156,7 +168,9 @@ def test_edge_table_file_and_table_command(tmp_path):
     doc = json.loads(done.stdout)
     assert doc["edges"] == ["E1", "E4", "E6", "E7"]
     assert doc["contacts"][0]["point"] is None
-    done = run("table", ROOT / "examples" / "paper_object.json", "--margin", "0.05")
+    done = run(
+        "table", ROOT / "examples" / "paper_object.json", "--margin", "0.05", "--torque-scale", "1"
+    )
     assert done.returncode == 0
     assert "E6" in done.stdout and "-2.4130" in done.stdout
 
@@ -193,7 +207,7 @@ ERRORS = [
     ("no closure", ["solve", "table.json"], "no form-closure grasp"),
     ("bad option", ["solve", "bowtie.csv", "--margin", "-1"], "margin"),
     ("bad plot name", ["solve", "bowtie.csv", "--plot", "x.gif"], ".png"),
-    ("no closed svg", ["solve", "open.svg"], "no closed path"),
+    ("no closed svg", ["solve", "open.svg"], "no visible closed outline"),
 ]
 
 

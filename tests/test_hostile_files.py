@@ -26,7 +26,7 @@ CASES = {
     "external.svg": (
         '<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink">'
         '<image xlink:href="http://example.invalid/x.png"/><use xlink:href="other.svg#p"/></svg>',
-        "no closed path",
+        "no visible closed outline",
     ),
     "bad.wkt": ("POLYGON ((0 0, 1 0", "WKT"),
     "line.wkt": ("LINESTRING (0 0, 1 0, 1 1)", "Polygon"),

@@ -27,12 +27,13 @@ def paper_part():
 
 @pytest.fixture(scope="module")
 def paper_grasp(paper_part):
-    return fc.optimal_grasp(paper_part, margin=0.05, search="paper")
+    # the paper's lambda = 1 (the default for outlines is "radius")
+    return fc.optimal_grasp(paper_part, margin=0.05, torque_scale=1.0, search="paper")
 
 
 def test_reconstructed_part_reproduces_fig6(paper_part):
     np.testing.assert_allclose(paper_part.center, [1.403912, 0.352118], atol=1e-6)
-    table = paper_part.edge_table(margin=0.05)
+    table = paper_part.edge_table(margin=0.05, torque_scale=1.0)  # the paper's lambda
     assert table.labels == tuple(f"E{k}" for k in range(1, 9))
     np.testing.assert_allclose(table.angles, FIG6["angles"], atol=1e-4)
     np.testing.assert_allclose(table.tau_min, FIG6["tau_min"], atol=1e-4)
@@ -86,7 +87,7 @@ def transform(vertices, angle=0.0, shift=(0.0, 0.0), scale=1.0, reverse=False):
     ],
 )
 def test_rigid_motion_and_reversal_invariance(paper_grasp, kw):
-    r = fc.optimal_grasp(fc.Polygon(transform(PAPER, **kw)), margin=0.05)
+    r = fc.optimal_grasp(fc.Polygon(transform(PAPER, **kw)), margin=0.05, torque_scale=1.0)
     assert r.quality == pytest.approx(paper_grasp.quality, abs=1e-9)
 
 

@@ -14,7 +14,12 @@ import numpy as np
 from formclosure.edge_optimal import edge_optimal
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import FormClosureError
-from formclosure.object_optimal import ObjectOptimalResult, grasp_contacts, optimal_grasp
+from formclosure.object_optimal import (
+    ObjectOptimalResult,
+    default_torque_scale,
+    grasp_contacts,
+    optimal_grasp,
+)
 from formclosure.polygon import GeometryWarning, Polygon
 from formclosure.readers import read_part
 
@@ -52,6 +57,16 @@ def _margin(text: str) -> float:
     return value
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
 def _seconds(text: str) -> float:
     try:
         value = float(text)
@@ -85,6 +100,31 @@ def build_parser() -> Parser:
         "default 0)",
     )
     common.add_argument(
+        "--torque-scale",
+        type=_scale,
+        default=None,
+        metavar="L|radius",
+        help="the metric constant lambda of the wrench space w = (f, lambda tau). Default for "
+        "outlines: 'radius' = 1 / (largest distance from the centre of mass to the outline), "
+        "so Q and the contacts do not depend on the drawing's unit; 1 is the paper's lambda "
+        "(and the default for edge tables)",
+    )
+    common.add_argument("--layer", metavar="NAME", help="DXF: use only the entities on this layer")
+    common.add_argument(
+        "--path",
+        dest="path_id",
+        metavar="ID",
+        help="SVG: the element with this id instead of the largest visible closed outline",
+    )
+    common.add_argument(
+        "--join-tolerance",
+        type=_positive,
+        default=None,
+        metavar="T",
+        help="DXF: largest gap between curve ends that still joins them into one outline "
+        "(default 1e-6 of the drawing's extent)",
+    )
+    common.add_argument(
         "--chord-tolerance",
         type=_margin,
         default=1e-3,
@@ -99,14 +139,7 @@ def build_parser() -> Parser:
         description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
         "edge-optimal grasp G_e on four given edges (Algorithm 2).",
     )
-    solve.add_argument(
-        "--torque-scale",
-        type=_scale,
-        default=1.0,
-        metavar="L|radius",
-        help="the metric constant lambda of the wrench space w = (f, lambda tau); 'radius' "
-        "uses 1 / (largest centre-to-vertex distance), which makes Q independent of size",
-    )
+
     solve.add_argument(
         "--edges",
         metavar="E6,E1,E7,E4",
@@ -189,7 +222,7 @@ def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> O
     stats = {"search": "edges", "edge_sets": 1, "solved": 1}
     return ObjectOptimalResult(
         r.quality,
-        r.edges,
+        tuple(c.edge for c in contacts),
         r.torques,
         r.upper_bound,
         contacts,
@@ -198,10 +231,11 @@ def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> O
         table,
         r,
         r.quality + (r.diagnostics.gap if r.diagnostics else 0.0),
+        tuple(r.edges),
     )
 
 
-def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None) -> dict:
+def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float) -> dict:
     return {
         "schema": SCHEMA,
         "part": path,
@@ -211,7 +245,9 @@ def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None) -
         "upper_bound": result.upper_bound,
         "upper_bound_global": result.upper_bound_global,
         "gap": result.gap,
-        "edges": [result.table.labels[e] for e in result.edges],
+        "torque_scale": lam,
+        "edges": [c.label for c in result.contacts],
+        "edge_numbers": [c.edge for c in result.contacts],
         "contacts": [
             {
                 "edge": c.label,
@@ -219,6 +255,8 @@ def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None) -
                 "normal": [float(np.cos(c.angle)), float(np.sin(c.angle))],
                 "angle": c.angle,
                 "torque": c.torque,
+                "source": c.source,
+                "outline_position": c.outline_position,
             }
             for c in result.contacts
         ],
@@ -235,11 +273,18 @@ def _print_table(doc: dict) -> None:
         print(f"upper bound Q_f  {doc['upper_bound']:.7f}")
         print(f"edges            {', '.join(doc['edges'])}")
         print()
-        print(f"{'edge':<8}{'point':>24}  {'normal':>18}  {'torque':>10}")
+        print(f"torque scale     {doc['torque_scale']:.7g}")
+        print()
+        head = f"{'edge':<8}{'point':>24}  {'normal':>18}  {'torque':>10}  {'along':>10}  source"
+        print(head)
         for c in doc["contacts"]:
             pt = "-" if c["point"] is None else f"({c['point'][0]:.5f}, {c['point'][1]:.5f})"
             nm = f"({c['normal'][0]:.4f}, {c['normal'][1]:.4f})"
-            print(f"{c['edge']:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}")
+            at = "-" if c["outline_position"] is None else f"{c['outline_position']:.5g}"
+            print(
+                f"{c['edge']:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}  {at:>10}  "
+                f"{c['source'] or '-'}"
+            )
     s = doc["stats"]
     print()
     if s["search"] == "paper":
@@ -264,38 +309,40 @@ def _print_table(doc: dict) -> None:
 def _solve(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
-        part, notes = read_part(args.part, args.chord_tolerance)
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
-            table = part.edge_table(args.margin, args.torque_scale)
+            table = part.edge_table(args.margin, scale)
+            lam = part.torque_scale(scale)
         else:
-            if args.torque_scale == "radius":
+            if scale == "radius":
                 raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
-            table = part
+            table, lam = part, float(scale)
         if args.edges:
-            result = _edge_result(part, table, args.edges, args.margin, args.torque_scale)
+            result = _edge_result(part, table, args.edges, args.margin, scale)
         else:
             progress = Progress(not args.quiet)
             try:
                 result = optimal_grasp(
                     part,
                     args.margin,
-                    args.torque_scale,
+                    scale,
                     progress=progress,
                     search=args.search,
                     time_limit=args.time_limit,
                 )
             finally:
                 progress.close()
-    notes += [str(w.message) for w in caught if issubclass(w.category, GeometryWarning)]
+    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     crosscheck = None
     if args.crosscheck and result.form_closure:
         from formclosure.crosscheck import ipopt_contacts
 
-        sel = list(result.edges)
+        sel = list(result.table_edges)
         q, _, status = ipopt_contacts(table.angles[sel], table.tau_min[sel], table.tau_max[sel])
         diff = abs(q - result.quality)
         crosscheck = {"quality": q, "status": status, "difference": diff, "agree": diff <= 1e-7}
-    doc = _document(args.part, result, crosscheck)
+    doc = _document(args.part, result, crosscheck, lam)
     if not args.quiet:
         for n in notes:
             print(f"note: {n}", file=sys.stderr)
@@ -322,12 +369,33 @@ def _solve(args) -> int:
     return 0
 
 
+def _read(args):
+    return read_part(
+        args.part,
+        args.chord_tolerance,
+        layer=args.layer,
+        path_id=args.path_id,
+        join_tolerance=args.join_tolerance,
+    )
+
+
+def _once(notes: list[str]) -> list[str]:
+    """Each note once, in order."""
+    return list(dict.fromkeys(notes))
+
+
 def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
-        part, notes = read_part(args.part, args.chord_tolerance)
-        table = part.edge_table(args.margin) if isinstance(part, Polygon) else part
-    notes += [str(w.message) for w in caught if issubclass(w.category, GeometryWarning)]
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
+        if isinstance(part, Polygon):
+            table = part.edge_table(args.margin, scale)
+        elif scale == "radius":
+            raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
+        else:
+            table = part
+    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     print(f"{'edge':<10}{'normal angle':>14}{'tau_min':>12}{'tau_max':>12}")
@@ -355,6 +423,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FormClosureError as exc:
         print(f"formclosure: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of our output went away (| head): stop quietly
+        sys.stderr.close()
+        return 0
     except OSError as exc:
         print(f"formclosure: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2

@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formclosure import enumeration
 from formclosure.certificate import Certificate, Certificates, certify_many
 from formclosure.class_optimum import class_optima
 from formclosure.closure_region import POSITIVE_TOL, class_margins
@@ -35,6 +34,7 @@ from formclosure.errors import InvalidEdgeSet
 from formclosure.face_affine import ClassFaces, face_planes
 from formclosure.force_space import GAP_LIMIT, case_s, upper_bounds
 from formclosure.generated.numpy import lagrange
+from formclosure.structures import STRUCTURES
 from formclosure.wrench import ORIENTATIONS
 
 METHODS = ("batched", "enumeration")
@@ -91,13 +91,13 @@ class EdgeOptimalResult:
 
 
 def structure_name(n_free: int, n_active: int) -> str:
-    """The optimality structure of Algorithm 2 with these counts (``enumeration.STRUCTURES``)."""
+    """The optimality structure of Algorithm 2 with these counts (``structures.STRUCTURES``)."""
     names = {
-        (0, None): enumeration.STRUCTURES[0],
-        (1, 2): enumeration.STRUCTURES[1],
-        (2, 3): enumeration.STRUCTURES[2],
-        (2, 2): enumeration.STRUCTURES[3],
-        (3, None): enumeration.STRUCTURES[4],
+        (0, None): STRUCTURES[0],
+        (1, 2): STRUCTURES[1],
+        (2, 3): STRUCTURES[2],
+        (2, 2): STRUCTURES[3],
+        (3, None): STRUCTURES[4],
     }
     key = (n_free, None) if n_free in (0, 3) else (n_free, n_active)
     return names.get(key, f"{n_free} free torques, {n_active} equal faces")
@@ -188,6 +188,8 @@ class EdgeOptimalBatch:
 
 def _enumerate(angles, lo, hi, orientation: float, deepest: np.ndarray):
     """One class by the enumeration of every structure: (quality, torques, certified, info)."""
+    from formclosure import enumeration  # the fallback: imported when first needed
+
     shared = enumeration.cand.ClassProblem(angles, lo, hi, orientation)
     closed = enumeration.closed_form_candidates(shared) + [(deepest[None, :], 5)]
     value, point, _, count, cert, iterations, searched = enumeration.solve_class(

@@ -35,15 +35,7 @@ import numpy as np
 from formclosure import candidates as cand
 from formclosure.certificate import certify
 from formclosure.lagrange_newton import solve_structure
-
-STRUCTURES = (
-    "all contacts at extremes",
-    "one free torque, two equal faces",
-    "two free torques, three equal faces",
-    "two free torques, two equal faces (F = 0)",
-    "three free torques",
-    "deepest point of the closure region",
-)
+from formclosure.structures import STRUCTURES
 
 
 def closed_form_candidates(problem: cand.ClassProblem) -> list[tuple[np.ndarray, int]]:

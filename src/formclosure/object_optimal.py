@@ -28,7 +28,6 @@ from itertools import combinations
 import numpy as np
 
 from formclosure import search
-from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidEdgeTable, LimitExceeded
@@ -47,15 +46,21 @@ FIRST_BLOCK = 16
 class Contact:
     """One contact of the grasp."""
 
-    edge: int  # index into the edge table
+    edge: int  # the part's edge number, 0-based (label E<edge + 1>); the table row for tables
     label: str
     angle: float  # inward normal angle
     torque: float
     point: tuple[float, float] | None  # in part coordinates when the part is a polygon
+    source: str | None = None  # where in the file ("LWPOLYLINE 1, arc 2 of 4, 37 %")
+    outline_position: float | None = None  # distance along the outline from its first vertex
 
 
 @dataclass(frozen=True)
 class ObjectOptimalResult:
+    """The object-optimal grasp.  ``edges`` are the part's own edge numbers (0-based: label
+    ``E<k + 1>``, a merged ``E3+E4`` is 2), the same for every margin and torque scale;
+    ``table_edges`` index ``table`` (the usable edges)."""
+
     quality: float
     edges: tuple[int, ...]
     torques: np.ndarray
@@ -66,6 +71,7 @@ class ObjectOptimalResult:
     table: EdgeTable = field(repr=False)
     edge_result: EdgeOptimalResult | None = field(default=None, repr=False)
     upper_bound_global: float = 0.0  # no grasp on the part has Q above this (the proof)
+    table_edges: tuple[int, ...] = ()
 
     @property
     def form_closure(self) -> bool:
@@ -78,15 +84,28 @@ class ObjectOptimalResult:
 
 
 def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
-    """The four contacts of a grasp, with their points on the outline when ``part`` has one."""
+    """The four contacts of a grasp (``edges`` index ``table``), with their points, sources and
+    outline positions when ``part`` has an outline."""
     contacts = []
     for e, t in zip(edges, torques, strict=True):
-        point = None
+        label = table.labels[e]
+        point, number, source, position = None, int(e), None, None
         if isinstance(part, Polygon):
-            p = part.contact_point(table.labels[e], float(t), margin, torque_scale)
+            p = part.contact_point(label, float(t), margin, torque_scale)
             point = (float(p[0]), float(p[1]))
-        contacts.append(Contact(int(e), table.labels[e], float(table.angles[e]), float(t), point))
+            number = part.number(label)
+            source, position = part.locate(label, p)
+        contacts.append(
+            Contact(number, label, float(table.angles[e]), float(t), point, source, position)
+        )
     return tuple(contacts)
+
+
+def default_torque_scale(part, torque_scale):
+    """``"radius"`` for a part with an outline, 1 for an edge table, unless one is given."""
+    if torque_scale is not None:
+        return torque_scale
+    return "radius" if isinstance(part, Polygon) else 1.0
 
 
 def edge_sets(n: int) -> np.ndarray:
@@ -135,6 +154,8 @@ def _solver(table: EdgeTable, method: str):
                 table.angles[sets], table.tau_min[sets], table.tau_max[sets], sets, cutoff=cutoff
             )
             return batch.quality, [_LazyResult(batch, k) for k in range(len(batch))]
+        from formclosure.crosscheck import ipopt_contacts  # CasADi: only for this method
+
         out = []
         for s in sets:
             q, tau, status = ipopt_contacts(table.angles[s], table.tau_min[s], table.tau_max[s])
@@ -226,7 +247,7 @@ def _best_first_search(table: EdgeTable, solve, time_limit, progress):
 def optimal_grasp(
     part: Polygon | EdgeTable,
     margin: float = 0.0,
-    torque_scale: float | str = 1.0,
+    torque_scale: float | str | None = None,
     method: str = "analytic",
     progress=None,
     search: str = "best-first",
@@ -237,7 +258,10 @@ def optimal_grasp(
     Args:
         part: the part outline, or its edge table.
         margin: security distance excluded at both ends of every edge.
-        torque_scale: the metric constant lambda, or ``"radius"`` for a polygon.
+        torque_scale: the metric constant lambda of the wrench space.  The default for a part
+            with an outline is ``"radius"`` (1 / the largest distance from the centre of mass
+            to the outline): Q and the optimal contacts then do not depend on the drawing's
+            unit or size.  ``1.0`` is the paper's lambda (and the default for an edge table).
         method: ``"analytic"`` (Algorithm 2, batched) or ``"ipopt"`` (the cross-check) for the
             edge sets the search solves.
         progress: optional callable ``progress(info)`` called as the search goes (``info``:
@@ -253,6 +277,7 @@ def optimal_grasp(
         raise ValueError(f"search must be one of {SEARCHES}, got {search!r}")
     if time_limit is not None and not time_limit > 0:
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    torque_scale = default_torque_scale(part, torque_scale)
     if isinstance(part, Polygon):
         table = part.edge_table(margin, torque_scale)
     elif isinstance(part, EdgeTable):
@@ -270,7 +295,7 @@ def optimal_grasp(
             else "time limit: no form-closure grasp found yet"
         )
         return ObjectOptimalResult(
-            0.0, (), np.zeros(0), 0.0, (), stats, status, table, None, float(upper)
+            0.0, (), np.zeros(0), 0.0, (), stats, status, table, None, float(upper), ()
         )
     if isinstance(best, _LazyResult):
         best = best.resolve()
@@ -283,7 +308,7 @@ def optimal_grasp(
         status = best.status if best.status != "optimal" else "not certified"
     return ObjectOptimalResult(
         best_q,
-        tuple(int(e) for e in best_set),
+        tuple(c.edge for c in contacts),
         best.torques,
         best.upper_bound,
         contacts,
@@ -292,4 +317,5 @@ def optimal_grasp(
         table,
         best,
         float(upper),
+        tuple(int(e) for e in best_set),
     )

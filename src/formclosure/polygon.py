@@ -21,13 +21,36 @@ class GeometryWarning(UserWarning):
 
 
 @dataclass(frozen=True)
+class EdgeSource:
+    """Where an edge of an outline comes from in its file.
+
+    ``entity`` names the file's object ("LWPOLYLINE 1", "LINE 12", "path 'house'"); on a
+    flattened curve ``curve`` says which one ("arc 2 of 4") and the edge runs from fraction
+    ``start`` to ``end`` along it.
+    """
+
+    entity: str
+    curve: str | None = None
+    start: float = 0.0
+    end: float = 1.0
+
+    def at(self, t: float) -> str:
+        """A designer's description of the point at fraction ``t`` along the edge."""
+        if self.curve is None:
+            return self.entity
+        f = self.start + float(np.clip(t, 0.0, 1.0)) * (self.end - self.start)
+        return f"{self.entity}, {self.curve}, {100.0 * f:.0f} %"
+
+
+@dataclass(frozen=True)
 class PartEdge:
-    """One edge of the (simplified) outline, with its label in input numbering."""
+    """One edge of the (simplified) outline, with its label and number in input numbering."""
 
     label: str
     start: np.ndarray
     end: np.ndarray
     normal: np.ndarray  # inward unit normal
+    number: int = 0  # 0-based index of its first input edge (label "E<number + 1>")
 
     @property
     def length(self) -> float:
@@ -100,10 +123,19 @@ class Polygon:
         center: centre of mass; the area centroid (uniform density) when omitted.
 
     Repeated consecutive vertices are dropped and consecutive collinear edges are merged (the
-    label says so, e.g. ``E3+E4``), each with a :class:`GeometryWarning`.
+    label says so, e.g. ``E3+E4``; its number is that of ``E3``), each with a
+    :class:`GeometryWarning` (a last vertex equal to the first is dropped silently: it only
+    closes the outline).  ``sources``: one :class:`EdgeSource` per input edge (the edge from
+    vertex k to vertex k + 1), kept through the simplification, when the outline was read from
+    a file.
     """
 
-    def __init__(self, vertices: Sequence[Sequence[float]], center=None) -> None:
+    def __init__(
+        self,
+        vertices: Sequence[Sequence[float]],
+        center=None,
+        sources: Sequence[EdgeSource] | None = None,
+    ) -> None:
         try:
             v = np.array(vertices, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -119,9 +151,20 @@ class Polygon:
         if bad.size:
             k = int(bad[0][0])
             raise InvalidPolygon(f"vertex {k + 1} is {v[k].tolist()}: coordinates must be finite")
-        labels = [f"E{k + 1}" for k in range(len(v))]
-        # drop repeated consecutive vertices (and a closing vertex equal to the first)
+        if sources is not None and len(sources) != len(v):
+            raise InvalidPolygon(f"{len(sources)} edge sources for {len(v)} vertices")
+        # a last vertex equal to the first only closes the outline
         scale = max(1.0, float(np.abs(v).max())) if v.size else 1.0
+        if len(v) > 3 and np.linalg.norm(v[-1] - v[0]) <= 1e-14 * scale:
+            v = v[:-1]
+            sources = None if sources is None else list(sources[:-1])
+        labels = [f"E{k + 1}" for k in range(len(v))]
+        # pieces[k]: the input edges (number, source, start, end) making up edge k
+        pieces = [
+            [(k, None if sources is None else sources[k], v[k], v[(k + 1) % len(v)])]
+            for k in range(len(v))
+        ]
+        # drop repeated consecutive vertices
         keep = [
             k for k in range(len(v)) if np.linalg.norm(v[k] - v[(k + 1) % len(v)]) > 1e-14 * scale
         ]
@@ -129,6 +172,7 @@ class Polygon:
             dropped = len(v) - len(keep)
             warnings.warn(f"dropped {dropped} repeated vertices", GeometryWarning, stacklevel=2)
         v, labels = v[keep], [labels[k] for k in keep]
+        pieces = [pieces[k] for k in keep]
         if len(v) < 3:
             raise InvalidPolygon(f"the outline has {len(v)} distinct vertices; a part needs three")
         # merge consecutive collinear edges
@@ -150,11 +194,14 @@ class Polygon:
                         stacklevel=2,
                     )
                     labels[k] = labels[k] + "+" + labels[nxt]
+                    pieces[k] = pieces[k] + pieces[nxt]
                     v = np.delete(v, nxt, axis=0)
                     del labels[nxt]
+                    del pieces[nxt]
                     if nxt == 0:  # the merged edge now starts at the old first vertex
                         v = np.roll(v, 1, axis=0)
                         labels = labels[-1:] + labels[:-1]
+                        pieces = pieces[-1:] + pieces[:-1]
                     merged = True
                     break
         hit = _first_self_intersection(v)
@@ -168,6 +215,9 @@ class Polygon:
             raise InvalidPolygon("the outline has zero area")
         self.vertices = v
         self.labels = tuple(labels)
+        self.pieces = tuple(tuple(p) for p in pieces)
+        self.numbers = tuple(p[0][0] for p in pieces)
+        self.has_sources = sources is not None
         self.area = abs(area)
         self.clockwise = area < 0
         if center is None:
@@ -186,14 +236,44 @@ class Polygon:
             a, b = self.vertices[k], self.vertices[(k + 1) % n]
             d = (b - a) / np.linalg.norm(b - a)
             inward = np.array([d[1], -d[0]]) if self.clockwise else np.array([-d[1], d[0]])
-            out.append(PartEdge(self.labels[k], a, b, inward))
+            out.append(PartEdge(self.labels[k], a, b, inward, self.numbers[k]))
         return out
+
+    def number(self, label: str) -> int:
+        """The 0-based number of edge ``label`` in the input numbering (``E3+E4`` -> 2)."""
+        try:
+            return self.numbers[self.labels.index(label)]
+        except ValueError:
+            raise InvalidPolygon(f"the part has no edge {label!r}") from None
+
+    def locate(self, label: str, point) -> tuple[str | None, float]:
+        """Where ``point`` (on edge ``label``) is: its source in the file (None for outlines
+        given as vertices) and its distance along the outline from the first vertex."""
+        k = self.labels.index(label)
+        p = np.asarray(point, dtype=float)
+        before = float(
+            sum(
+                np.linalg.norm(self.vertices[(j + 1) % len(self.vertices)] - self.vertices[j])
+                for j in range(k)
+            )
+        )
+        along = float(np.linalg.norm(p - self.vertices[k]))
+        source, walked = None, 0.0
+        for j, (_, src, a, b) in enumerate(self.pieces[k]):
+            length = float(np.linalg.norm(b - a))
+            last = j == len(self.pieces[k]) - 1
+            if last or along <= walked + length:
+                if src is not None:
+                    source = src.at((along - walked) / length if length > 0 else 0.0)
+                break
+            walked += length
+        return source, before + along
 
     def radius(self) -> float:
         """Largest distance from the centre of mass to a vertex."""
         return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
 
-    def torque_scale(self, torque_scale: float | str = 1.0) -> float:
+    def torque_scale(self, torque_scale: float | str = "radius") -> float:
         """The metric constant lambda: a number, or ``"radius"`` for 1 / radius()."""
         if isinstance(torque_scale, str):
             if torque_scale != "radius":
@@ -218,25 +298,38 @@ class Polygon:
             out.append((e, e.start + margin * d, e.end - margin * d))
         if unusable:
             warnings.warn(
-                f"edges {', '.join(unusable)} are not longer than twice the margin {margin}: "
+                f"{self._summary(unusable)} not longer than twice the margin {margin}: "
                 "no contact can be placed on them",
                 GeometryWarning,
                 stacklevel=3,
             )
         return out
 
+    def _summary(self, labels: list[str]) -> str:
+        """``edges E2, E5 are`` or, for long lists, ``250 edges (248 on flattened curves:
+        E3, E4, E5, ...) are``."""
+        if len(labels) <= 6:
+            return f"edge {labels[0]} is" if len(labels) == 1 else f"edges {', '.join(labels)} are"
+        curved = sum(
+            any(src is not None and src.curve is not None for _, src, _, _ in self.pieces[k])
+            for k in (self.labels.index(lab) for lab in labels)
+        )
+        where = f"{curved} on flattened curves: " if curved else ""
+        return f"{len(labels)} edges ({where}{', '.join(labels[:3])}, ...) are"
+
     def torque(self, point: np.ndarray, normal: np.ndarray) -> float:
         """tau = (p - c) x f about the centre of mass, f the unit force along ``normal``."""
         angle = np.arctan2(normal[1], normal[0])
         return float(faces_kernels.contact_torque(point, self.center, angle))
 
-    def edge_table(self, margin: float = 0.0, torque_scale: float | str = 1.0) -> EdgeTable:
+    def edge_table(self, margin: float = 0.0, torque_scale: float | str = "radius") -> EdgeTable:
         """The Fig. 6 table: inward normal angle and real torque range R_i of every usable edge.
 
         Args:
             margin: length excluded at both ends of every edge (the paper's security distance).
-            torque_scale: the metric constant lambda, or ``"radius"`` (1 / largest centre-to-
-                vertex distance, which makes Q independent of the part's size).
+            torque_scale: the metric constant lambda; ``"radius"`` (the default) is 1 / the
+                largest distance from the centre of mass to the outline, which makes Q and the
+                optimal contacts independent of the drawing's unit; ``1.0`` is the paper's.
         """
         lam = self.torque_scale(torque_scale)
         angles, lo, hi, labels = [], [], [], []
@@ -254,7 +347,7 @@ class Polygon:
         return EdgeTable(angles, lo, hi, labels)
 
     def contact_point(
-        self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = 1.0
+        self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"
     ) -> np.ndarray:
         """The point of edge ``label`` whose contact force has the given (scaled) torque."""
         lam = self.torque_scale(torque_scale)

@@ -1,0 +1,100 @@
+"""Part files: JSON (outline or edge table), CSV, DXF, SVG, WKT and GeoJSON.
+
+Each reader returns a :class:`Polygon` (or an :class:`EdgeTable`) and a list of notes saying
+what it took; every failure is one :class:`PartFileError` naming the file and the problem,
+also on files crafted to exhaust a reader (deep nesting, huge counts, damaged structure).
+Limits: files up to ``MAX_BYTES``, outlines up to ``MAX_VERTICES`` vertices, ``MAX_ENTITIES``
+entities, segments or items.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from formclosure.errors import PartFileError
+from formclosure.readers.common import MAX_BYTES, MAX_ENTITIES, fail
+
+FORMATS = {
+    ".json": "json",
+    ".geojson": "geojson",
+    ".csv": "csv",
+    ".txt": "csv",
+    ".dxf": "dxf",
+    ".svg": "svg",
+    ".wkt": "wkt",
+}
+
+__all__ = ["FORMATS", "MAX_BYTES", "MAX_ENTITIES", "read_part"]
+
+
+def _text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(path, f"cannot read the file as UTF-8 text ({exc})") from None
+
+
+def read_part(
+    path: str | os.PathLike,
+    chord_tolerance: float = 1e-3,
+    *,
+    layer: str | None = None,
+    path_id: str | None = None,
+    join_tolerance: float | None = None,
+):
+    """Read a part file; returns ``(part, notes)``.
+
+    Args:
+        path: the file; its extension selects the format.
+        chord_tolerance: largest distance between a curve (DXF arcs, bulges, splines and
+            ellipses, SVG curves) and the chords that replace it.
+        layer: DXF: only entities on this layer.
+        path_id: SVG: the element with this id instead of the largest visible outline.
+        join_tolerance: DXF: largest gap between curve ends that still joins them (default
+            1e-6 of the drawing's extent).
+    """
+    path = Path(path)
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        known = ", ".join(sorted(FORMATS))
+        raise fail(path, f"unknown format {path.suffix!r}; use one of {known}")
+    if not (chord_tolerance > 0 and math.isfinite(chord_tolerance)):
+        raise PartFileError(f"the chord tolerance must be a positive number, got {chord_tolerance}")
+    if join_tolerance is not None and not (join_tolerance > 0 and math.isfinite(join_tolerance)):
+        raise PartFileError(
+            f"the joining tolerance must be a positive number, got {join_tolerance}"
+        )
+    if layer is not None and fmt != "dxf":
+        raise fail(path, "--layer applies to DXF files only")
+    if path_id is not None and fmt != "svg":
+        raise fail(path, "--path applies to SVG files only")
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise fail(path, f"cannot read the file ({exc.strerror or exc})") from None
+    if not path.is_file():
+        raise fail(path, "is not a file")
+    if size > MAX_BYTES:
+        raise fail(path, f"the file has {size} bytes; the limit is {MAX_BYTES}")
+    if fmt == "dxf":
+        from formclosure.readers.dxf import read_dxf
+
+        return read_dxf(path, chord_tolerance, layer, join_tolerance)
+    text = _text(path)
+    if fmt in ("json", "geojson"):
+        from formclosure.readers.tabular import read_json
+
+        return read_json(path, text, chord_tolerance)
+    if fmt == "csv":
+        from formclosure.readers.tabular import read_csv
+
+        return read_csv(path, text, chord_tolerance)
+    if fmt == "svg":
+        from formclosure.readers.svg import read_svg
+
+        return read_svg(path, text, chord_tolerance, path_id)
+    from formclosure.readers.shapes import read_wkt
+
+    return read_wkt(path, text, chord_tolerance)

@@ -1,0 +1,89 @@
+"""What every reader shares: limits, the one-line error, outlines with their sources."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from formclosure.errors import FormClosureError, PartFileError
+from formclosure.polygon import MAX_VERTICES, EdgeSource, Polygon
+
+MAX_BYTES = 64 * 1024 * 1024
+MAX_ENTITIES = 200_000  # drawing entities, path segments or JSON items a reader looks at
+
+
+def fail(path: Path, message: str) -> PartFileError:
+    """The reader's one-line error: the file and what is wrong with it."""
+    return PartFileError(f"{path}: {message}")
+
+
+@dataclass
+class Outline:
+    """A closed outline read from a file: vertices and, per edge, where it came from."""
+
+    vertices: list[tuple[float, float]] = field(default_factory=list)
+    sources: list[EdgeSource | None] = field(default_factory=list)
+    name: str = ""
+
+    def add(self, point, source: EdgeSource | None) -> None:
+        """Append a vertex; ``source`` describes the edge that starts at it."""
+        self.vertices.append((float(point[0]), float(point[1])))
+        self.sources.append(source)
+
+    def area(self) -> float:
+        v = np.asarray(self.vertices, dtype=float)
+        if len(v) < 3:
+            return 0.0
+        v = v - v[0]
+        return abs(
+            0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+        )
+
+
+def polygon(path: Path, vertices, center=None, sources=None) -> Polygon:
+    """The part of an outline, or the reader's error naming what is wrong with it."""
+    v = list(vertices)
+    if len(v) > MAX_VERTICES:
+        raise fail(path, f"the outline has {len(v)} vertices; the limit is {MAX_VERTICES}")
+    if sources is not None and all(s is None for s in sources):
+        sources = None
+    if sources is not None:
+        sources = [s if s is not None else EdgeSource("outline") for s in sources]
+    try:
+        return Polygon(v, center, sources)
+    except FormClosureError as exc:
+        raise fail(path, str(exc)) from None
+
+
+def arc_steps(radius: float, sweep: float, chord_tolerance: float) -> int:
+    """Chords for an arc so that none is farther than ``chord_tolerance`` from it."""
+    if radius <= chord_tolerance:
+        return max(1, int(math.ceil(abs(sweep) / (math.pi / 2))))
+    step = 2.0 * math.acos(1.0 - chord_tolerance / radius)
+    return max(1, int(math.ceil(abs(sweep) / step)))
+
+
+def arc_points(center, radius: float, start: float, sweep: float, chord_tolerance: float):
+    """Points (end included, start excluded) of the arc from angle ``start`` by ``sweep``."""
+    n = arc_steps(radius, sweep, chord_tolerance)
+    t = start + sweep * np.arange(1, n + 1) / n
+    return np.column_stack([center[0] + radius * np.cos(t), center[1] + radius * np.sin(t)])
+
+
+def bulge_arc(p0, p1, bulge: float):
+    """Centre, radius, start angle and signed sweep of a polyline bulge segment (DXF)."""
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    sweep = 4.0 * math.atan(bulge)
+    chord = p1 - p0
+    length = float(np.hypot(*chord))
+    radius = length / (2.0 * abs(math.sin(sweep / 2.0)))
+    # the centre is on the chord's perpendicular bisector, on the left for a positive bulge
+    mid = 0.5 * (p0 + p1)
+    normal = np.array([-chord[1], chord[0]]) / length
+    offset = radius * math.cos(sweep / 2.0) * (1.0 if sweep > 0 else -1.0)
+    center = mid + normal * offset
+    start = math.atan2(p0[1] - center[1], p0[0] - center[0])
+    return center, radius, start, sweep
