@@ -112,20 +112,21 @@ def edge_sets_section(n: int, brute: int, enumerated: int, repeats: int) -> dict
 
 
 def paper_section(repeats: int) -> dict:
+    """The paper's object with the paper's lambda = 1 (every row), margin 0.05."""
     verts = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
     part = fc.Polygon(verts)
+
+    def grasp(search="paper", method="analytic"):
+        return fc.optimal_grasp(part, 0.05, 1.0, method, search=search)
+
     for search in ("paper", "best-first"):
-        fc.optimal_grasp(part, 0.05, search=search)  # warm
-    runs = [timed(fc.optimal_grasp, part, 0.05, 1.0, "analytic", None, "paper")[1]]
-    runs += [
-        timed(fc.optimal_grasp, part, 0.05, 1.0, "analytic", None, "paper")[1]
-        for _ in range(repeats - 1)
-    ]
-    bf_runs = [timed(fc.optimal_grasp, part, 0.05)[1] for _ in range(repeats)]
-    bf = fc.optimal_grasp(part, 0.05)
-    r_ip, t_ip = timed(fc.optimal_grasp, part, 0.05, 1.0, "ipopt", None, "paper")
-    r = fc.optimal_grasp(part, margin=0.05, search="paper")
-    table = part.edge_table(0.05)
+        grasp(search)  # warm
+    runs = [timed(grasp)[1] for _ in range(repeats)]
+    bf_runs = [timed(grasp, "best-first")[1] for _ in range(repeats)]
+    bf = grasp("best-first")
+    r_ip, t_ip = timed(grasp, "paper", "ipopt")
+    r = grasp()
+    table = part.edge_table(0.05, 1.0)
     t = time.perf_counter()
     best = 0.0
     samples = 16
@@ -257,7 +258,7 @@ def markdown(rep: dict) -> str:
         f"{e['largest_q_batched_minus_enumeration']:.1e}; "
         f"smallest Q_batched - Q_brute: {e['min_q_batched_minus_brute']:.2e}",
         "",
-        "## The paper's object",
+        "## The paper's object (lambda = 1, margin 0.05)",
         "",
         f"- Algorithm 1 (search='paper'): median {p['analytic_median_ms']:.1f} ms over "
         f"{p['analytic_runs']} warm runs (target 20 ms), Q = {p['quality']:.7f} on "

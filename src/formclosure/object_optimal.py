@@ -241,6 +241,8 @@ def _best_first_search(table: EdgeTable, solve, time_limit, progress):
         "solved": r.stats.solved,
         "nodes": r.stats.nodes,
     }
+    if not r.finished:
+        stats["stopped"] = r.stopped
     return r.quality, r.best, r.best_set, r.upper_bound_global, r.finished, stats
 
 
@@ -288,11 +290,12 @@ def optimal_grasp(
     best_q, best, best_set, upper, finished, stats = run(
         table, _solver(table, method), time_limit, progress
     )
+    stopped = stats.get("stopped", "time limit")
     if best is None:
         status = (
             "no form-closure grasp with four frictionless contacts exists on this part"
             if finished
-            else "time limit: no form-closure grasp found yet"
+            else f"{stopped}: no form-closure grasp found yet"
         )
         return ObjectOptimalResult(
             0.0, (), np.zeros(0), 0.0, (), stats, status, table, None, float(upper), ()
@@ -301,7 +304,7 @@ def optimal_grasp(
         best = best.resolve()
     contacts = grasp_contacts(part, table, best_set, best.torques, margin, torque_scale)
     if not finished:
-        status = "time limit"
+        status = stopped
     elif method == "analytic" and best.status == "optimal" and upper <= best_q + OPTIMAL_GAP:
         status = "optimal"
     else:

@@ -33,6 +33,8 @@ DIRECTIONS = 512  # lattice directions of the group bound (plus an equator ring 
 LEAF_SETS = 96  # a node with at most this many sets is expanded into them
 ROUND_NODES = 64  # nodes split per round
 ROUND_SETS = (4, 512)  # sets solved per round: the first round's, doubling up to the last
+DIVE_SETS = 8  # sets a dive solves at its leaf
+DIVE_AFTER = 20  # rounds without a solve that start a dive
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
 
 
@@ -50,8 +52,9 @@ class SearchResult:
     best: object | None  # the solver's result for it
     quality: float
     upper_bound_global: float  # no set has Q above this (the proof)
-    finished: bool  # False: stopped by the time limit
+    finished: bool  # False: stopped by the time limit or an interrupt
     stats: SearchStats
+    stopped: str = ""  # "time limit" or "interrupted" when not finished
 
 
 def set_count(n: int) -> int:
@@ -181,6 +184,51 @@ class _Bounds:
         return out[:count]
 
 
+def _dive(ranges, direction, bounds, order, solve, incumbent, heap, seq, stats) -> dict:
+    """Split ``ranges`` down its best child until small children appear, solve the best sets
+    of those, and push every sibling and every set left over back onto ``heap`` (nothing is
+    dropped that a bound does not exclude)."""
+    prune = incumbent + PRUNE_TOL
+    while True:
+        stats.nodes += 1
+        children = _split(ranges)
+        small = [c for c in children if _node_sets(c) <= LEAF_SETS]
+        large = [c for c in children if _node_sets(c) > LEAF_SETS]
+        follow = None
+        if large:
+            parents = np.array([direction] * len(large))
+            ub, dirs = bounds.nodes(np.array(large, dtype=np.int64), parents, prune)
+            stats.bounded += len(large)
+            best = int(np.argmax(ub))
+            for k in np.flatnonzero(ub > prune):
+                if not small and k == best:
+                    follow = (large[k], tuple(dirs[k]))
+                    continue
+                heapq.heappush(heap, (-float(ub[k]), seq, 0, large[k], tuple(dirs[k])))
+                seq += 1
+        if follow is None:
+            break
+        ranges, direction = follow
+    solved = []
+    sets = bounds.expand(small, np.array([direction] * len(small)), prune) if small else []
+    if len(sets):
+        ub = bounds.sets(sets)
+        stats.bounded += len(sets)
+        rank = [k for k in np.argsort(-ub, kind="stable") if ub[k] > prune]
+        now, later = rank[:DIVE_SETS], rank[DIVE_SETS:]
+        if now:
+            idx = np.sort(order[sets[now]], axis=1)
+            quality, results = solve(idx, prune if incumbent > 0 else None)
+            stats.solved += len(now)
+            solved = [
+                (float(q), tuple(i), r) for q, i, r in zip(quality, idx, results, strict=True)
+            ]
+        for k in later:
+            heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(sets[k]), None))
+            seq += 1
+    return {"seq": seq, "solved": solved}
+
+
 def best_first(
     table: EdgeTable,
     solve: Callable[[np.ndarray], tuple[np.ndarray, list]],
@@ -210,70 +258,94 @@ def best_first(
     start = time.perf_counter()
     finished = True
     round_sets = ROUND_SETS[0]
-    while heap:
-        if -heap[0][0] <= incumbent + PRUNE_TOL:
-            break
-        if time_limit is not None and time.perf_counter() - start > time_limit:
-            finished = False
-            break
-        stats.rounds += 1
-        nodes, sets = [], []
-        while heap and len(nodes) < ROUND_NODES and len(sets) < round_sets:
-            neg, _, kind, item, direction = heapq.heappop(heap)
-            if -neg <= incumbent + PRUNE_TOL:
-                heap.clear()
+    nodes_only = 0  # rounds in a row that solved no set
+    stopped = ""
+    try:
+        while heap:
+            if -heap[0][0] <= incumbent + PRUNE_TOL:
                 break
-            (nodes if kind == 0 else sets).append((-neg, item, direction))
-        # solve the sets (table indices, sorted as Algorithm 1 lists them)
-        if sets:
-            round_sets = min(2 * round_sets, ROUND_SETS[1])
-            idx = np.sort(order[np.array([s for _, s, _ in sets])], axis=1)
-            quality, results = solve(idx, incumbent + PRUNE_TOL if incumbent > 0 else None)
-            stats.solved += len(sets)
-            for k in range(len(sets)):
-                # a set whose optimum is not proven keeps the smaller of its bounds open
-                proven = quality[k] + getattr(results[k], "gap", 0.0)
-                open_bound = max(open_bound, min(sets[k][0], proven))
-                if quality[k] > incumbent:
-                    incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
-        # split the nodes; small children become sets, the others are bounded as groups
-        children, small, parents, small_parents = [], [], [], []
-        for _, ranges, direction in nodes:
-            stats.nodes += 1
-            for child in _split(ranges):
-                if _node_sets(child) <= LEAF_SETS:
-                    small.append(child)
-                    small_parents.append(direction)
-                else:
-                    children.append(child)
-                    parents.append(direction)
-        prune = incumbent + PRUNE_TOL
-        if children:
-            ub, dirs = bounds.nodes(np.array(children, dtype=np.int64), np.array(parents), prune)
-            stats.bounded += len(children)
-            for k in np.flatnonzero(ub > prune):
-                heapq.heappush(heap, (-float(ub[k]), seq, 0, children[k], tuple(dirs[k])))
-                seq += 1
-        if small:
-            cand = bounds.expand(small, np.array(small_parents), prune)
-            if cand.size:
-                ub = bounds.sets(cand)
-                stats.bounded += len(cand)
+            if time_limit is not None and time.perf_counter() - start > time_limit:
+                finished = False
+                break
+            stats.rounds += 1
+            dive = nodes_only >= DIVE_AFTER or (incumbent == 0.0 and nodes_only > 0)
+            if dive and heap[0][2] == 0:
+                # a primal heuristic: follow the best child down to a leaf and solve its best
+                # sets, so that there is an incumbent to prune with (siblings are kept)
+                _, _, _, item, direction = heapq.heappop(heap)
+                found = _dive(item, direction, bounds, order, solve, incumbent, heap, seq, stats)
+                seq = found["seq"]
+                nodes_only = 0
+                for q, s_idx, res in found["solved"]:
+                    open_bound = max(open_bound, q + getattr(res, "gap", 0.0))
+                    if q > incumbent:
+                        incumbent, best_set, best = q, s_idx, res
+                continue
+            nodes, sets = [], []
+            while heap and len(nodes) < ROUND_NODES and len(sets) < round_sets:
+                neg, _, kind, item, direction = heapq.heappop(heap)
+                if -neg <= incumbent + PRUNE_TOL:
+                    heap.clear()
+                    break
+                (nodes if kind == 0 else sets).append((-neg, item, direction))
+            # solve the sets (table indices, sorted as Algorithm 1 lists them)
+            nodes_only = 0 if sets else nodes_only + 1
+            if sets:
+                round_sets = min(2 * round_sets, ROUND_SETS[1])
+                idx = np.sort(order[np.array([s for _, s, _ in sets])], axis=1)
+                quality, results = solve(idx, incumbent + PRUNE_TOL if incumbent > 0 else None)
+                stats.solved += len(sets)
+                for k in range(len(sets)):
+                    # a set whose optimum is not proven keeps the smaller of its bounds open
+                    proven = quality[k] + getattr(results[k], "gap", 0.0)
+                    open_bound = max(open_bound, min(sets[k][0], proven))
+                    if quality[k] > incumbent:
+                        incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
+            # split the nodes; small children become sets, the others are bounded as groups
+            children, small, parents, small_parents = [], [], [], []
+            for _, ranges, direction in nodes:
+                stats.nodes += 1
+                for child in _split(ranges):
+                    if _node_sets(child) <= LEAF_SETS:
+                        small.append(child)
+                        small_parents.append(direction)
+                    else:
+                        children.append(child)
+                        parents.append(direction)
+            prune = incumbent + PRUNE_TOL
+            if children:
+                ub, dirs = bounds.nodes(
+                    np.array(children, dtype=np.int64), np.array(parents), prune
+                )
+                stats.bounded += len(children)
                 for k in np.flatnonzero(ub > prune):
-                    heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(cand[k]), None))
+                    heapq.heappush(heap, (-float(ub[k]), seq, 0, children[k], tuple(dirs[k])))
                     seq += 1
-        if progress is not None:
-            top = -heap[0][0] if heap else incumbent
-            progress(
-                {
-                    "quality": incumbent,
-                    "upper_bound": max(top, incumbent, open_bound),
-                    "solved": stats.solved,
-                    "bounded": stats.bounded,
-                }
-            )
+            if small:
+                cand = bounds.expand(small, np.array(small_parents), prune)
+                if cand.size:
+                    ub = bounds.sets(cand)
+                    stats.bounded += len(cand)
+                    for k in np.flatnonzero(ub > prune):
+                        heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(cand[k]), None))
+                        seq += 1
+            if progress is not None:
+                top = -heap[0][0] if heap else incumbent
+                progress(
+                    {
+                        "quality": incumbent,
+                        "upper_bound": max(top, incumbent, open_bound),
+                        "solved": stats.solved,
+                        "bounded": stats.bounded,
+                    }
+                )
+    except KeyboardInterrupt:  # an interrupt ends the search like a time limit
+        finished, stopped = False, "interrupted"
+    if not finished and not stopped:
+        stopped = "time limit"
+
     # everything dropped had a bound at most the incumbent of its time; what is left is bounded
     # by the top of the queue
     top = -heap[0][0] if heap else -np.inf
     upper = max(incumbent, open_bound, top)
-    return SearchResult(best_set, best, incumbent, float(upper), finished, stats)
+    return SearchResult(best_set, best, incumbent, float(upper), finished, stats, stopped)

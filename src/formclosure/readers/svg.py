@@ -4,8 +4,10 @@ Parsed safely (defusedxml's rules: a standard DOCTYPE is fine; entity declaratio
 entities and XInclude are refused; nothing is ever fetched).  svgelements applies the
 transforms and styles; what is not drawn is skipped (``display:none``, ``visibility:hidden``,
 opacity 0, neither fill nor stroke).  Every closed subpath of every visible shape is an
-outline; the largest is the part unless ``path_id`` names an element.  Curves are flattened
-to the chord tolerance; each edge remembers its element and segment.
+outline; the largest is the part unless ``path_id`` names an element.  A page background is
+not a part: a rectangle covering the page, or a white rectangle without a stroke (as
+matplotlib draws the figure and the axes), is skipped and noted.  Curves are flattened to the
+chord tolerance; each edge remembers its element and segment.
 """
 
 from __future__ import annotations
@@ -73,6 +75,26 @@ def _visible(el) -> bool:
     return fill or stroke
 
 
+def _white(paint) -> bool:
+    value = getattr(paint, "value", None)
+    return value is not None and (int(value) & 0xFFFFFF00) == 0xFFFFFF00
+
+
+def _rectangle(outline: Outline) -> bool:
+    """An axis-aligned rectangle (its area fills its bounding box)."""
+    v = np.asarray(outline.vertices)
+    box = float(np.prod(np.ptp(v, axis=0)))
+    return box > 0.0 and outline.area() >= 0.999 * box
+
+
+def _background(el, outline: Outline, page: float) -> bool:
+    """A page background: a rectangle covering the page, or a white one without a stroke."""
+    if not _rectangle(outline):
+        return False
+    unstroked = el.stroke is None or getattr(el.stroke, "value", None) is None
+    return (page > 0.0 and outline.area() >= 0.98 * page) or (_white(el.fill) and unstroked)
+
+
 def _subpaths(el, name: str, chord_tolerance: float) -> list[Outline]:
     """The closed subpaths of a shape as outlines (y up), curves flattened."""
     import svgelements as se
@@ -122,7 +144,8 @@ def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None):
     check_xml(path, text)
     try:
         svg = se.SVG.parse(io.StringIO(text))
-        outlines, hidden, shapes = [], 0, 0
+        page = float(svg.width or 0.0) * float(svg.height or 0.0)
+        outlines, hidden, shapes, backgrounds = [], 0, 0, 0
         for el in svg.elements():
             if not isinstance(el, se.Shape):
                 continue
@@ -134,7 +157,11 @@ def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None):
             if not _visible(el):
                 hidden += 1
                 continue
-            outlines += _subpaths(el, name, chord_tolerance)
+            for outline in _subpaths(el, name, chord_tolerance):
+                if path_id is None and _background(el, outline, page):
+                    backgrounds += 1
+                else:
+                    outlines.append(outline)
     except RecursionError:
         raise fail(path, "the SVG nests too deeply") from None
     except Exception as exc:  # svgelements raises many kinds on odd documents
@@ -142,13 +169,20 @@ def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None):
     if not outlines:
         if path_id is not None:
             raise fail(path, f"no visible closed outline with id {path_id!r}")
-        skipped = f" ({hidden} not drawn were skipped)" if hidden else ""
+        skipped = f"; {hidden} not drawn" if hidden else ""
+        skipped += (
+            f"; {backgrounds} page background{'s' * (backgrounds > 1)}" if backgrounds else ""
+        )
         raise fail(path, f"no visible closed outline{skipped}")
     outlines.sort(key=lambda o: -o.area())
     best = outlines[0]
     part = polygon(path, best.vertices, sources=best.sources)
-    note = f"{best.name}: the largest of {len(outlines)} visible closed outline"
-    note += "s" if len(outlines) > 1 else ""
+    if len(outlines) > 1:
+        note = f"{best.name}: the largest of {len(outlines)} visible closed outlines"
+    else:
+        note = f"{best.name}: the only visible closed outline"
     if hidden:
         note += f"; {hidden} shape{'s' if hidden > 1 else ''} not drawn skipped"
+    if backgrounds:
+        note += f"; {backgrounds} page background{'s' if backgrounds > 1 else ''} skipped"
     return part, [note]
