@@ -23,7 +23,8 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	mkdir -p out
-	$(VENV)/bin/formclosure solve examples/paper_object.json --margin 0.05 --plot out/paper_object.png
+	@echo "The paper's example part with the paper's torque scale (lambda = 1) and margin 0.05:"
+	$(VENV)/bin/formclosure solve examples/paper_object.json --margin 0.05 --torque-scale 1 --plot out/paper_object.png
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
