@@ -23,10 +23,15 @@ from formclosure.errors import (
 from formclosure.force_space import force_space
 from formclosure.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
 from formclosure.polygon import GeometryWarning, Polygon
+from formclosure.tolerance import ContactRegions, WorstCase, contact_regions, worst_case_quality
 from formclosure.wrench import quality
 
 __all__ = [
     "Contact",
+    "ContactRegions",
+    "WorstCase",
+    "contact_regions",
+    "worst_case_quality",
     "GeometryWarning",
     "ObjectOptimalResult",
     "Polygon",

@@ -121,7 +121,11 @@ def _nnls_residual(grad, active, at_lo, at_hi) -> tuple[np.ndarray, np.ndarray]:
 def certify_many(
     faces: ClassFaces, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray, mu: np.ndarray | None
 ) -> Certificates:
-    """KKT certificates of candidates ``tau (N, 4)``, trying multipliers ``mu (N, 4)`` first."""
+    """KKT certificates of candidates ``tau (N, 4)``, trying multipliers ``mu (N, K)`` first.
+
+    Works for any number K of face constraints (``ShiftedFaces`` too); the exact NNLS retry is
+    for the four faces of a tetrahedron.
+    """
     der = faces.derivatives(tau)
     d = der.d
     q = d.min(axis=1)
@@ -139,7 +143,7 @@ def certify_many(
     guess = np.where(total > 0, guess / np.where(total > 0, total, 1.0), active / 4.0)
     residual = _residual(grad, guess, at_lo, at_hi)
     retry = np.flatnonzero((residual > RESIDUAL_TOL * scale) & (q > 0))
-    if retry.size:
+    if retry.size and d.shape[1] == 4:  # the support enumeration is for four faces
         r, m = _nnls_residual(grad[retry], active[retry], at_lo[retry], at_hi[retry])
         improve = r < residual[retry]
         residual[retry[improve]] = r[improve]
@@ -187,10 +191,19 @@ def class_upper_bound(
     der = faces.derivatives(tau)
     a_coef, b_coef, c_coef, lam = dual_terms(faces, der, mu)
     q0 = np.where(np.isfinite(der.d), der.d, -np.inf).min(axis=1)
+    weight = np.maximum((lam / np.maximum(der.inv_rho, 1e-300)).sum(axis=1), 1e-300)
+    return least_level(a_coef, b_coef, np.zeros_like(c_coef), c_coef, lo, hi, q0, lam, weight)
+
+
+def least_level(a_coef, b_coef, c0, c1, lo, hi, q0, lam, weight) -> np.ndarray:
+    """The least level q >= q0 at which ``max over the box of (a - q b) . tau + c0 - q c1`` is
+    negative (exactly: the function is convex and piecewise linear in q), plus a rounding
+    margin; ``inf`` where it never is.  ``weight`` is ``sum lambda rho``, the scale of F."""
 
     def f_max(q):  # (N, K) for levels q (N, K)
         c = a_coef[:, None, :] - q[..., None] * b_coef[:, None, :]
-        return np.maximum(c * lo[:, None, :], c * hi[:, None, :]).sum(axis=2) - q * c_coef[:, None]
+        box = np.maximum(c * lo[:, None, :], c * hi[:, None, :]).sum(axis=2)
+        return box + c0[:, None] - q * c1[:, None]
 
     with np.errstate(divide="ignore", invalid="ignore"):
         breaks = np.where(np.abs(b_coef) > 0.0, a_coef / b_coef, np.inf)
@@ -208,10 +221,9 @@ def class_upper_bound(
         root = np.where(f_a > f_b, q_a + f_a * (q_b - q_a) / (f_a - f_b), q_b)
     root = np.where(first == 0, levels[:, 0], root)
     bound = np.where(negative.any(axis=1) & (lam.sum(axis=1) > 0.0), root, np.inf)
-    # a margin for rounding in F (terms of size |a| and q |rho|)
+    # a margin for rounding in F (terms of size |a| tau and q rho)
     size = np.abs(a_coef).sum(axis=1) * np.maximum(np.abs(lo), np.abs(hi)).max(axis=1)
-    weight = np.maximum((lam / np.maximum(der.inv_rho, 1e-300)).sum(axis=1), 1e-300)
-    return bound + 1e-14 * (1.0 + size / weight)
+    return bound + 1e-14 * (1.0 + (size + np.abs(c0)) / weight)
 
 
 def certify(angles, lo, hi, orientation: float, torques: np.ndarray) -> Certificate:

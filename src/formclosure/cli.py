@@ -8,6 +8,7 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -64,6 +65,16 @@ def _positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (value > 0 and np.isfinite(value)):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"the fraction must be between 0 and 1, got {text!r}")
     return value
 
 
@@ -159,6 +170,22 @@ def build_parser() -> Parser:
         metavar="S",
         help="stop after about S seconds with the best grasp found and its certified gap",
     )
+    solve.add_argument(
+        "--tolerance",
+        type=_margin,
+        default=None,
+        metavar="R",
+        help="the robust-optimal grasp for locators within +-R (length) of their places: the "
+        "best worst-case Q, each box inside the usable edge; also reports the nominal optimum",
+    )
+    solve.add_argument(
+        "--regions",
+        type=_fraction,
+        default=None,
+        metavar="F",
+        help="contact regions around the grasp: the largest tolerance keeping Q >= F Q, each "
+        "contact's interval on its own (0 < F < 1)",
+    )
     solve.add_argument("--json", action="store_true", help="print one JSON document")
     solve.add_argument("--plot", metavar="FILE", help="write a picture (.png, .svg or .pdf)")
     solve.add_argument(
@@ -167,6 +194,25 @@ def build_parser() -> Parser:
         help="also solve the winning edge set with IPOPT (per orientation class) and compare",
     )
     solve.add_argument("--quiet", action="store_true", help="no notes or progress bar")
+    tol = sub.add_parser(
+        "tolerance",
+        parents=[common],
+        help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
+        "fixtures",
+        description="Worst-case quality of the optimal fixture and of the robust-optimal "
+        "fixture for each r against the locator tolerance r (a curve to read at a glance).",
+    )
+    tol.add_argument("--plot", metavar="FILE", help="write the curve (.png, .svg or .pdf)")
+    tol.add_argument(
+        "--max",
+        dest="r_max",
+        type=_positive,
+        default=None,
+        metavar="R",
+        help="largest tolerance (default: a tenth of the part's size)",
+    )
+    tol.add_argument("--steps", type=int, default=8, metavar="N", help="tolerances (default 8)")
+    tol.add_argument("--json", action="store_true", help="print the curves as JSON")
     sub.add_parser(
         "table",
         parents=[common],
@@ -292,12 +338,32 @@ def _print_table(doc: dict) -> None:
             f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
             f"evaluated {s['evaluated']} (Algorithm 1), solved {s['solved']}"
         )
-    elif s["search"] == "best-first":
+    elif s["search"].startswith("best-first"):
         print(
             f"edge sets {s['edge_sets']}, bounded {s['bounded']}, solved {s['solved']}; "
             f"no grasp better than {doc['upper_bound_global']:.7f} "
             f"(certified gap {doc['gap']:.1e})"
         )
+    if doc.get("tolerance"):
+        t = doc["tolerance"]
+        print(
+            f"robust for +-{t['r']:g}: worst case {t['worst_case_quality']:.7f} (every box whole "
+            f"inside its edge); nominal Q {t['nominal_quality']:.7f}, giving up "
+            f"{t['nominal_given_up']:.7f} of the nominal optimum {t['nominal_optimum']:.7f}"
+        )
+        if t["nominal_optimum_worst_case"] is not None:
+            print(
+                f"the nominal optimum's worst case for +-{t['r']:g}: "
+                f"{t['nominal_optimum_worst_case']:.7f} (boxes clipped at the edge ends)"
+            )
+    if doc.get("regions"):
+        g = doc["regions"]
+        print(
+            f"regions: Q >= {g['level']:.7f} ({g['fraction']:g} Q) for every placement within "
+            f"+-{g['tolerance']:.6g} of the contacts"
+        )
+        for c, (a, b), (p, q) in zip(doc["contacts"], g["torques"], g["alone"], strict=True):
+            print(f"  {c['edge']:<8} torque {a:.5f} .. {b:.5f}; alone {p:.5f} .. {q:.5f}")
     if doc["crosscheck"]:
         cc = doc["crosscheck"]
         verdict = "agree" if cc["agree"] else "DISAGREE"
@@ -318,7 +384,10 @@ def _solve(args) -> int:
             if scale == "radius":
                 raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
             table, lam = part, float(scale)
+        robust_doc = None
         if args.edges:
+            if args.tolerance is not None:
+                raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
             result = _edge_result(part, table, args.edges, args.margin, scale)
         else:
             progress = Progress(not args.quiet)
@@ -330,9 +399,20 @@ def _solve(args) -> int:
                     progress=progress,
                     search=args.search,
                     time_limit=args.time_limit,
+                    tolerance=args.tolerance,
                 )
+                if args.tolerance is not None:
+                    nominal = optimal_grasp(
+                        part, args.margin, scale, search=args.search, time_limit=args.time_limit
+                    )
+                    robust_doc = _robust_doc(part, result, nominal, args.tolerance)
             finally:
                 progress.close()
+        regions = None
+        if args.regions is not None and result.form_closure:
+            from formclosure.tolerance import contact_regions
+
+            regions = contact_regions(part, result, args.regions)
     notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     crosscheck = None
     if args.crosscheck and result.form_closure:
@@ -343,13 +423,22 @@ def _solve(args) -> int:
         diff = abs(q - result.quality)
         crosscheck = {"quality": q, "status": status, "difference": diff, "agree": diff <= 1e-7}
     doc = _document(args.part, result, crosscheck, lam)
+    doc["tolerance"] = robust_doc
+    doc["regions"] = _regions_doc(regions)
     if not args.quiet:
         for n in notes:
             print(f"note: {n}", file=sys.stderr)
     if args.plot and result.form_closure:
         from formclosure.plot import plot_grasp
 
-        plot_grasp(result, part if isinstance(part, Polygon) else None, args.plot, args.margin)
+        plot_grasp(
+            result,
+            part if isinstance(part, Polygon) else None,
+            args.plot,
+            args.margin,
+            regions,
+            result.worst_case_quality,
+        )
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
@@ -369,6 +458,36 @@ def _solve(args) -> int:
     return 0
 
 
+def _robust_doc(part, robust, nominal, r: float) -> dict:
+    """The robust grasp against the nominal optimum (JSON and text)."""
+    from formclosure.tolerance import worst_case_quality
+
+    doc = {
+        "r": r,
+        "worst_case_quality": robust.worst_case_quality,
+        "nominal_quality": robust.quality,
+        "nominal_optimum": nominal.quality,
+        "nominal_given_up": nominal.quality - robust.quality,
+        "nominal_optimum_worst_case": None,
+    }
+    if nominal.form_closure:
+        doc["nominal_optimum_worst_case"] = worst_case_quality(part, nominal, r).quality
+    return doc
+
+
+def _regions_doc(regions) -> dict | None:
+    if regions is None:
+        return None
+    return {
+        "fraction": regions.fraction,
+        "level": regions.level,
+        "tolerance": regions.tolerance,
+        "torques": regions.torques.tolist(),
+        "segments": None if regions.segments is None else regions.segments.tolist(),
+        "alone": regions.alone.tolist(),
+    }
+
+
 def _read(args):
     return read_part(
         args.part,
@@ -377,6 +496,52 @@ def _read(args):
         path_id=args.path_id,
         join_tolerance=args.join_tolerance,
     )
+
+
+def _tolerance(args) -> int:
+    """Worst-case Q against r: the nominal optimum's, and the robust optimum's for each r."""
+    from formclosure.tolerance import worst_case_quality
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
+        nominal = optimal_grasp(part, args.margin, scale)
+        if not nominal.form_closure:
+            raise FormClosureError(f"{args.part}: no form-closure grasp: {nominal.status}")
+        if args.steps < 2 or args.steps > 200:
+            raise UsageError("formclosure: --steps must be between 2 and 200")
+        size = float(np.ptp(part.vertices, axis=0).max()) if isinstance(part, Polygon) else 1.0
+        r_max = args.r_max if args.r_max is not None else 0.1 * size
+        rs = np.linspace(0.0, r_max, args.steps)
+        worst_nominal = [worst_case_quality(part, nominal, r).quality for r in rs]
+        worst_robust = []
+        for r in rs:
+            robust = optimal_grasp(part, args.margin, scale, tolerance=float(r))
+            worst_robust.append(robust.worst_case_quality or 0.0)
+    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    if args.plot:
+        from formclosure.plot import plot_tolerance_curve
+
+        curves = {
+            f"the optimal fixture ({', '.join(c.label for c in nominal.contacts)})": (
+                rs,
+                worst_nominal,
+            ),
+            "the robust-optimal fixture for each r": (rs, worst_robust),
+        }
+        plot_tolerance_curve(curves, args.plot, Path(args.part).name)
+    if args.json:
+        print(json.dumps({"r": rs.tolist(), "optimal": worst_nominal, "robust": worst_robust}))
+    else:
+        print(f"{'r':>10}  {'optimal':>12}  {'robust':>12}")
+        for r, a, b in zip(rs, worst_nominal, worst_robust, strict=True):
+            print(f"{r:>10.5g}  {a:>12.7f}  {b:>12.7f}")
+        if args.plot:
+            print(f"picture: {args.plot}")
+    return 0
 
 
 def _once(notes: list[str]) -> list[str]:
@@ -407,6 +572,8 @@ def _table(args) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        if args.command == "tolerance":
+            return _tolerance(args)
         if args.command == "solve":
             if args.plot:
                 from formclosure.plot import FORMATS

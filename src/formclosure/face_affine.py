@@ -142,3 +142,63 @@ class FaceDerivatives:
         curv = np.matmul(w2[:, None, :], self.btb).reshape(-1, 4, 4)
         curv -= np.matmul(np.swapaxes(w2[:, :, None] * self.grad_rho, 1, 2), self.grad_rho)
         return -(cross + np.swapaxes(cross, 1, 2) + curv)
+
+
+@dataclass(frozen=True)
+class ShiftedFaces:
+    """``K`` face constraints per problem, each a face evaluated at shifted torques.
+
+    Constraint ``k`` is face ``l_k`` at ``tau + delta_k``: ``a_k = g_k . tau + a0_k`` and the
+    normal's x, y rows ``B_k tau + b0_k`` (its z component ``nz_k`` constant).  Used for the
+    corners of a tolerance box (``robust``); ``K = 4`` with no shifts is :class:`ClassFaces`.
+    Same interface as :class:`ClassFaces` for the interior-point method.
+    """
+
+    g: np.ndarray  # (N, K, 4)
+    a0: np.ndarray  # (N, K)
+    b: np.ndarray  # (N, K, 2, 4)
+    b0: np.ndarray  # (N, K, 2)
+    nz: np.ndarray  # (N, K)
+    btb: np.ndarray  # (N, K, 16)
+
+    @staticmethod
+    def build(planes: FacePlanes, orientation, faces: np.ndarray, shifts: np.ndarray):
+        """Constraints ``faces (K,)`` at shifts ``(N, K, 4)`` of problems with ``planes``."""
+        sign = np.asarray(orientation, dtype=float)[:, None, None]
+        g = sign * planes.det_rows[:, faces]  # (N, K, 4)
+        b = planes.normal_rows[:, faces]  # (N, K, 2, 4)
+        a0 = np.einsum("nkm,nkm->nk", g, shifts)
+        b0 = np.einsum("nkcm,nkm->nkc", b, shifts)
+        n, k = g.shape[:2]
+        btb = np.matmul(np.swapaxes(b, 2, 3), b).reshape(n, k, 16)
+        return ShiftedFaces(g, a0, b, b0, planes.normal_z[:, faces], btb)
+
+    def take(self, index) -> ShiftedFaces:
+        return ShiftedFaces(*(getattr(self, f)[index] for f in self.__dataclass_fields__))
+
+    def distances(self, tau: np.ndarray) -> np.ndarray:
+        if tau.ndim == 2:
+            a = np.einsum("nkm,nm->nk", self.g, tau) + self.a0
+            n = np.einsum("nkcm,nm->nkc", self.b, tau) + self.b0
+            nz2 = self.nz**2
+        else:
+            a = np.einsum("nkm,ntm->ntk", self.g, tau) + self.a0[:, None]
+            n = np.einsum("nkcm,ntm->ntkc", self.b, tau) + self.b0[:, None]
+            nz2 = (self.nz**2)[:, None]
+        rho2 = n[..., 0] ** 2 + n[..., 1] ** 2 + nz2
+        return np.where(rho2 > 0.0, a / np.sqrt(np.where(rho2 > 0.0, rho2, 1.0)), -np.inf)
+
+    def derivatives(self, tau: np.ndarray) -> FaceDerivatives:
+        a = np.einsum("nkm,nm->nk", self.g, tau) + self.a0
+        n = np.einsum("nkcm,nm->nkc", self.b, tau) + self.b0
+        rho = np.sqrt(n[..., 0] ** 2 + n[..., 1] ** 2 + self.nz**2)
+        inv = np.where(rho > 0.0, 1.0 / np.where(rho > 0.0, rho, 1.0), 0.0)
+        d = np.where(rho > 0.0, a * inv, -np.inf)
+        v = np.einsum("nkcm,nkc->nkm", self.b, n) * inv[..., None]
+        grad = (self.g - np.where(rho > 0.0, d, 0.0)[..., None] * v) * inv[..., None]
+        return FaceDerivatives(d, grad, v, inv, self.btb)
+
+    def tangent_constants(self, der: FaceDerivatives, tau: np.ndarray) -> np.ndarray:
+        """``rho_k(tau) - grad rho_k(tau) . tau`` (the tangent's constant, for dual bounds)."""
+        rho = np.where(der.inv_rho > 0, 1.0 / np.where(der.inv_rho > 0, der.inv_rho, 1.0), 0.0)
+        return rho - np.einsum("nkm,nm->nk", der.grad_rho, tau)

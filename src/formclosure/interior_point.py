@@ -243,7 +243,7 @@ def interior_point(
         np.zeros(n_all, dtype=int),
         np.zeros(n_all, dtype=bool),
     )
-    if backend_in_use(backend) == "compiled":
+    if backend_in_use(backend) == "compiled" and faces.nz.shape[1] == 4:
         params = (MAX_ITERATIONS, TOLERANCE, KAPPA, ARMIJO, BARRIER_TOL, MU_FACTOR, MU_MIN)
         params = tuple(float(x) for x in params + (MAX_DAMPING, DAMP0))
         tau, t, mu = tau.copy(), t.copy(), MU_START * mu
@@ -324,7 +324,8 @@ def _iterate(st: _State, out: InteriorPointResult) -> np.ndarray:
         dual = np.where(free, dual, 0.0)
     comp = np.concatenate([st.z * c, st.nu_lo * s_lo, st.nu_hi * s_hi], axis=1)
     if any_fixed:
-        comp[:, 4:] = np.where(np.tile(free, 2), comp[:, 4:], st.mu[:, None])
+        n_faces = st.z.shape[1]
+        comp[:, n_faces:] = np.where(np.tile(free, 2), comp[:, n_faces:], st.mu[:, None])
     stationarity = np.maximum(np.abs(dual).max(axis=1), np.abs(st.z.sum(axis=1) - 1.0))
     done = np.maximum(stationarity, comp.max(axis=1)) <= TOLERANCE * (1.0 + np.abs(st.t))
     out.converged[st.index[done & ~below]] = True

@@ -72,6 +72,10 @@ class ObjectOptimalResult:
     edge_result: EdgeOptimalResult | None = field(default=None, repr=False)
     upper_bound_global: float = 0.0  # no grasp on the part has Q above this (the proof)
     table_edges: tuple[int, ...] = ()
+    margin: float = 0.0  # what the grasp was solved with
+    torque_scale: float = 1.0  # the lambda used
+    worst_case_quality: float | None = None  # with optimal_grasp(..., tolerance=r)
+    tolerance: float = 0.0
 
     @property
     def form_closure(self) -> bool:
@@ -79,8 +83,10 @@ class ObjectOptimalResult:
 
     @property
     def gap(self) -> float:
-        """Certified distance to the optimum: ``upper_bound_global - quality`` (>= 0)."""
-        return max(self.upper_bound_global - self.quality, 0.0)
+        """Certified distance to the optimum: ``upper_bound_global - quality`` (>= 0), of the
+        worst case for a robust grasp."""
+        value = self.quality if self.worst_case_quality is None else self.worst_case_quality
+        return max(self.upper_bound_global - value, 0.0)
 
 
 def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
@@ -162,6 +168,35 @@ def _solver(table: EdgeTable, method: str):
             bound = float(upper_bounds(table.angles[s])[1])
             out.append(EdgeOptimalResult(q, tau, tuple(int(e) for e in s), status, bound))
         return np.array([r.quality for r in out]), out
+
+    return solve
+
+
+@dataclass(frozen=True)
+class _RobustResult:
+    """One set's robust optimum in the shape the search reads (``quality``, ``gap``)."""
+
+    quality: float
+    gap: float
+    torques: np.ndarray
+    status: str
+    upper_bound: float
+
+
+def _robust_solver(inner: EdgeTable, shift: float):
+    """``solve(sets)`` for the search on the shrunk table: robust optima of the sets."""
+    from formclosure.robust import robust_edge_optimal_many
+
+    def solve(sets: np.ndarray, cutoff: float | None = None):
+        r = robust_edge_optimal_many(
+            inner.angles[sets], inner.tau_min[sets], inner.tau_max[sets], shift
+        )
+        _, q_f = upper_bounds(inner.angles[sets])
+        out = [
+            _RobustResult(float(q), float(g), t, st, float(f))
+            for q, g, t, st, f in zip(r.quality, r.gap, r.torques, r.status, q_f, strict=True)
+        ]
+        return r.quality, out
 
     return solve
 
@@ -254,6 +289,7 @@ def optimal_grasp(
     progress=None,
     search: str = "best-first",
     time_limit: float | None = None,
+    tolerance: float | None = None,
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
@@ -272,6 +308,11 @@ def optimal_grasp(
             proof) or ``"paper"`` (Algorithm 1 exactly: Q_f order, for reproduction).
         time_limit: seconds; the best grasp found by then is returned with its certified gap
             and status ``"time limit"``.
+        tolerance: a locator tolerance r (length): the robust-optimal grasp, maximising the
+            worst-case Q over every placement within +-r of each contact (boxes clipped to the
+            usable part of each edge, as ``worst_case_quality`` measures); the result's
+            ``worst_case_quality`` is that worst case, ``quality`` the placement's nominal Q,
+            ``gap`` the certified gap of the worst case.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -282,10 +323,25 @@ def optimal_grasp(
     torque_scale = default_torque_scale(part, torque_scale)
     if isinstance(part, Polygon):
         table = part.edge_table(margin, torque_scale)
+        lam = part.torque_scale(torque_scale)
     elif isinstance(part, EdgeTable):
         table = _scaled_table(part, float(margin), torque_scale)
+        lam = float(torque_scale)
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
+    if tolerance is not None:
+        return _robust_grasp(
+            part,
+            table,
+            float(margin),
+            torque_scale,
+            lam,
+            tolerance,
+            search,
+            method,
+            time_limit,
+            progress,
+        )
     run = _paper_search if search == "paper" else _best_first_search
     best_q, best, best_set, upper, finished, stats = run(
         table, _solver(table, method), time_limit, progress
@@ -298,7 +354,19 @@ def optimal_grasp(
             else f"{stopped}: no form-closure grasp found yet"
         )
         return ObjectOptimalResult(
-            0.0, (), np.zeros(0), 0.0, (), stats, status, table, None, float(upper), ()
+            0.0,
+            (),
+            np.zeros(0),
+            0.0,
+            (),
+            stats,
+            status,
+            table,
+            None,
+            float(upper),
+            (),
+            float(margin),
+            lam,
         )
     if isinstance(best, _LazyResult):
         best = best.resolve()
@@ -321,4 +389,76 @@ def optimal_grasp(
         best,
         float(upper),
         tuple(int(e) for e in best_set),
+        float(margin),
+        lam,
+    )
+
+
+def _robust_grasp(
+    part, table, margin, torque_scale, lam, tolerance, search, method, time_limit, progress
+) -> ObjectOptimalResult:
+    """The robust-optimal grasp (``optimal_grasp(..., tolerance=r)``)."""
+    from formclosure.wrench import quality as nominal_quality
+
+    r = float(tolerance)
+    if not (np.isfinite(r) and r >= 0.0):
+        raise ValueError(f"tolerance must be a non-negative length, got {tolerance!r}")
+    if search != "best-first" or method != "analytic":
+        raise ValueError("the robust-optimal grasp is found by the best-first search (analytic)")
+    # boxes are clipped to the usable edges: the search runs on the usable table itself
+    # (worst case <= nominal Q <= its bounds)
+    inner = table
+    best_q, best, best_set, upper, finished, stats = _best_first_search(
+        inner, _robust_solver(inner, lam * r), time_limit, progress
+    )
+    stats["search"] = "best-first, robust"
+    if best is None:
+        status = (
+            f"no form-closure grasp keeps closure for every placement within {r:g}"
+            if finished
+            else f"{stats.get('stopped', 'time limit')}: no robust grasp found yet"
+        )
+        return ObjectOptimalResult(
+            0.0,
+            (),
+            np.zeros(0),
+            0.0,
+            (),
+            stats,
+            status,
+            table,
+            None,
+            float(upper),
+            (),
+            margin,
+            lam,
+            0.0,
+            r,
+        )
+    labels = [inner.labels[e] for e in best_set]
+    table_edges = tuple(table.labels.index(lab) for lab in labels)
+    contacts = grasp_contacts(part, table, table_edges, best.torques, margin, torque_scale)
+    nominal = float(nominal_quality(table.angles[list(table_edges)], best.torques))
+    if not finished:
+        status = stats.get("stopped", "time limit")
+    elif best.status == "optimal" and upper <= best_q + OPTIMAL_GAP:
+        status = "optimal"
+    else:
+        status = "not certified"
+    return ObjectOptimalResult(
+        nominal,
+        tuple(c.edge for c in contacts),
+        best.torques,
+        best.upper_bound,
+        contacts,
+        stats,
+        status,
+        table,
+        None,
+        float(upper),
+        table_edges,
+        margin,
+        lam,
+        best_q,
+        r,
     )

@@ -19,8 +19,14 @@ def plot_grasp(
     part: Polygon | None,
     path: str | Path,
     margin: float = 0.0,
+    regions=None,
+    worst_case: float | None = None,
 ) -> Path:
-    """Write the picture of ``result`` to ``path`` (.png, .svg or .pdf, 1500 x 500 px)."""
+    """Write the picture of ``result`` to ``path`` (.png, .svg or .pdf, 1500 x 500 px).
+
+    ``regions`` (``tolerance.ContactRegions``): each contact's region drawn as a thick segment
+    on its edge; ``worst_case``: the worst-case ball drawn beside the nominal one.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,6 +63,17 @@ def plot_grasp(
                 a, b = e.start + margin * d, e.end - margin * d
                 ax_part.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", lw=2.5)
         ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
+        if regions is not None and regions.segments is not None:
+            for k, seg in enumerate(regions.segments):
+                ax_part.plot(
+                    seg[:, 0],
+                    seg[:, 1],
+                    color="tab:green",
+                    lw=7,
+                    alpha=0.6,
+                    solid_capstyle="butt",
+                    label=f"regions (±{regions.tolerance:.3g})" if k == 0 else None,
+                )
         for c in result.contacts:
             p = np.array(c.point)
             f = np.array([np.cos(c.angle), np.sin(c.angle)])
@@ -112,6 +129,14 @@ def plot_grasp(
         color="tab:orange",
         lw=0.5,
     )
+    if worst_case is not None and worst_case > 0:
+        ax_wrench.plot_wireframe(
+            worst_case * np.cos(u) * np.sin(s),
+            worst_case * np.sin(u) * np.sin(s),
+            worst_case * np.cos(s),
+            color="tab:green",
+            lw=0.5,
+        )
     lim = max(1.0, float(np.abs(torques).max()))
     ax_wrench.set_xlim(-1, 1)
     ax_wrench.set_ylim(-1, 1)
@@ -120,7 +145,36 @@ def plot_grasp(
     ax_wrench.set_xlabel("f_x")
     ax_wrench.set_ylabel("f_y")
     ax_wrench.set_zlabel("torque")
-    ax_wrench.set_title(f"wrench space, Q = {q:.4f}")
+    title = f"wrench space, Q = {q:.4f}"
+    if worst_case is not None:
+        title += f" (worst case {worst_case:.4f}, green)"
+    ax_wrench.set_title(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_tolerance_curve(curves: dict, path: str | Path, label: str = "") -> Path:
+    """Worst-case Q against tolerance r for each fixture in ``curves`` (name -> (r, Q))."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=DPI)
+    for name, (r, q) in curves.items():
+        ax.plot(r, q, marker=".", label=name)
+    ax.set_xlabel("locator tolerance r (each contact anywhere within +-r of its place)")
+    ax.set_ylabel("worst-case Q")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"worst-case quality against tolerance{': ' + label if label else ''}")
+    ax.legend()
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
