@@ -101,7 +101,10 @@ def check_schema(doc):
         "contacts",
         "stats",
         "crosscheck",
+        "tolerance",
+        "regions",
     }
+    assert doc["tolerance"] is None and doc["regions"] is None
     assert isinstance(doc["quality"], float) and isinstance(doc["form_closure"], bool)
     assert len(doc["contacts"]) == 4 and len(doc["edges"]) == 4
     for c in doc["contacts"]:
