@@ -17,6 +17,7 @@ from formclosure.errors import (
     InvalidEdgeSet,
     InvalidEdgeTable,
     InvalidPolygon,
+    InvalidTolerance,
     LimitExceeded,
     PartFileError,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "InvalidEdgeSet",
     "InvalidEdgeTable",
     "InvalidPolygon",
+    "InvalidTolerance",
     "LimitExceeded",
     "PartFileError",
     "edge_optimal",

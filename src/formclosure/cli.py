@@ -48,13 +48,15 @@ def _scale(text: str) -> float | str:
     return value
 
 
-def _margin(text: str) -> float:
+def _length(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (value >= 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"the margin must be a non-negative number, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected a non-negative length in part units, got {text!r}"
+        )
     return value
 
 
@@ -104,7 +106,7 @@ def build_parser() -> Parser:
     )
     common.add_argument(
         "--margin",
-        type=_margin,
+        type=_length,
         default=0.0,
         metavar="M",
         help="security distance excluded at both ends of every edge (the paper's margin; "
@@ -137,7 +139,7 @@ def build_parser() -> Parser:
     )
     common.add_argument(
         "--chord-tolerance",
-        type=_margin,
+        type=_length,
         default=1e-3,
         metavar="T",
         help="largest distance between an arc or curve and the chords that replace it "
@@ -172,11 +174,19 @@ def build_parser() -> Parser:
     )
     solve.add_argument(
         "--tolerance",
-        type=_margin,
+        type=_length,
         default=None,
         metavar="R",
         help="the robust-optimal grasp for locators within +-R (length) of their places: the "
-        "best worst-case Q, each box inside the usable edge; also reports the nominal optimum",
+        "best worst-case Q; also reports the nominal optimum and what it gives up",
+    )
+    solve.add_argument(
+        "--boxes",
+        choices=("clipped", "inside"),
+        default="clipped",
+        help="with --tolerance: a box of placements is clipped where it meets the end of the "
+        "usable edge (default; what the worst case of a given grasp measures), or kept whole "
+        "inside it (the margin as a hard limit)",
     )
     solve.add_argument(
         "--regions",
@@ -200,7 +210,8 @@ def build_parser() -> Parser:
         help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
         "fixtures",
         description="Worst-case quality of the optimal fixture and of the robust-optimal "
-        "fixture for each r against the locator tolerance r (a curve to read at a glance).",
+        "fixture for each r (boxes clipped at the usable edge ends, and whole inside them) "
+        "against the locator tolerance r (a curve to read at a glance).",
     )
     tol.add_argument("--plot", metavar="FILE", help="write the curve (.png, .svg or .pdf)")
     tol.add_argument(
@@ -347,8 +358,8 @@ def _print_table(doc: dict) -> None:
     if doc.get("tolerance"):
         t = doc["tolerance"]
         print(
-            f"robust for +-{t['r']:g}: worst case {t['worst_case_quality']:.7f} (every box whole "
-            f"inside its edge); nominal Q {t['nominal_quality']:.7f}, giving up "
+            f"robust for +-{t['r']:g}: worst case {t['worst_case_quality']:.7f} ({t['boxes']} "
+            f"boxes); nominal Q {t['nominal_quality']:.7f}, giving up "
             f"{t['nominal_given_up']:.7f} of the nominal optimum {t['nominal_optimum']:.7f}"
         )
         if t["nominal_optimum_worst_case"] is not None:
@@ -400,6 +411,7 @@ def _solve(args) -> int:
                     search=args.search,
                     time_limit=args.time_limit,
                     tolerance=args.tolerance,
+                    boxes=args.boxes,
                 )
                 if args.tolerance is not None:
                     nominal = optimal_grasp(
@@ -464,6 +476,7 @@ def _robust_doc(part, robust, nominal, r: float) -> dict:
 
     doc = {
         "r": r,
+        "boxes": robust.boxes,
         "worst_case_quality": robust.worst_case_quality,
         "nominal_quality": robust.quality,
         "nominal_optimum": nominal.quality,
@@ -515,10 +528,11 @@ def _tolerance(args) -> int:
         r_max = args.r_max if args.r_max is not None else 0.1 * size
         rs = np.linspace(0.0, r_max, args.steps)
         worst_nominal = [worst_case_quality(part, nominal, r).quality for r in rs]
-        worst_robust = []
+        worst_robust, worst_inside = [], []
         for r in rs:
-            robust = optimal_grasp(part, args.margin, scale, tolerance=float(r))
-            worst_robust.append(robust.worst_case_quality or 0.0)
+            for boxes, out in (("clipped", worst_robust), ("inside", worst_inside)):
+                robust = optimal_grasp(part, args.margin, scale, tolerance=float(r), boxes=boxes)
+                out.append(robust.worst_case_quality or 0.0)
     notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
@@ -530,15 +544,26 @@ def _tolerance(args) -> int:
                 rs,
                 worst_nominal,
             ),
-            "the robust-optimal fixture for each r": (rs, worst_robust),
+            "the robust-optimal fixture for each r, boxes clipped at the edge ends": (
+                rs,
+                worst_robust,
+            ),
+            "the robust-optimal fixture, boxes whole inside the usable edges": (rs, worst_inside),
         }
         plot_tolerance_curve(curves, args.plot, Path(args.part).name)
     if args.json:
-        print(json.dumps({"r": rs.tolist(), "optimal": worst_nominal, "robust": worst_robust}))
+        doc = {
+            "r": rs.tolist(),
+            "optimal": worst_nominal,
+            "robust": worst_robust,
+            "robust_inside": worst_inside,
+        }
+        print(json.dumps(doc))
     else:
-        print(f"{'r':>10}  {'optimal':>12}  {'robust':>12}")
-        for r, a, b in zip(rs, worst_nominal, worst_robust, strict=True):
-            print(f"{r:>10.5g}  {a:>12.7f}  {b:>12.7f}")
+        print(f"{'r':>10}  {'optimal':>12}  {'robust':>12}  {'inside':>12}")
+        rows = zip(rs, worst_nominal, worst_robust, worst_inside, strict=True)
+        for r, a, b, c in rows:
+            print(f"{r:>10.5g}  {a:>12.7f}  {b:>12.7f}  {c:>12.7f}")
         if args.plot:
             print(f"picture: {args.plot}")
     return 0

@@ -5,6 +5,10 @@
   from the best point of a fixed grid in the torque box (never from the analytic answer).  Inside
   a class the feasible sets are second-order cones (MATH.md), so every local optimum with
   ``t > 0`` is the class optimum and the better class is the global edge optimum.
+- :func:`ipopt_robust_contacts`: the same for the robust-optimal placement (``robust``): IPOPT
+  on the epigraph ``max t  s.t.  D_l(tau + delta) >= t`` over the 8 corner shifts ``delta`` of
+  every face, per orientation class and per clipping regime of the boxes (each contact inside,
+  or at an end of its usable range with its box clipped there), from a grid start.
 - :func:`brute_force_edge_optimal`: the paper's check, every combination of ``samples`` points
   per edge, vectorised.
 """
@@ -23,7 +27,14 @@ from formclosure.edge_optimal import EdgeOptimalResult
 from formclosure.edge_table import EdgeTable
 from formclosure.force_space import force_space
 from formclosure.generated.casadi import faces as faces_ca
-from formclosure.wrench import FACE_SIGN, FACES, ORIENTATIONS, class_quality, quality
+from formclosure.wrench import (
+    FACE_SIGN,
+    FACES,
+    ORIENTATIONS,
+    class_quality,
+    face_planes,
+    quality,
+)
 
 START_GRID = 5  # points per torque in the grid that seeds IPOPT
 
@@ -52,6 +63,112 @@ def _solver() -> ca.Function:
         "ipopt.max_iter": 500,
     }
     return ca.nlpsol("formclosure_ipopt", "ipopt", nlp, opts)
+
+
+@cache
+def _robust_solver() -> ca.Function:
+    """IPOPT on the epigraph of the worst case; parameters: angles, c, shifts below, above."""
+    tau = ca.SX.sym("tau", 4)
+    t = ca.SX.sym("t")
+    par = ca.SX.sym("p", 13)
+    below, above = par[5:9], par[9:13]
+    cons = []
+    for l_face, verts in enumerate(FACES):
+        ang = ca.vertcat(*[par[v] for v in verts])
+        for signs in product((-1, 1), repeat=3):
+            shift = [below[v] if s < 0 else above[v] for v, s in zip(verts, signs, strict=True)]
+            trq = ca.vertcat(*[tau[v] + d for v, d in zip(verts, shift, strict=True)])
+            plane = faces_ca.face_plane(ang, trq)
+            norm = ca.sqrt(ca.sumsqr(plane[1:4]))
+            cons.append(par[4] * FACE_SIGN[l_face] * plane[0] - t * norm)
+    nlp = {"x": ca.vertcat(tau, t), "p": par, "f": -t, "g": ca.vertcat(*cons)}
+    opts = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.tol": 1e-12,
+        "ipopt.constr_viol_tol": 1e-12,
+        "ipopt.bound_relax_factor": 0.0,
+        "ipopt.max_iter": 500,
+    }
+    return ca.nlpsol("formclosure_ipopt_robust", "ipopt", nlp, opts)
+
+
+def _clipping_regimes(lo, hi, h, clipped: bool):
+    """Per contact: inside (nominal in ``[lo + h, hi - h]``, box ``+-h``), or, when boxes are
+    clipped, at an end (the nominal torque there, its box clipped to ``[lo, lo + h]`` or
+    ``[hi - h, hi]``)."""
+    options = []
+    for a, b in zip(lo, hi, strict=True):
+        w = min(h, b - a)
+        per = [(a, a, 0.0, w), (b, b, -w, 0.0)] if clipped else []
+        if a + h <= b - h:
+            per.append((a + h, b - h, -h, h))
+        options.append(per)
+    for combo in product(*options):
+        yield tuple(np.array(v) for v in zip(*combo, strict=True))
+
+
+def _deepest_corner_start(angles, c, n_lo, n_hi, below, above, corners) -> np.ndarray | None:
+    """A nominal placement every corner of whose box holds closure in class ``c``, as deep as
+    possible (an LP: the determinants are affine in the torques), or None."""
+    from scipy.optimize import linprog
+
+    d0 = face_planes(angles, np.zeros(4))[:, 0]
+    rows = np.array([face_planes(angles, e)[:, 0] - d0 for e in np.eye(4)]).T  # (4 faces, 4)
+    norm = np.linalg.norm(rows, axis=1)
+    if np.any(norm == 0.0):
+        return None
+    sign = (c * FACE_SIGN)[:, None]
+    a_ub, b_ub = [], []
+    for corner in corners:
+        delta = np.where(corner == 1, above, below)
+        # c (-1)^l (d0 + G (tau + delta)) >= s |G|
+        a_ub.append(np.hstack([-sign * rows, norm[:, None]]))
+        b_ub.append(sign[:, 0] * (d0 + rows @ delta))
+    res = linprog(
+        np.array([0, 0, 0, 0, -1.0]),
+        A_ub=np.vstack(a_ub),
+        b_ub=np.concatenate(b_ub),
+        bounds=[(n_lo[m], n_hi[m]) for m in range(4)] + [(None, None)],
+        method="highs",
+    )
+    return res.x[:4] if res.status == 0 and -res.fun > 0.0 else None
+
+
+def ipopt_robust_contacts(angles, lo, hi, shift, boxes="clipped") -> tuple[float, np.ndarray]:
+    """IPOPT's robust optimum of four contacts for the torque tolerance ``shift``
+    (lambda r; ``boxes`` as ``robust``): (worst-case quality, nominal torques)."""
+    angles = np.asarray(angles, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    corners = np.array(list(product((0, 1), repeat=4)))  # 1: the upper shift
+    best = (0.0, 0.5 * (lo + hi))
+    for n_lo, n_hi, below, above in _clipping_regimes(lo, hi, float(shift), boxes == "clipped"):
+        grid = _grid(n_lo, n_hi, START_GRID)
+        for c in ORIENTATIONS:
+            # start: the best of a grid and of the deepest point of the linear closure region
+            deep = _deepest_corner_start(angles, c, n_lo, n_hi, below, above, corners)
+            starts = grid if deep is None else np.vstack([grid, deep])
+            box = np.where(corners[None] == 1, above, below) + starts[:, None, :]  # (G, 16, 4)
+            worst = class_quality(angles, box, c).min(axis=1)
+            k = int(np.argmax(worst))
+            if not worst[k] > 0.0:
+                continue
+            sol = _robust_solver()(
+                x0=np.append(starts[k], worst[k]),
+                p=np.concatenate([angles, [c], below, above]),
+                lbx=np.append(n_lo, 0.0),
+                ubx=np.append(n_hi, np.inf),
+                lbg=0.0,
+                ubg=np.inf,
+            )
+            tau = np.clip(np.array(sol["x"]).ravel()[:4], n_lo, n_hi)
+            value = float(
+                class_quality(angles, np.where(corners == 1, above, below) + tau, c).min()
+            )
+            if value > best[0]:
+                best = (value, tau)
+    return best
 
 
 def _grid(lo: np.ndarray, hi: np.ndarray, n: int) -> np.ndarray:

@@ -23,3 +23,7 @@ class PartFileError(FormClosureError):
 
 class LimitExceeded(FormClosureError):
     """The input is larger than a documented limit (see the README, "Limits and guarantees")."""
+
+
+class InvalidTolerance(FormClosureError):
+    """A locator tolerance or region fraction is out of range, or the grasp has no closure."""

@@ -30,7 +30,7 @@ import numpy as np
 from formclosure import search
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
-from formclosure.errors import InvalidEdgeTable, LimitExceeded
+from formclosure.errors import InvalidEdgeTable, InvalidTolerance, LimitExceeded
 from formclosure.force_space import GAP_LIMIT, upper_bounds
 from formclosure.polygon import Polygon
 
@@ -76,6 +76,7 @@ class ObjectOptimalResult:
     torque_scale: float = 1.0  # the lambda used
     worst_case_quality: float | None = None  # with optimal_grasp(..., tolerance=r)
     tolerance: float = 0.0
+    boxes: str | None = None  # with tolerance: "clipped" or "inside" (optimal_grasp)
 
     @property
     def form_closure(self) -> bool:
@@ -183,15 +184,15 @@ class _RobustResult:
     upper_bound: float
 
 
-def _robust_solver(inner: EdgeTable, shift: float):
-    """``solve(sets)`` for the search on the shrunk table: robust optima of the sets."""
+def _robust_solver(table: EdgeTable, shift: float, boxes: str):
+    """``solve(sets)`` for the search: robust optima of the sets."""
     from formclosure.robust import robust_edge_optimal_many
 
     def solve(sets: np.ndarray, cutoff: float | None = None):
         r = robust_edge_optimal_many(
-            inner.angles[sets], inner.tau_min[sets], inner.tau_max[sets], shift
+            table.angles[sets], table.tau_min[sets], table.tau_max[sets], shift, boxes
         )
-        _, q_f = upper_bounds(inner.angles[sets])
+        _, q_f = upper_bounds(table.angles[sets])
         out = [
             _RobustResult(float(q), float(g), t, st, float(f))
             for q, g, t, st, f in zip(r.quality, r.gap, r.torques, r.status, q_f, strict=True)
@@ -290,6 +291,7 @@ def optimal_grasp(
     search: str = "best-first",
     time_limit: float | None = None,
     tolerance: float | None = None,
+    boxes: str = "clipped",
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
@@ -309,10 +311,14 @@ def optimal_grasp(
         time_limit: seconds; the best grasp found by then is returned with its certified gap
             and status ``"time limit"``.
         tolerance: a locator tolerance r (length): the robust-optimal grasp, maximising the
-            worst-case Q over every placement within +-r of each contact (boxes clipped to the
-            usable part of each edge, as ``worst_case_quality`` measures); the result's
+            worst-case Q over every placement within +-r of each contact; the result's
             ``worst_case_quality`` is that worst case, ``quality`` the placement's nominal Q,
             ``gap`` the certified gap of the worst case.
+        boxes: with ``tolerance``, where a box of placements meets the end of the usable part
+            of its edge: ``"clipped"`` (default; clipped there, as ``worst_case_quality``
+            measures, so the answer is never worse than the nominal optimum's worst case) or
+            ``"inside"`` (every box whole inside the usable part: a placement never comes
+            nearer an edge's end than the margin, which then holds as a hard limit).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -341,6 +347,7 @@ def optimal_grasp(
             method,
             time_limit,
             progress,
+            boxes,
         )
     run = _paper_search if search == "paper" else _best_first_search
     best_q, best, best_set, upper, finished, stats = run(
@@ -395,23 +402,27 @@ def optimal_grasp(
 
 
 def _robust_grasp(
-    part, table, margin, torque_scale, lam, tolerance, search, method, time_limit, progress
+    part, table, margin, torque_scale, lam, tolerance, search, method, time_limit, progress, boxes
 ) -> ObjectOptimalResult:
     """The robust-optimal grasp (``optimal_grasp(..., tolerance=r)``)."""
+    from formclosure.tolerance import _check_length
     from formclosure.wrench import quality as nominal_quality
 
-    r = float(tolerance)
-    if not (np.isfinite(r) and r >= 0.0):
-        raise ValueError(f"tolerance must be a non-negative length, got {tolerance!r}")
+    r = _check_length(tolerance)
     if search != "best-first" or method != "analytic":
-        raise ValueError("the robust-optimal grasp is found by the best-first search (analytic)")
-    # boxes are clipped to the usable edges: the search runs on the usable table itself
-    # (worst case <= nominal Q <= its bounds)
-    inner = table
+        raise InvalidTolerance(
+            "the robust-optimal grasp is found by the best-first search (analytic)"
+        )
+    from formclosure.robust import BOXES
+
+    if boxes not in BOXES:
+        raise InvalidTolerance(f"boxes must be one of {BOXES}, got {boxes!r}")
+    # the search runs on the usable table and prunes with its nominal bounds
+    # (worst case <= nominal Q <= every bound)
     best_q, best, best_set, upper, finished, stats = _best_first_search(
-        inner, _robust_solver(inner, lam * r), time_limit, progress
+        table, _robust_solver(table, lam * r, boxes), time_limit, progress
     )
-    stats["search"] = "best-first, robust"
+    stats["search"] = f"best-first, robust ({boxes} boxes)"
     if best is None:
         status = (
             f"no form-closure grasp keeps closure for every placement within {r:g}"
@@ -434,9 +445,9 @@ def _robust_grasp(
             lam,
             0.0,
             r,
+            boxes,
         )
-    labels = [inner.labels[e] for e in best_set]
-    table_edges = tuple(table.labels.index(lab) for lab in labels)
+    table_edges = tuple(int(e) for e in best_set)
     contacts = grasp_contacts(part, table, table_edges, best.torques, margin, torque_scale)
     nominal = float(nominal_quality(table.angles[list(table_edges)], best.torques))
     if not finished:
@@ -461,4 +472,5 @@ def _robust_grasp(
         lam,
         best_q,
         r,
+        boxes,
     )

@@ -10,7 +10,9 @@ interior-point method (on ``ShiftedFaces``), from a start every corner of whose 
 closure (a linear programme: the determinants are linear).  The answer is certified by the KKT
 conditions (sufficient, as for the nominal problem) or by the dual bound of ``certificate``
 generalised to the shifted faces.  Nominal positions range over the
-edge table shrunk by ``r`` at both ends, so every box stays inside the usable part of its edge.
+edge table, each box clipped where it meets the end of its usable range (``boxes="clipped"``,
+what ``worst_case_quality`` measures), or over the table shrunk by ``r`` at both ends, every box
+whole inside the usable part of its edge (``boxes="inside"``).
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ def _phase_one(g_rows: np.ndarray, slack: np.ndarray, lo, hi):
 
 
 REGIMES = np.array(list(product((0, 1, 2), repeat=4)))  # per contact: interior, at lo, at hi
+BOXES = ("clipped", "inside")
 
 
 def _regime_boxes(lo, hi, h, regimes):
@@ -98,10 +101,15 @@ def _regime_boxes(lo, hi, h, regimes):
     return n_lo, n_hi, below, above
 
 
-def robust_edge_optimal_many(angles, lo, hi, shift) -> RobustOptima:
+def robust_edge_optimal_many(angles, lo, hi, shift, boxes: str = "clipped") -> RobustOptima:
     """Robust optima of ``S`` sets: contacts ``(S, 4)`` with usable torque ranges ``lo, hi`` and
     a torque tolerance ``shift`` (lambda r; scalar or ``(S,)``): the placement whose worst case
-    over the box (clipped to the usable ranges, as ``tolerance.worst_case_quality``) is best."""
+    over its box is best.  ``boxes="clipped"``: each box clipped to the usable ranges, as
+    ``tolerance.worst_case_quality`` measures (81 regimes: each contact inside or at an end);
+    ``"inside"``: every box whole inside the usable ranges (the interior regime only)."""
+    if boxes not in BOXES:
+        raise ValueError(f"boxes must be one of {BOXES}, got {boxes!r}")
+    regimes = REGIMES if boxes == "clipped" else REGIMES[:1]
     angles = np.asarray(angles, dtype=float).reshape(-1, 4)
     lo = np.asarray(lo, dtype=float).reshape(-1, 4)
     hi = np.asarray(hi, dtype=float).reshape(-1, 4)
@@ -118,8 +126,11 @@ def robust_edge_optimal_many(angles, lo, hi, shift) -> RobustOptima:
         if not gap[s] < GAP_LIMIT:
             continue
         status[s] = "no form closure: no placement keeps every corner in closure"
-        n_lo, n_hi, below, above = _regime_boxes(lo[s], hi[s], h[s], REGIMES)
+        n_lo, n_hi, below, above = _regime_boxes(lo[s], hi[s], h[s], regimes)
         usable = np.all(n_lo <= n_hi + 1e-15, axis=1)
+        if not usable.any():
+            status[s] = "a usable range is shorter than the box of placements (2 r)"
+            continue
         for c in ORIENTATIONS:
             g_rows = c * planes.det_rows[s]  # (4 faces, 4)
             # the least determinant over a face's 8 corners: each contact's worse end

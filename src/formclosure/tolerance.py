@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formclosure.edge_table import EdgeTable
+from formclosure.errors import InvalidTolerance
 from formclosure.polygon import Polygon
 from formclosure.wrench import ORIENTATIONS, class_quality
 
@@ -32,21 +34,73 @@ class WorstCase:
     box: np.ndarray  # (4, 2) the clipped torque box
 
 
-def _grasp_data(grasp):
-    """Angles, usable torque ranges and nominal torques of a grasp's four contacts."""
-    if not grasp.form_closure:
-        raise ValueError("the grasp has no form closure: there is no tolerance to give")
-    table, idx = grasp.table, list(grasp.table_edges)
-    return table.angles[idx], table.tau_min[idx], table.tau_max[idx], np.asarray(grasp.torques)
+@dataclass(frozen=True)
+class _Grasp:
+    """What the tolerance needs of a grasp: its four contacts' data and how it was solved."""
+
+    angles: np.ndarray
+    lo: np.ndarray  # usable torque range of each contact's edge
+    hi: np.ndarray
+    torques: np.ndarray
+    quality: float
+    torque_scale: float  # lambda: a move of s along an edge changes the torque by lambda s
+    labels: tuple[str, ...]
+    margin: float
 
 
-def torque_box(grasp, tolerance: float) -> np.ndarray:
+def _grasp_data(part, grasp) -> _Grasp:
+    """The four contacts of ``grasp``: an ``optimal_grasp`` result (it knows its table, margin
+    and torque scale) or an ``edge_optimal`` result on the edge table ``part`` (lambda = 1)."""
+    if not getattr(grasp, "form_closure", False):
+        raise InvalidTolerance(
+            "the grasp has no form closure (Q = 0): there is no tolerance to give; "
+            "solve for a form-closure grasp first"
+        )
+    table = getattr(grasp, "table", None)
+    if table is not None:
+        idx, lam, margin = list(grasp.table_edges), float(grasp.torque_scale), grasp.margin
+    elif isinstance(part, EdgeTable):
+        idx, lam, margin = [int(e) for e in grasp.edges], 1.0, 0.0
+        table = part
+    else:
+        raise InvalidTolerance(
+            "an edge_optimal result carries no edge table: pass the EdgeTable it was solved on"
+        )
+    tau = np.asarray(grasp.torques, dtype=float)
+    return _Grasp(
+        table.angles[idx],
+        table.tau_min[idx],
+        table.tau_max[idx],
+        tau,
+        float(grasp.quality),
+        lam,
+        tuple(table.labels[e] for e in idx),
+        margin,
+    )
+
+
+def _check_length(tolerance) -> float:
+    try:
+        r = float(tolerance)
+    except (TypeError, ValueError):
+        r = float("nan")
+    if not (np.isfinite(r) and r >= 0):
+        raise InvalidTolerance(
+            f"the tolerance must be a non-negative length (part units), got {tolerance!r}"
+        )
+    return r
+
+
+def _box(g: _Grasp, tolerance: float) -> np.ndarray:
+    shift = g.torque_scale * tolerance
+    return np.column_stack(
+        [np.maximum(g.torques - shift, g.lo), np.minimum(g.torques + shift, g.hi)]
+    )
+
+
+def torque_box(grasp, tolerance: float, part=None) -> np.ndarray:
     """``(4, 2)`` torques of every contact within ``+-tolerance`` (length) of its place."""
-    if not (np.isfinite(tolerance) and tolerance >= 0):
-        raise ValueError(f"the tolerance must be a non-negative length, got {tolerance!r}")
-    _, lo, hi, tau = _grasp_data(grasp)
-    shift = grasp.torque_scale * float(tolerance)
-    return np.column_stack([np.maximum(tau - shift, lo), np.minimum(tau + shift, hi)])
+    return _box(_grasp_data(part, grasp), _check_length(tolerance))
 
 
 def box_worst_case(angles, box: np.ndarray) -> tuple[float, np.ndarray]:
@@ -68,25 +122,25 @@ def box_worst_case(angles, box: np.ndarray) -> tuple[float, np.ndarray]:
     return (float(best[0]), pick[0]) if single else (best, pick)
 
 
-def _points(part, grasp, torques) -> np.ndarray | None:
+def _points(part, g: _Grasp, torques) -> np.ndarray | None:
     if not isinstance(part, Polygon):
         return None
-    labels = [c.label for c in grasp.contacts]
     return np.array(
         [
-            part.contact_point(lab, float(t), grasp.margin, grasp.torque_scale)
-            for lab, t in zip(labels, torques, strict=True)
+            part.contact_point(lab, float(t), g.margin, g.torque_scale)
+            for lab, t in zip(g.labels, torques, strict=True)
         ]
     )
 
 
 def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
     """The exact least Q when every contact may be anywhere within ``+-tolerance`` (length
-    units, clipped to the usable edge) of its place in ``grasp`` (solved on ``part``)."""
-    angles = _grasp_data(grasp)[0]
-    box = torque_box(grasp, tolerance)
-    q, corner = box_worst_case(angles, box)
-    return WorstCase(q, corner, _points(part, grasp, corner), box)
+    units, clipped to the usable edge) of its place in ``grasp`` (solved on ``part``: the
+    Polygon or EdgeTable)."""
+    g = _grasp_data(part, grasp)
+    box = _box(g, _check_length(tolerance))
+    q, corner = box_worst_case(g.angles, box)
+    return WorstCase(q, corner, _points(part, g, corner), box)
 
 
 @dataclass(frozen=True)
@@ -104,24 +158,24 @@ class ContactRegions:
 def contact_regions(part, grasp, fraction: float = 0.5) -> ContactRegions:
     """The largest uniform tolerance keeping ``Q >= fraction Q(grasp)`` and each contact's
     own interval (bisection on exact worst cases; both sets are intervals by convexity)."""
-    if not 0.0 < fraction < 1.0:
-        raise ValueError(f"fraction must be between 0 and 1, got {fraction!r}")
-    angles, lo, hi, tau = _grasp_data(grasp)
-    level = fraction * grasp.quality
-    lam = grasp.torque_scale
+    if not (isinstance(fraction, int | float) and 0.0 < fraction < 1.0):
+        raise InvalidTolerance(f"the fraction must be strictly between 0 and 1, got {fraction!r}")
+    g = _grasp_data(part, grasp)
+    angles, lo, hi, tau, lam = g.angles, g.lo, g.hi, g.torques, g.torque_scale
+    level = fraction * g.quality
     # the uniform tolerance: the worst case falls as r grows (the boxes are nested)
     reach = float(np.max(np.maximum(tau - lo, hi - tau))) / lam
     a, b = 0.0, reach
-    if box_worst_case(angles, torque_box(grasp, b))[0] < level:
+    if box_worst_case(angles, _box(g, b))[0] < level:
         for _ in range(BISECTION_STEPS):
             m = 0.5 * (a + b)
-            if box_worst_case(angles, torque_box(grasp, m))[0] >= level:
+            if box_worst_case(angles, _box(g, m))[0] >= level:
                 a = m
             else:
                 b = m
     else:
         a = b
-    box = torque_box(grasp, a)
+    box = _box(g, a)
     # each contact alone: the interval of tau_m (others fixed) with Q >= level, in the grasp's
     # class (there Q is quasi-concave along a line, so the set is an interval)
     sigma = max(ORIENTATIONS, key=lambda c: float(class_quality(angles, tau, c)))
@@ -144,6 +198,6 @@ def contact_regions(part, grasp, fraction: float = 0.5) -> ContactRegions:
             alone[m, side] = inner
     segments = None
     if isinstance(part, Polygon):
-        ends = [_points(part, grasp, box[:, k]) for k in (0, 1)]
+        ends = [_points(part, g, box[:, k]) for k in (0, 1)]
         segments = np.stack(ends, axis=1)
     return ContactRegions(fraction, level, a, box, segments, alone)

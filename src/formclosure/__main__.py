@@ -1,0 +1,7 @@
+"""``python -m formclosure``: the ``formclosure`` command."""
+
+import sys
+
+from formclosure.cli import main
+
+sys.exit(main())
