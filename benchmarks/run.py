@@ -216,6 +216,52 @@ def bracket_section(budget: float) -> dict:
     }
 
 
+def batch_section(parts: int) -> dict:
+    """``formclosure batch`` on generated parts with 1 and 2 local workers, against a shell
+    loop of ``formclosure solve --json`` over the same files (each pays start and import)."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    rng = np.random.default_rng(9)
+    folder = Path(tempfile.mkdtemp(prefix="formclosure-bench-"))
+    edges = []
+    for k in range(parts):
+        n = int(rng.integers(6, 40))
+        edges.append(n)
+        v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
+        (folder / f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
+    exe = str(Path(sys.executable).with_name("formclosure"))
+    out = {"parts": parts, "edges_median": float(np.median(edges)), "edges_max": max(edges)}
+    for workers in (1, 2):
+        results = folder / f"results{workers}.parquet"
+        t = time.perf_counter()
+        subprocess.run(
+            [exe, "batch", str(folder), "--out", str(results), "--workers", str(workers)],
+            check=False,
+            capture_output=True,
+        )
+        out[f"batch_{workers}_workers_parts_per_s"] = parts / (time.perf_counter() - t)
+    t = time.perf_counter()
+    subprocess.run(
+        [
+            "bash",
+            "-c",
+            'for f in "$1"/*.json; do "$2" solve "$f" --json > /dev/null; done',
+            "-",
+            str(folder),
+            exe,
+        ],
+        check=False,
+    )
+    out["shell_loop_parts_per_s"] = parts / (time.perf_counter() - t)
+    out["batch_2_over_shell_loop"] = (
+        out["batch_2_workers_parts_per_s"] / out["shell_loop_parts_per_s"]
+    )
+    shutil.rmtree(folder, ignore_errors=True)
+    return out
+
+
 def markdown(rep: dict) -> str:
     e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
     bf = e["brute_force_50"]
@@ -296,6 +342,22 @@ def markdown(rep: dict) -> str:
         "proven optimal (gap <= 1e-9); the bracket <= 5 s",
         "",
     ]
+    b = rep.get("batch")
+    if b:
+        lines += [
+            f"## Batches of parts ({b['parts']} generated outlines, median {b['edges_median']:.0f}"
+            f" edges, up to {b['edges_max']})",
+            "",
+            "| how | parts per second |",
+            "|---|---|",
+            f"| `formclosure batch`, 1 worker | {b['batch_1_workers_parts_per_s']:.1f} |",
+            f"| `formclosure batch`, 2 workers | {b['batch_2_workers_parts_per_s']:.1f} |",
+            f"| shell loop of `formclosure solve --json` | {b['shell_loop_parts_per_s']:.1f} |",
+            "",
+            f"- batch with 2 workers / shell loop: {b['batch_2_over_shell_loop']:.1f} (cluster "
+            "start included)",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -307,6 +369,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64, 256, 1000])
     parser.add_argument("--paper-sizes", type=int, nargs="*", default=[8, 16, 32, 64])
     parser.add_argument("--budget", type=float, default=120.0, help="seconds per search")
+    parser.add_argument("--parts", type=int, default=200, help="parts for the batch section")
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
     rep = {
@@ -315,6 +378,7 @@ def main() -> None:
         "paper_object": paper_section(5),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "bracket": bracket_section(args.budget),
+        "batch": batch_section(args.parts),
     }
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "report.json").write_text(json.dumps(rep, indent=2))

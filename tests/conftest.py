@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -28,3 +31,44 @@ def describe(kind, a, lo, hi) -> str:
         f"tau_min={fmt(lo, precision=17, separator=', ')} "
         f"tau_max={fmt(hi, precision=17, separator=', ')}"
     )
+
+
+def write_formats(folder: Path, vertices, stem: str = "part") -> dict[str, Path]:
+    """The outline ``vertices`` in every supported part format (a smaller second outline in
+    the DXF, a hole in the GeoJSON)."""
+    import ezdxf
+
+    files = {}
+    files["json"] = folder / f"{stem}.json"
+    files["json"].write_text(json.dumps({"vertices": vertices}))
+    files["csv"] = folder / f"{stem}.csv"
+    files["csv"].write_text("x,y\n" + "\n".join(f"{x},{y}" for x, y in vertices) + "\n")
+    doc = ezdxf.new()
+    doc.modelspace().add_lwpolyline(vertices, close=True)
+    doc.modelspace().add_lwpolyline([(10, 10), (10.5, 10), (10.5, 10.5)], close=True)  # smaller
+    files["dxf"] = folder / f"{stem}.dxf"
+    doc.saveas(files["dxf"])
+    d = " ".join(f"{'M' if k == 0 else 'L'} {x} {-y}" for k, (x, y) in enumerate(vertices))
+    files["svg"] = folder / f"{stem}.svg"
+    files["svg"].write_text(
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="{d} Z"/></svg>'
+    )
+    ring = ", ".join(f"{x} {y}" for x, y in vertices + [vertices[0]])
+    files["wkt"] = folder / f"{stem}.wkt"
+    files["wkt"].write_text(f"POLYGON (({ring}))")
+    files["geojson"] = folder / f"{stem}.geojson"
+    files["geojson"].write_text(
+        json.dumps(
+            {
+                "type": "Feature",
+                "geometry": {
+                    "type": "Polygon",
+                    "coordinates": [
+                        [list(p) for p in vertices + [vertices[0]]],
+                        [[0.5, 0.5], [0.6, 0.5], [0.6, 0.6], [0.5, 0.5]],
+                    ],
+                },
+            }
+        )
+    )
+    return files

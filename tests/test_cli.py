@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import formclosure as fc
+from conftest import write_formats
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -25,45 +26,6 @@ def run(*args, cwd=None):
         cwd=cwd,
         timeout=300,
     )
-
-
-def write_formats(folder: Path, vertices) -> dict[str, Path]:
-    import ezdxf
-
-    files = {}
-    files["json"] = folder / "part.json"
-    files["json"].write_text(json.dumps({"vertices": vertices}))
-    files["csv"] = folder / "part.csv"
-    files["csv"].write_text("x,y\n" + "\n".join(f"{x},{y}" for x, y in vertices) + "\n")
-    doc = ezdxf.new()
-    doc.modelspace().add_lwpolyline(vertices, close=True)
-    doc.modelspace().add_lwpolyline([(10, 10), (10.5, 10), (10.5, 10.5)], close=True)  # smaller
-    files["dxf"] = folder / "part.dxf"
-    doc.saveas(files["dxf"])
-    d = " ".join(f"{'M' if k == 0 else 'L'} {x} {-y}" for k, (x, y) in enumerate(vertices))
-    files["svg"] = folder / "part.svg"
-    files["svg"].write_text(
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="{d} Z"/></svg>'
-    )
-    ring = ", ".join(f"{x} {y}" for x, y in vertices + [vertices[0]])
-    files["wkt"] = folder / "part.wkt"
-    files["wkt"].write_text(f"POLYGON (({ring}))")
-    files["geojson"] = folder / "part.geojson"
-    files["geojson"].write_text(
-        json.dumps(
-            {
-                "type": "Feature",
-                "geometry": {
-                    "type": "Polygon",
-                    "coordinates": [
-                        [list(p) for p in vertices + [vertices[0]]],
-                        [[0.5, 0.5], [0.6, 0.5], [0.6, 0.6], [0.5, 0.5]],
-                    ],
-                },
-            }
-        )
-    )
-    return files
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ Polygonal Objects".  The numeric kernels are generated from SymPy derivations (`
 into ``formclosure.generated``; the runtime needs only NumPy, SciPy and CasADi.
 """
 
+from formclosure.batch import solve_many
 from formclosure.edge_optimal import (
     EdgeOptimalBatch,
     EdgeOptimalResult,
@@ -13,6 +14,7 @@ from formclosure.edge_optimal import (
 )
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import (
+    BatchError,
     FormClosureError,
     InvalidEdgeSet,
     InvalidEdgeTable,
@@ -40,6 +42,7 @@ __all__ = [
     "EdgeOptimalBatch",
     "EdgeOptimalResult",
     "EdgeTable",
+    "BatchError",
     "FormClosureError",
     "InvalidEdgeSet",
     "InvalidEdgeTable",
@@ -51,4 +54,5 @@ __all__ = [
     "edge_optimal_many",
     "force_space",
     "quality",
+    "solve_many",
 ]

@@ -12,6 +12,17 @@ from pathlib import Path
 
 import numpy as np
 
+from formclosure.document import (
+    PartSolution,
+    SolveOptions,
+    file_error,
+    no_grasp_message,
+    once,
+    read,
+    regions_document,
+    solve_document,
+    solve_file,
+)
 from formclosure.edge_optimal import edge_optimal
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import FormClosureError
@@ -22,9 +33,6 @@ from formclosure.object_optimal import (
     optimal_grasp,
 )
 from formclosure.polygon import GeometryWarning, Polygon
-from formclosure.readers import read_part
-
-SCHEMA = "formclosure.solve/1"
 
 
 class UsageError(Exception):
@@ -80,6 +88,16 @@ def _fraction(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= value <= 1024:
+        raise argparse.ArgumentTypeError(f"expected 1 to 1024 workers, got {text!r}")
+    return value
+
+
 def _seconds(text: str) -> float:
     try:
         value = float(text)
@@ -98,13 +116,8 @@ def build_parser() -> Parser:
         "every direction (the maximum-ball quality Q).",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    common = Parser(add_help=False)
-    common.add_argument(
-        "part",
-        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
-        ".wkt or .geojson",
-    )
-    common.add_argument(
+    reading = Parser(add_help=False)  # how a part file is read and its edges measured
+    reading.add_argument(
         "--margin",
         type=_length,
         default=0.0,
@@ -112,7 +125,7 @@ def build_parser() -> Parser:
         help="security distance excluded at both ends of every edge (the paper's margin; "
         "default 0)",
     )
-    common.add_argument(
+    reading.add_argument(
         "--torque-scale",
         type=_scale,
         default=None,
@@ -122,14 +135,14 @@ def build_parser() -> Parser:
         "so Q and the contacts do not depend on the drawing's unit; 1 is the paper's lambda "
         "(and the default for edge tables)",
     )
-    common.add_argument("--layer", metavar="NAME", help="DXF: use only the entities on this layer")
-    common.add_argument(
+    reading.add_argument("--layer", metavar="NAME", help="DXF: use only the entities on this layer")
+    reading.add_argument(
         "--path",
         dest="path_id",
         metavar="ID",
         help="SVG: the element with this id instead of the largest visible closed outline",
     )
-    common.add_argument(
+    reading.add_argument(
         "--join-tolerance",
         type=_positive,
         default=None,
@@ -137,7 +150,7 @@ def build_parser() -> Parser:
         help="DXF: largest gap between curve ends that still joins them into one outline "
         "(default 1e-6 of the drawing's extent)",
     )
-    common.add_argument(
+    reading.add_argument(
         "--chord-tolerance",
         type=_length,
         default=1e-3,
@@ -145,9 +158,46 @@ def build_parser() -> Parser:
         help="largest distance between an arc or curve and the chords that replace it "
         "(DXF, SVG; default 0.001)",
     )
+    common = Parser(add_help=False, parents=[reading])
+    common.add_argument(
+        "part",
+        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
+        ".wkt or .geojson",
+    )
+    whole = Parser(add_help=False)  # how a whole part is solved (solve and batch)
+    whole.add_argument(
+        "--search",
+        choices=("best-first", "paper"),
+        default="best-first",
+        help="whole-part search: best-first branch and bound with a proof (default), or the "
+        "paper's Algorithm 1 (Q_f order, for reproduction)",
+    )
+    whole.add_argument(
+        "--time-limit",
+        type=_seconds,
+        default=None,
+        metavar="S",
+        help="stop after about S seconds with the best grasp found and its certified gap",
+    )
+    whole.add_argument(
+        "--tolerance",
+        type=_length,
+        default=None,
+        metavar="R",
+        help="the robust-optimal grasp for locators within +-R (length) of their places: the "
+        "best worst-case Q; also reports the nominal optimum and what it gives up",
+    )
+    whole.add_argument(
+        "--boxes",
+        choices=("clipped", "inside"),
+        default="clipped",
+        help="with --tolerance: a box of placements is clipped where it meets the end of the "
+        "usable edge (default; what the worst case of a given grasp measures), or kept whole "
+        "inside it (the margin as a hard limit)",
+    )
     solve = sub.add_parser(
         "solve",
-        parents=[common],
+        parents=[common, whole],
         help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
         description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
         "edge-optimal grasp G_e on four given edges (Algorithm 2).",
@@ -157,36 +207,6 @@ def build_parser() -> Parser:
         "--edges",
         metavar="E6,E1,E7,E4",
         help="four edge labels as in the edge table (repeat one for two contacts on an edge)",
-    )
-    solve.add_argument(
-        "--search",
-        choices=("best-first", "paper"),
-        default="best-first",
-        help="whole-part search: best-first branch and bound with a proof (default), or the "
-        "paper's Algorithm 1 (Q_f order, for reproduction)",
-    )
-    solve.add_argument(
-        "--time-limit",
-        type=_seconds,
-        default=None,
-        metavar="S",
-        help="stop after about S seconds with the best grasp found and its certified gap",
-    )
-    solve.add_argument(
-        "--tolerance",
-        type=_length,
-        default=None,
-        metavar="R",
-        help="the robust-optimal grasp for locators within +-R (length) of their places: the "
-        "best worst-case Q; also reports the nominal optimum and what it gives up",
-    )
-    solve.add_argument(
-        "--boxes",
-        choices=("clipped", "inside"),
-        default="clipped",
-        help="with --tolerance: a box of placements is clipped where it meets the end of the "
-        "usable edge (default; what the worst case of a given grasp measures), or kept whole "
-        "inside it (the margin as a hard limit)",
     )
     solve.add_argument(
         "--regions",
@@ -224,6 +244,40 @@ def build_parser() -> Parser:
     )
     tol.add_argument("--steps", type=int, default=8, metavar="N", help="tolerances (default 8)")
     tol.add_argument("--json", action="store_true", help="print the curves as JSON")
+    batch = sub.add_parser(
+        "batch",
+        parents=[reading, whole],
+        help="solve many part files into one results table (Parquet, CSV or JSON lines), on Dask",
+        description="Solve every part file (directories and globs expand to the part files "
+        "they hold) into one table, one flat row per part, written as parts finish; a rerun "
+        "with the same --out skips the parts already there (same file content and options). "
+        "Runs on a local Dask cluster, or on an existing one with --scheduler. Exit 0 when "
+        "every part was solved, 1 when some rows are errors, 2 on usage errors.",
+    )
+    batch.add_argument("parts", nargs="+", metavar="PART", help="part files, directories, globs")
+    batch.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="the results table: .parquet, .csv or .jsonl",
+    )
+    batch.add_argument(
+        "--workers",
+        type=_count,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: the machine's cores)",
+    )
+    batch.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the existing Dask cluster of this scheduler (e.g. tcp://host:8786); the "
+        "part files must be readable there at the same paths, formclosure installed",
+    )
+    batch.add_argument(
+        "--force", action="store_true", help="solve every part again, even those already done"
+    )
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
     sub.add_parser(
         "table",
         parents=[common],
@@ -292,36 +346,6 @@ def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> O
     )
 
 
-def _document(path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float) -> dict:
-    return {
-        "schema": SCHEMA,
-        "part": path,
-        "form_closure": result.form_closure,
-        "status": result.status,
-        "quality": result.quality,
-        "upper_bound": result.upper_bound,
-        "upper_bound_global": result.upper_bound_global,
-        "gap": result.gap,
-        "torque_scale": lam,
-        "edges": [c.label for c in result.contacts],
-        "edge_numbers": [c.edge for c in result.contacts],
-        "contacts": [
-            {
-                "edge": c.label,
-                "point": list(c.point) if c.point is not None else None,
-                "normal": [float(np.cos(c.angle)), float(np.sin(c.angle))],
-                "angle": c.angle,
-                "torque": c.torque,
-                "source": c.source,
-                "outline_position": c.outline_position,
-            }
-            for c in result.contacts
-        ],
-        "stats": dict(result.stats),
-        "crosscheck": crosscheck,
-    }
-
-
 def _print_table(doc: dict) -> None:
     if not doc["form_closure"]:
         print(f"no form-closure grasp: {doc['status']}")
@@ -383,9 +407,27 @@ def _print_table(doc: dict) -> None:
         )
 
 
-def _solve(args) -> int:
+def _options(args) -> SolveOptions:
+    return SolveOptions(
+        margin=args.margin,
+        torque_scale=args.torque_scale,
+        chord_tolerance=args.chord_tolerance,
+        join_tolerance=args.join_tolerance,
+        layer=args.layer,
+        path_id=args.path_id,
+        search=getattr(args, "search", "best-first"),
+        time_limit=getattr(args, "time_limit", None),
+        tolerance=getattr(args, "tolerance", None),
+        boxes=getattr(args, "boxes", "clipped"),
+    )
+
+
+def _solve_edges(args) -> PartSolution:
+    """``--edges``: Algorithm 2 on the four given edges."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
+        if args.tolerance is not None:
+            raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
         part, notes = _read(args)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
@@ -395,48 +437,37 @@ def _solve(args) -> int:
             if scale == "radius":
                 raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
             table, lam = part, float(scale)
-        robust_doc = None
-        if args.edges:
-            if args.tolerance is not None:
-                raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
-            result = _edge_result(part, table, args.edges, args.margin, scale)
-        else:
-            progress = Progress(not args.quiet)
-            try:
-                result = optimal_grasp(
-                    part,
-                    args.margin,
-                    scale,
-                    progress=progress,
-                    search=args.search,
-                    time_limit=args.time_limit,
-                    tolerance=args.tolerance,
-                    boxes=args.boxes,
-                )
-                if args.tolerance is not None:
-                    nominal = optimal_grasp(
-                        part, args.margin, scale, search=args.search, time_limit=args.time_limit
-                    )
-                    robust_doc = _robust_doc(part, result, nominal, args.tolerance)
-            finally:
-                progress.close()
-        regions = None
-        if args.regions is not None and result.form_closure:
-            from formclosure.tolerance import contact_regions
+        result = _edge_result(part, table, args.edges, args.margin, scale)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    return PartSolution(part, result, lam, None, notes)
 
-            regions = contact_regions(part, result, args.regions)
-    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+
+def _solve(args) -> int:
+    if args.edges:
+        solved = _solve_edges(args)
+    else:
+        progress = Progress(not args.quiet)
+        try:
+            solved = solve_file(args.part, _options(args), progress)
+        finally:
+            progress.close()
+    part, result, notes = solved.part, solved.result, solved.notes
+    regions = None
+    if args.regions is not None and result.form_closure:
+        from formclosure.tolerance import contact_regions
+
+        regions = contact_regions(part, result, args.regions)
     crosscheck = None
     if args.crosscheck and result.form_closure:
         from formclosure.crosscheck import ipopt_contacts
 
-        sel = list(result.table_edges)
+        table, sel = result.table, list(result.table_edges)
         q, _, status = ipopt_contacts(table.angles[sel], table.tau_min[sel], table.tau_max[sel])
         diff = abs(q - result.quality)
         crosscheck = {"quality": q, "status": status, "difference": diff, "agree": diff <= 1e-7}
-    doc = _document(args.part, result, crosscheck, lam)
-    doc["tolerance"] = robust_doc
-    doc["regions"] = _regions_doc(regions)
+    doc = solve_document(args.part, result, crosscheck, solved.lam)
+    doc["tolerance"] = solved.robust
+    doc["regions"] = regions_document(regions)
     if not args.quiet:
         for n in notes:
             print(f"note: {n}", file=sys.stderr)
@@ -458,57 +489,14 @@ def _solve(args) -> int:
         if args.plot and result.form_closure:
             print(f"picture: {args.plot}")
     if not result.form_closure:
-        if result.status.startswith("time limit"):
-            message = (
-                f"no grasp found within --time-limit {args.time_limit:g} s (the search had not "
-                "finished; give it more time)"
-            )
-        else:
-            message = f"no form-closure grasp is possible: {result.status}"
+        message = no_grasp_message(result, args.time_limit)
         print(f"formclosure: {args.part}: {message}", file=sys.stderr)
         return 2
     return 0
 
 
-def _robust_doc(part, robust, nominal, r: float) -> dict:
-    """The robust grasp against the nominal optimum (JSON and text)."""
-    from formclosure.tolerance import worst_case_quality
-
-    doc = {
-        "r": r,
-        "boxes": robust.boxes,
-        "worst_case_quality": robust.worst_case_quality,
-        "nominal_quality": robust.quality,
-        "nominal_optimum": nominal.quality,
-        "nominal_given_up": nominal.quality - robust.quality,
-        "nominal_optimum_worst_case": None,
-    }
-    if nominal.form_closure:
-        doc["nominal_optimum_worst_case"] = worst_case_quality(part, nominal, r).quality
-    return doc
-
-
-def _regions_doc(regions) -> dict | None:
-    if regions is None:
-        return None
-    return {
-        "fraction": regions.fraction,
-        "level": regions.level,
-        "tolerance": regions.tolerance,
-        "torques": regions.torques.tolist(),
-        "segments": None if regions.segments is None else regions.segments.tolist(),
-        "alone": regions.alone.tolist(),
-    }
-
-
 def _read(args):
-    return read_part(
-        args.part,
-        args.chord_tolerance,
-        layer=args.layer,
-        path_id=args.path_id,
-        join_tolerance=args.join_tolerance,
-    )
+    return read(args.part, _options(args))
 
 
 def _tolerance(args) -> int:
@@ -533,7 +521,7 @@ def _tolerance(args) -> int:
             for boxes, out in (("clipped", worst_robust), ("inside", worst_inside)):
                 robust = optimal_grasp(part, args.margin, scale, tolerance=float(r), boxes=boxes)
                 out.append(robust.worst_case_quality or 0.0)
-    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     if args.plot:
@@ -569,9 +557,69 @@ def _tolerance(args) -> int:
     return 0
 
 
-def _once(notes: list[str]) -> list[str]:
-    """Each note once, in order."""
-    return list(dict.fromkeys(notes))
+def _batch(args) -> int:
+    """``formclosure batch``: rows as parts finish, a summary line, exit 0 / 1."""
+    import os
+
+    from formclosure.batch import BatchProgress, ResultsFile, connect, solve_many
+
+    if args.scheduler and args.workers:
+        raise UsageError("formclosure batch: give --workers or --scheduler, not both")
+    ResultsFile(args.out)  # the output format, before any cluster starts
+    client = connect(args.scheduler) if args.scheduler else None
+    workers = None if client else (args.workers or os.cpu_count() or 1)
+    progress = BatchProgress(not args.quiet)
+    start = time.perf_counter()
+    info = {"done": 0, "failed": 0, "skipped": 0, "total": 0}
+
+    def track(state: dict) -> None:
+        info.update(state)
+        progress(state)
+
+    options = _options(args)
+    try:
+        rows = solve_many(
+            args.parts,
+            client=client,
+            workers=workers,
+            out=args.out,
+            force=args.force,
+            progress=track,
+            **{f: getattr(options, f) for f in options.__dataclass_fields__},
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"formclosure batch: interrupted after {info['done']} parts; {args.out} keeps "
+            "them, rerun to finish",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        progress.close()
+        if client is not None:
+            client.close()
+    seconds = time.perf_counter() - start
+    failed = [r for r in rows if r["error"]]
+    where = f"on {args.scheduler}" if args.scheduler else f"on {workers} workers"
+    ran = (
+        f"{info['done']} run in {seconds:.1f} s {where}, "
+        f"{info['done'] / max(seconds, 1e-9):.2f} parts/s"
+        if info["done"]
+        else "nothing left to run"
+    )
+    print(
+        f"formclosure batch: {len(rows)} parts, {len(rows) - len(failed)} solved, "
+        f"{len(failed)} errors ({info['skipped']} already in {args.out}); {ran}; "
+        f"wrote {args.out}",
+        file=sys.stderr,
+    )
+    if not args.quiet:
+        for r in failed[:10]:
+            print(f"  {r['error']}", file=sys.stderr)
+        if len(failed) > 10:
+            print(f"  ... and {len(failed) - 10} more (the error column)", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _table(args) -> int:
@@ -585,7 +633,7 @@ def _table(args) -> int:
             raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
         else:
             table = part
-    notes = _once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     print(f"{'edge':<10}{'normal angle':>14}{'tau_min':>12}{'tau_max':>12}")
@@ -595,10 +643,13 @@ def _table(args) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    args = None
     try:
         args = build_parser().parse_args(argv)
         if args.command == "tolerance":
             return _tolerance(args)
+        if args.command == "batch":
+            return _batch(args)
         if args.command == "solve":
             if args.plot:
                 from formclosure.plot import FORMATS
@@ -613,7 +664,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(str(exc), file=sys.stderr)
         return 2
     except FormClosureError as exc:
-        print(f"formclosure: {exc}", file=sys.stderr)
+        part = getattr(args, "part", None)
+        message = str(exc) if part is None else file_error(part, str(exc))
+        print(f"formclosure: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of our output went away (| head): stop quietly
         sys.stderr.close()

@@ -27,3 +27,7 @@ class LimitExceeded(FormClosureError):
 
 class InvalidTolerance(FormClosureError):
     """A locator tolerance or region fraction is out of range, or the grasp has no closure."""
+
+
+class BatchError(FormClosureError):
+    """A batch cannot start: no part files, an unknown results format, a bad option."""

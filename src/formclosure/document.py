@@ -1,0 +1,199 @@
+"""Solving one part file as ``formclosure solve`` does, and its JSON document
+(schema ``formclosure.solve/1``); the command line and ``formclosure batch`` share both."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from formclosure.errors import FormClosureError
+from formclosure.object_optimal import ObjectOptimalResult, default_torque_scale, optimal_grasp
+from formclosure.polygon import GeometryWarning, Polygon
+from formclosure.readers import read_part
+
+SCHEMA = "formclosure.solve/1"
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """The options of ``formclosure solve`` that a whole-part solve depends on."""
+
+    margin: float = 0.0
+    torque_scale: float | str | None = None  # None: "radius" for outlines, 1 for edge tables
+    chord_tolerance: float = 1e-3
+    join_tolerance: float | None = None
+    layer: str | None = None
+    path_id: str | None = None
+    search: str = "best-first"
+    time_limit: float | None = None
+    tolerance: float | None = None
+    boxes: str = "clipped"
+
+    def __post_init__(self) -> None:
+        def number(name, value, low, strict, optional=True):
+            if value is None and optional:
+                return
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if not ok or not math.isfinite(value) or value < low or (strict and value == low):
+                bound = "positive" if strict else "non-negative"
+                raise FormClosureError(f"option {name}: expected a {bound} number, got {value!r}")
+
+        number("margin", self.margin, 0.0, False, optional=False)
+        number("chord_tolerance", self.chord_tolerance, 0.0, True, optional=False)
+        number("join_tolerance", self.join_tolerance, 0.0, True)
+        number("time_limit", self.time_limit, 0.0, True)
+        number("tolerance", self.tolerance, 0.0, False)
+        if self.torque_scale != "radius":
+            number("torque_scale", self.torque_scale, 0.0, True)
+        if self.search not in ("best-first", "paper"):
+            raise FormClosureError(f"option search: 'best-first' or 'paper', got {self.search!r}")
+        if self.boxes not in ("clipped", "inside"):
+            raise FormClosureError(f"option boxes: 'clipped' or 'inside', got {self.boxes!r}")
+
+
+@dataclass(frozen=True)
+class PartSolution:
+    """A part read and solved: the part, its grasp, the lambda used and the notes."""
+
+    part: object  # Polygon or EdgeTable
+    result: ObjectOptimalResult
+    lam: float
+    robust: dict | None  # robust_document with a tolerance
+    notes: list[str]
+    read_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+
+def read(path, options: SolveOptions):
+    """``(part, notes)`` of a part file with the reader options."""
+    return read_part(
+        path,
+        options.chord_tolerance,
+        layer=options.layer,
+        path_id=options.path_id,
+        join_tolerance=options.join_tolerance,
+    )
+
+
+def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
+    """Read a part file and solve it for its optimal (or robust-optimal) grasp."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        start = time.perf_counter()
+        part, notes = read(path, options)
+        read_seconds = time.perf_counter() - start
+        scale = default_torque_scale(part, options.torque_scale)
+        if isinstance(part, Polygon):
+            lam = part.torque_scale(scale)
+        elif scale == "radius":
+            raise FormClosureError(f"{path}: --torque-scale radius needs a part outline")
+        else:
+            lam = float(scale)
+        result = optimal_grasp(
+            part,
+            options.margin,
+            scale,
+            progress=progress,
+            search=options.search,
+            time_limit=options.time_limit,
+            tolerance=options.tolerance,
+            boxes=options.boxes,
+        )
+        robust = None
+        if options.tolerance is not None:
+            nominal = optimal_grasp(
+                part, options.margin, scale, search=options.search, time_limit=options.time_limit
+            )
+            robust = robust_document(part, result, nominal, options.tolerance)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    solve_seconds = time.perf_counter() - start - read_seconds
+    return PartSolution(part, result, lam, robust, notes, read_seconds, solve_seconds)
+
+
+def file_error(path, message: str) -> str:
+    """The one-line error of a part file: the message, naming the file first."""
+    path = str(path)
+    return message if message.startswith(path) else f"{path}: {message}"
+
+
+def once(notes: list[str]) -> list[str]:
+    """Each note once, in order."""
+    return list(dict.fromkeys(notes))
+
+
+def no_grasp_message(result: ObjectOptimalResult, time_limit: float | None) -> str:
+    """Why there is no grasp, in one line (the command's error and a batch row's)."""
+    if result.status.startswith("time limit"):
+        return (
+            f"no grasp found within --time-limit {time_limit:g} s (the search had not "
+            "finished; give it more time)"
+        )
+    return f"no form-closure grasp is possible: {result.status}"
+
+
+def solve_document(
+    path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float
+) -> dict:
+    """The JSON document of ``formclosure solve --json`` (README, "JSON output")."""
+    return {
+        "schema": SCHEMA,
+        "part": path,
+        "form_closure": result.form_closure,
+        "status": result.status,
+        "quality": result.quality,
+        "upper_bound": result.upper_bound,
+        "upper_bound_global": result.upper_bound_global,
+        "gap": result.gap,
+        "torque_scale": lam,
+        "edges": [c.label for c in result.contacts],
+        "edge_numbers": [c.edge for c in result.contacts],
+        "contacts": [
+            {
+                "edge": c.label,
+                "point": list(c.point) if c.point is not None else None,
+                "normal": [float(np.cos(c.angle)), float(np.sin(c.angle))],
+                "angle": c.angle,
+                "torque": c.torque,
+                "source": c.source,
+                "outline_position": c.outline_position,
+            }
+            for c in result.contacts
+        ],
+        "stats": dict(result.stats),
+        "crosscheck": crosscheck,
+    }
+
+
+def robust_document(part, robust, nominal, r: float) -> dict:
+    """The robust grasp against the nominal optimum (JSON and text)."""
+    from formclosure.tolerance import worst_case_quality
+
+    doc = {
+        "r": r,
+        "boxes": robust.boxes,
+        "worst_case_quality": robust.worst_case_quality,
+        "nominal_quality": robust.quality,
+        "nominal_optimum": nominal.quality,
+        "nominal_given_up": nominal.quality - robust.quality,
+        "nominal_optimum_worst_case": None,
+    }
+    if nominal.form_closure:
+        doc["nominal_optimum_worst_case"] = worst_case_quality(part, nominal, r).quality
+    return doc
+
+
+def regions_document(regions) -> dict | None:
+    if regions is None:
+        return None
+    return {
+        "fraction": regions.fraction,
+        "level": regions.level,
+        "tolerance": regions.tolerance,
+        "torques": regions.torques.tolist(),
+        "segments": None if regions.segments is None else regions.segments.tolist(),
+        "alone": regions.alone.tolist(),
+    }
