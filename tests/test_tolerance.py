@@ -209,6 +209,7 @@ def test_robust_optimum_beats_every_grid_placement_and_is_attained(h, boxes):
         grid = grid_best(A[k], LO[k], HI[k], h, boxes)
         assert rr.quality[k] >= grid - 1e-10, k
         assert rr.upper_bound[k] >= rr.quality[k]
+    assert np.all(np.isfinite(rr.upper_bound))  # a proof for every set, at worst Q_f
     assert np.mean(rr.certified[rr.quality > 0]) >= 0.7
     assert np.count_nonzero(rr.quality > 0) >= n // 2
 

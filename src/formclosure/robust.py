@@ -119,7 +119,7 @@ def robust_edge_optimal_many(angles, lo, hi, shift, boxes: str = "clipped") -> R
     torques = 0.5 * (lo + hi)
     upper = np.zeros(n)
     status = ["no form closure: the origin is not strictly inside P_f"] * n
-    gap, _ = upper_bounds(angles)
+    gap, q_f = upper_bounds(angles)
     planes = face_planes(angles)
     problems = []  # (set, class, nominal lo, nominal hi, below, above, start)
     for s in range(n):
@@ -174,7 +174,8 @@ def robust_edge_optimal_many(angles, lo, hi, shift, boxes: str = "clipped") -> R
             upper[s] = max(upper[s], bound[k])
         for s in np.unique(rows):
             status[s] = "optimal" if upper[s] - quality[s] <= CERTIFY_GAP else "not certified"
-    upper = np.maximum(upper, quality)
+    # worst case <= nominal Q <= Q_f (eq. 6): a proof where a problem's dual bound failed
+    upper = np.maximum(np.minimum(upper, q_f), quality)
     certified = np.array([st == "optimal" for st in status])
     return RobustOptima(quality, torques, upper, certified, tuple(status))
 
