@@ -302,7 +302,8 @@ def test_import_is_light():
         .stdout.strip()
         .split(",")
     )
-    for heavy in ("casadi", "scipy", "numba", "matplotlib", "ezdxf", "shapely", "svgelements"):
+    heavy_modules = ("casadi", "scipy", "numba", "matplotlib", "ezdxf", "shapely", "svgelements")
+    for heavy in heavy_modules + ("dask", "distributed", "pyarrow"):
         assert heavy not in mods, heavy
 
 
