@@ -33,7 +33,12 @@ BISECTOR_MONOMIALS = (
 
 
 def _stack(terms: list) -> np.ndarray:
-    return np.stack(np.broadcast_arrays(*terms), axis=-1)
+    """The terms (arrays and constants, broadcast together) along a new last axis."""
+    shape = np.broadcast_shapes(*[np.shape(t) for t in terms])
+    out = np.empty(shape + (len(terms),))
+    for k, term in enumerate(terms):
+        out[..., k] = term
+    return out
 
 
 def bisector_coefficients(angles: np.ndarray) -> np.ndarray:

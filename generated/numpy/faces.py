@@ -14,7 +14,12 @@ import numpy as np
 
 
 def _stack(terms: list) -> np.ndarray:
-    return np.stack(np.broadcast_arrays(*terms), axis=-1)
+    """The terms (arrays and constants, broadcast together) along a new last axis."""
+    shape = np.broadcast_shapes(*[np.shape(t) for t in terms])
+    out = np.empty(shape + (len(terms),))
+    for k, term in enumerate(terms):
+        out[..., k] = term
+    return out
 
 
 def contact_torque(point: np.ndarray, center: np.ndarray, angle: np.ndarray) -> np.ndarray:
