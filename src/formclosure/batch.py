@@ -77,6 +77,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("version", "string"),
 )
 COLUMN_NAMES = tuple(name for name, _ in COLUMNS)
+WORKER_FAILED = "worker failed"  # a row of a part whose worker died: a rerun solves it again
+QUIET_WORKERS = "DASK_LOGGING__DISTRIBUTED"  # the workers' Dask log level, set at their start
 COLUMN_TYPES = dict(COLUMNS)
 
 
@@ -446,7 +448,7 @@ def solve_many(
     previous = sink.load() if sink is not None else []
     key = _canonical(opts)
     digests = {f: file_digest(f) for f in files}
-    kept = {} if force else {_identity(r): r for r in previous}
+    kept = {} if force else {_identity(r): r for r in previous if r["status"] != WORKER_FAILED}
     rows: dict[str, dict] = {}
     todo = []
     for f in files:
@@ -502,29 +504,11 @@ def _run_distributed(todo, digests, opts, client, workers, record) -> None:
     own = []
     try:
         if client is None:
-            import logging
-
-            # the worker processes start with Ctrl-C ignored (they inherit it): the client
-            # alone handles it, and closes them
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-            try:
-                cluster = LocalCluster(
-                    n_workers=int(workers),
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
-            finally:
-                if previous is not None:
-                    signal.signal(signal.SIGINT, previous)
+            cluster = _local_cluster(LocalCluster, int(workers))
             own.append(cluster)
             client = Client(cluster)
             own.append(client)
-        futures = {
-            client.submit(solve_row, f, digests[f], opts, pure=False, key=f"formclosure-{i}"): f
-            for i, f in enumerate(todo)
-        }
+        futures = {client.submit(solve_row, f, digests[f], opts, pure=False): f for f in todo}
         try:
             for future in as_completed(futures):
                 path = futures[future]
@@ -533,7 +517,7 @@ def _run_distributed(todo, digests, opts, client, workers, record) -> None:
                 except Exception as exc:  # the worker died or the task was lost
                     row = _base_row(path, digests[path], opts)
                     row.update(
-                        status="error",
+                        status=WORKER_FAILED,
                         error=f"{path}: the worker solving it failed ({type(exc).__name__}: "
                         f"{exc}); rerun to retry",
                     )
@@ -544,6 +528,36 @@ def _run_distributed(todo, digests, opts, client, workers, record) -> None:
     finally:
         for thing in reversed(own):
             thing.close()
+
+
+def _local_cluster(local_cluster, workers: int):
+    """A LocalCluster of ``workers`` processes.  They start with Ctrl-C ignored (inherited)
+    and their Dask logging at CRITICAL (a part that fails is a row, and a worker that loses
+    the scheduler while the batch stops is no news): the client alone handles Ctrl-C, and
+    closes them."""
+    import logging
+
+    import dask
+
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    environ = os.environ.get(QUIET_WORKERS)
+    quiet = {f"distributed.nanny.pre-spawn-environ.{QUIET_WORKERS}": "critical"}
+    try:
+        with dask.config.set(quiet):
+            return local_cluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+            )
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        if environ is None:  # the nanny sets it here too, before spawning
+            os.environ.pop(QUIET_WORKERS, None)
+        else:
+            os.environ[QUIET_WORKERS] = environ
 
 
 def _main_thread() -> bool:
