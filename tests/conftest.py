@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +74,14 @@ def write_formats(folder: Path, vertices, stem: str = "part") -> dict[str, Path]
         )
     )
     return files
+
+
+def run(*args, cwd=None) -> subprocess.CompletedProcess:
+    """The ``formclosure`` command in a fresh interpreter, its output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "formclosure", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )

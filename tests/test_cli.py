@@ -3,29 +3,17 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import formclosure as fc
-from conftest import write_formats
+from conftest import run, write_formats
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
 SQUAREISH = [(0, 0), (3, 0), (3.5, 1.5), (1.5, 2.5), (-0.5, 1.5)]
-
-
-def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "formclosure.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
 
 
 @pytest.fixture(scope="module")

@@ -16,21 +16,12 @@ import numpy as np
 import pytest
 
 import formclosure as fc
+from conftest import run as cli
 from formclosure.errors import PartFileError
 from formclosure.readers import read_part
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
-
-
-def cli(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "formclosure.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
 
 
 # --- SVG written by matplotlib ---------------------------------------------------------------

@@ -4,8 +4,6 @@ of placements and against IPOPT's epigraph solve."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from itertools import product
 from pathlib import Path
 
@@ -13,6 +11,7 @@ import numpy as np
 import pytest
 
 import formclosure as fc
+from conftest import run
 from formclosure.crosscheck import ipopt_robust_contacts
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.object_optimal import edge_sets
@@ -275,9 +274,7 @@ def test_robust_grasp_with_boxes_inside_keeps_the_margin(paper_robust):
 
 
 def run_cli(*args):
-    proc = subprocess.run(
-        [sys.executable, "-m", "formclosure", *map(str, args)], capture_output=True, text=True
-    )
+    proc = run(*args)
     return proc.returncode, proc.stdout, proc.stderr
 
 

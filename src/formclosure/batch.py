@@ -142,9 +142,8 @@ def _base_row(path: str, digest: str | None, options: SolveOptions) -> dict:
     row = dict.fromkeys(COLUMN_NAMES)
     row.update(file=path, sha256=digest, error="", version=version())
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
-    for f in fields(SolveOptions):
-        value = getattr(options, f.name)
-        row[f"opt_{f.name}"] = None if value is None else str(value)
+    for f, text in zip(fields(SolveOptions), _options_key(options), strict=True):
+        row[f"opt_{f.name}"] = text
     return row
 
 
@@ -376,37 +375,22 @@ def to_table(rows: Sequence[dict]):
 # --- running a batch --------------------------------------------------------------------
 
 
-def _identity(row: dict) -> tuple:
-    return (row["file"], row["sha256"], _row_options(row))
-
-
-def _row_options(row: dict) -> str:
-    return json.dumps(
-        {f.name: _option_value(f.name, row[f"opt_{f.name}"]) for f in fields(SolveOptions)},
-        sort_keys=True,
-    )
-
-
-def _option_value(name: str, text):
-    """An option as the row stores it (text) back to its value, for comparing identities."""
-    if text is None or text == "":
+def _option_text(value) -> str | None:
+    """An option as its row stores it: numbers as floats' text, so that 1 and 1.0 agree."""
+    if value is None:
         return None
-    if name in ("margin", "chord_tolerance", "join_tolerance", "time_limit", "tolerance"):
-        return float(text)
-    if name == "torque_scale" and text != "radius":
-        return float(text)
-    return text
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return repr(float(value))
+    return str(value)
 
 
-def _canonical(options: SolveOptions) -> str:
-    return json.dumps(
-        {f.name: _option_value(f.name, _text(getattr(options, f.name))) for f in fields(options)},
-        sort_keys=True,
-    )
+def _options_key(options: SolveOptions) -> tuple:
+    return tuple(_option_text(getattr(options, f.name)) for f in fields(SolveOptions))
 
 
-def _text(value):
-    return None if value is None else str(value)
+def _identity(row: dict) -> tuple:
+    """A row's part: its file, the content's hash and the options (as ``_options_key``)."""
+    return (row["file"], row["sha256"], tuple(row[f"opt_{f.name}"] for f in fields(SolveOptions)))
 
 
 def solve_many(
@@ -446,7 +430,7 @@ def solve_many(
     files = expand_parts(paths)
     sink = ResultsFile(out) if out is not None else None
     previous = sink.load() if sink is not None else []
-    key = _canonical(opts)
+    key = _options_key(opts)
     digests = {f: file_digest(f) for f in files}
     kept = {} if force else {_identity(r): r for r in previous if r["status"] != WORKER_FAILED}
     rows: dict[str, dict] = {}

@@ -44,23 +44,24 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
 
+def _number(text: str, what: str = "a number") -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+
+
 def _scale(text: str) -> float | str:
     if text == "radius":
         return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'radius', got {text!r}") from None
+    value = _number(text, "a number or 'radius'")
     if not (value > 0 and np.isfinite(value)):
         raise argparse.ArgumentTypeError(f"the torque scale must be positive, got {text!r}")
     return value
 
 
 def _length(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    value = _number(text)
     if not (value >= 0 and np.isfinite(value)):
         raise argparse.ArgumentTypeError(
             f"expected a non-negative length in part units, got {text!r}"
@@ -69,20 +70,14 @@ def _length(text: str) -> float:
 
 
 def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    value = _number(text)
     if not (value > 0 and np.isfinite(value)):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
 
 
 def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    value = _number(text)
     if not 0.0 < value < 1.0:
         raise argparse.ArgumentTypeError(f"the fraction must be between 0 and 1, got {text!r}")
     return value
@@ -99,10 +94,7 @@ def _count(text: str) -> int:
 
 
 def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    value = _number(text, "a number of seconds")
     if not (value > 0 and np.isfinite(value)):
         raise argparse.ArgumentTypeError(f"the time limit must be positive, got {text!r}")
     return value

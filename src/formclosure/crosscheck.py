@@ -39,6 +39,23 @@ from formclosure.wrench import (
 START_GRID = 5  # points per torque in the grid that seeds IPOPT
 
 
+IPOPT_OPTIONS = {
+    "print_time": False,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-12,
+    "ipopt.constr_viol_tol": 1e-12,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.max_iter": 500,
+}
+
+
+def _face_constraint(ang, trq, sign, t):
+    """``sign det(F) - t |n(F)| >= 0``: face F of three contacts at distance at least t."""
+    plane = faces_ca.face_plane(ang, trq)
+    return sign * plane[0] - t * ca.sqrt(ca.sumsqr(plane[1:4]))
+
+
 @cache
 def _solver() -> ca.Function:
     """IPOPT for one class; parameters: four angles and the orientation c."""
@@ -49,20 +66,9 @@ def _solver() -> ca.Function:
     for l_face, verts in enumerate(FACES):
         ang = ca.vertcat(*[par[v] for v in verts])
         trq = ca.vertcat(*[tau[v] for v in verts])
-        plane = faces_ca.face_plane(ang, trq)
-        norm = ca.sqrt(ca.sumsqr(plane[1:4]))
-        cons.append(par[4] * FACE_SIGN[l_face] * plane[0] - t * norm)
+        cons.append(_face_constraint(ang, trq, par[4] * FACE_SIGN[l_face], t))
     nlp = {"x": ca.vertcat(tau, t), "p": par, "f": -t, "g": ca.vertcat(*cons)}
-    opts = {
-        "print_time": False,
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-12,
-        "ipopt.constr_viol_tol": 1e-12,
-        "ipopt.bound_relax_factor": 0.0,
-        "ipopt.max_iter": 500,
-    }
-    return ca.nlpsol("formclosure_ipopt", "ipopt", nlp, opts)
+    return ca.nlpsol("formclosure_ipopt", "ipopt", nlp, IPOPT_OPTIONS)
 
 
 @cache
@@ -78,20 +84,9 @@ def _robust_solver() -> ca.Function:
         for signs in product((-1, 1), repeat=3):
             shift = [below[v] if s < 0 else above[v] for v, s in zip(verts, signs, strict=True)]
             trq = ca.vertcat(*[tau[v] + d for v, d in zip(verts, shift, strict=True)])
-            plane = faces_ca.face_plane(ang, trq)
-            norm = ca.sqrt(ca.sumsqr(plane[1:4]))
-            cons.append(par[4] * FACE_SIGN[l_face] * plane[0] - t * norm)
+            cons.append(_face_constraint(ang, trq, par[4] * FACE_SIGN[l_face], t))
     nlp = {"x": ca.vertcat(tau, t), "p": par, "f": -t, "g": ca.vertcat(*cons)}
-    opts = {
-        "print_time": False,
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-12,
-        "ipopt.constr_viol_tol": 1e-12,
-        "ipopt.bound_relax_factor": 0.0,
-        "ipopt.max_iter": 500,
-    }
-    return ca.nlpsol("formclosure_ipopt_robust", "ipopt", nlp, opts)
+    return ca.nlpsol("formclosure_ipopt_robust", "ipopt", nlp, IPOPT_OPTIONS)
 
 
 def _clipping_regimes(lo, hi, h, clipped: bool):

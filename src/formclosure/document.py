@@ -11,9 +11,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.errors import FormClosureError
-from formclosure.object_optimal import ObjectOptimalResult, default_torque_scale, optimal_grasp
+from formclosure.object_optimal import (
+    SEARCHES,
+    ObjectOptimalResult,
+    default_torque_scale,
+    optimal_grasp,
+)
 from formclosure.polygon import GeometryWarning, Polygon
 from formclosure.readers import read_part
+from formclosure.robust import BOXES
+from formclosure.tolerance import check_length
 
 SCHEMA = "formclosure.solve/1"
 
@@ -46,13 +53,16 @@ class SolveOptions:
         number("chord_tolerance", self.chord_tolerance, 0.0, True, optional=False)
         number("join_tolerance", self.join_tolerance, 0.0, True)
         number("time_limit", self.time_limit, 0.0, True)
-        number("tolerance", self.tolerance, 0.0, False)
+        if self.tolerance is not None:
+            check_length(self.tolerance)
         if self.torque_scale != "radius":
             number("torque_scale", self.torque_scale, 0.0, True)
-        if self.search not in ("best-first", "paper"):
-            raise FormClosureError(f"option search: 'best-first' or 'paper', got {self.search!r}")
-        if self.boxes not in ("clipped", "inside"):
-            raise FormClosureError(f"option boxes: 'clipped' or 'inside', got {self.boxes!r}")
+        for name, value, allowed in (
+            ("search", self.search, SEARCHES),
+            ("boxes", self.boxes, BOXES),
+        ):
+            if value not in allowed:
+                raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -55,37 +55,6 @@ def _min_distance_minus(rows, nz, tau, t, out):
 
 
 @njit(cache=True)
-def _lu_solve(a, b, x):
-    """Solve the 5 x 5 system ``a x = b`` by Gaussian elimination with partial pivoting.
-
-    Returns False when a pivot is zero.  ``a`` and ``b`` are overwritten.
-    """
-    n = 5
-    for k in range(n):
-        p = k
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > abs(a[p, k]):
-                p = i
-        if a[p, k] == 0.0:
-            return False
-        if p != k:
-            for j in range(n):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-            b[k], b[p] = b[p], b[k]
-        for i in range(k + 1, n):
-            f = a[i, k] / a[k, k]
-            for j in range(k, n):
-                a[i, j] -= f * a[k, j]
-            b[i] -= f * b[k]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= a[i, j] * x[j]
-        x[i] = s / a[i, i]
-    return True
-
-
-@njit(cache=True)
 def _below_level(rows, nz, z, v, inv, lo, hi, q):
     """``certificate.below_level`` for one problem at the current iterate."""
     c0 = 0.0
@@ -262,7 +231,7 @@ def solve_all(
                 ms[i, i] += damping
             a_copy = ms.copy()
             b_copy = rs.copy()
-            ok = _lu_solve(a_copy, b_copy, x)
+            ok = _lu_solve_n(a_copy, b_copy, x, 5)
             slope_s = 0.0
             finite = True
             for i in range(5):

@@ -360,21 +360,7 @@ def optimal_grasp(
             if finished
             else f"{stopped}: no form-closure grasp found yet"
         )
-        return ObjectOptimalResult(
-            0.0,
-            (),
-            np.zeros(0),
-            0.0,
-            (),
-            stats,
-            status,
-            table,
-            None,
-            float(upper),
-            (),
-            float(margin),
-            lam,
-        )
+        return _no_grasp(table, stats, status, upper, margin, lam)
     if isinstance(best, _LazyResult):
         best = best.resolve()
     contacts = grasp_contacts(part, table, best_set, best.torques, margin, torque_scale)
@@ -401,14 +387,32 @@ def optimal_grasp(
     )
 
 
+def _no_grasp(table, stats, status, upper, margin, lam, **robust) -> ObjectOptimalResult:
+    """The result without a grasp: Q = 0, the status says why, the proof's bound stays."""
+    return ObjectOptimalResult(
+        0.0,
+        (),
+        np.zeros(0),
+        0.0,
+        (),
+        stats,
+        status,
+        table,
+        upper_bound_global=float(upper),
+        margin=float(margin),
+        torque_scale=lam,
+        **robust,
+    )
+
+
 def _robust_grasp(
     part, table, margin, torque_scale, lam, tolerance, search, method, time_limit, progress, boxes
 ) -> ObjectOptimalResult:
     """The robust-optimal grasp (``optimal_grasp(..., tolerance=r)``)."""
-    from formclosure.tolerance import _check_length
+    from formclosure.tolerance import check_length
     from formclosure.wrench import quality as nominal_quality
 
-    r = _check_length(tolerance)
+    r = check_length(tolerance)
     if search != "best-first" or method != "analytic":
         raise InvalidTolerance(
             "the robust-optimal grasp is found by the best-first search (analytic)"
@@ -429,23 +433,16 @@ def _robust_grasp(
             if finished
             else f"{stats.get('stopped', 'time limit')}: no robust grasp found yet"
         )
-        return ObjectOptimalResult(
-            0.0,
-            (),
-            np.zeros(0),
-            0.0,
-            (),
+        return _no_grasp(
+            table,
             stats,
             status,
-            table,
-            None,
-            float(upper),
-            (),
+            upper,
             margin,
             lam,
-            0.0,
-            r,
-            boxes,
+            worst_case_quality=0.0,
+            tolerance=r,
+            boxes=boxes,
         )
     table_edges = tuple(int(e) for e in best_set)
     contacts = grasp_contacts(part, table, table_edges, best.torques, margin, torque_scale)

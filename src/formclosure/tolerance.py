@@ -79,7 +79,8 @@ def _grasp_data(part, grasp) -> _Grasp:
     )
 
 
-def _check_length(tolerance) -> float:
+def check_length(tolerance) -> float:
+    """A locator tolerance as a float, or ``InvalidTolerance`` naming what is wrong."""
     try:
         r = float(tolerance)
     except (TypeError, ValueError):
@@ -96,11 +97,6 @@ def _box(g: _Grasp, tolerance: float) -> np.ndarray:
     return np.column_stack(
         [np.maximum(g.torques - shift, g.lo), np.minimum(g.torques + shift, g.hi)]
     )
-
-
-def torque_box(grasp, tolerance: float, part=None) -> np.ndarray:
-    """``(4, 2)`` torques of every contact within ``+-tolerance`` (length) of its place."""
-    return _box(_grasp_data(part, grasp), _check_length(tolerance))
 
 
 def box_worst_case(angles, box: np.ndarray) -> tuple[float, np.ndarray]:
@@ -138,7 +134,7 @@ def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
     units, clipped to the usable edge) of its place in ``grasp`` (solved on ``part``: the
     Polygon or EdgeTable)."""
     g = _grasp_data(part, grasp)
-    box = _box(g, _check_length(tolerance))
+    box = _box(g, check_length(tolerance))
     q, corner = box_worst_case(g.angles, box)
     return WorstCase(q, corner, _points(part, g, corner), box)
 
