@@ -9,7 +9,7 @@ import formclosure as fc
 from formclosure.certificate import certify_many
 from formclosure.closure_region import class_margin, class_margins
 from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.force_space import case_s, force_space, upper_bounds
+from formclosure.force_space import bounds_and_case, force_space, upper_bounds
 from formclosure.generated.numpy import faces as faces_np
 from formclosure.samples import random_edge_sets
 from formclosure.wrench import FACES, face_distances, face_gradients
@@ -84,10 +84,12 @@ def test_class_margins_equal_the_vertex_enumeration():
 
 
 def test_case_s_matches_force_space():
-    gap, q_f = upper_bounds(ANGLES)
-    cases = case_s(ANGLES, gap, q_f)
+    gap, q_f, cases = bounds_and_case(ANGLES)
+    assert np.array_equal((gap, q_f), upper_bounds(ANGLES))
     for k in range(0, 600, 7):
-        assert cases[k] == force_space(ANGLES[k]).case
+        fs = force_space(ANGLES[k])
+        assert cases[k] == fs.case
+        assert q_f[k] == pytest.approx(fs.upper_bound, abs=1e-15)
 
 
 def test_certificate_rejects_points_that_are_not_optimal():

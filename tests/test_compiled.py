@@ -10,7 +10,9 @@ from formclosure.closure_region import class_margins
 from formclosure.crosscheck import _solver
 from formclosure.edge_optimal import edge_optimal_contacts_many
 from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.force_space import upper_bounds
+from formclosure.force_space import bounds_and_case, upper_bounds
+from formclosure.front_compiled import bounds_and_case as compiled_bounds_and_case
+from formclosure.front_compiled import planes_and_margins
 from formclosure.interior_point import backend_in_use, interior_point, interior_start
 from formclosure.samples import random_edge_sets
 from formclosure.structure_newton import identify, polish
@@ -69,6 +71,40 @@ def test_compiled_polish_follows_the_numpy_reference():
     both = ref.certified & fast.certified
     # (the torques of an optimum need not be unique: compare the qualities)
     np.testing.assert_allclose(fast.quality[both], ref.quality[both], atol=1e-13)
+
+
+def _with_degenerate_sets():
+    """The seeded sets plus parallel and opposite edges, two contacts on one edge and ranges
+    of zero width."""
+    angles, lo, hi = ANGLES.copy(), LO.copy(), HI.copy()
+    angles[:40, 1] = angles[:40, 0]  # two contacts on one edge
+    angles[40:80, 2] = angles[40:80, 0] + np.pi  # opposite edges
+    angles[80:120, 3] = angles[80:120, 1] + 2 * np.pi  # the same direction, another turn
+    hi[120:160, 2] = lo[120:160, 2]  # a point contact
+    return angles, lo, hi
+
+
+def test_compiled_front_end_follows_the_numpy_reference():
+    """Stages 1-2 (force space, face planes, closure classes) compiled against NumPy."""
+    angles, lo, hi = _with_degenerate_sets()
+    for ref, fast in zip(bounds_and_case(angles), compiled_bounds_and_case(angles), strict=True):
+        np.testing.assert_allclose(fast, ref, atol=1e-15)
+    planes, margin, point = planes_and_margins(angles, lo, hi)
+    ref_planes = face_planes(angles)
+    for name in ("det_rows", "normal_rows", "normal_z"):
+        np.testing.assert_allclose(
+            getattr(planes, name), getattr(ref_planes, name), atol=1e-14, err_msg=name
+        )
+    ok = bounds_and_case(angles)[0] < np.pi - 1e-12  # where class_margins is defined
+    ref_margin, _ = class_margins(angles[ok], lo[ok], hi[ok])
+    np.testing.assert_allclose(margin[ok], ref_margin, atol=1e-13)
+    assert 100 < (ref_margin > 1e-12).any(axis=1).sum() < ok.sum()  # both outcomes occur
+    # the maximiser (ties may pick another one of equal value) attains the margin in the box
+    p = point[ok]
+    assert np.all((p >= lo[ok][:, None] - 1e-12) & (p <= hi[ok][:, None] + 1e-12))
+    g = planes.det_rows[ok] / np.linalg.norm(planes.det_rows[ok], axis=2, keepdims=True)
+    h = np.einsum("sclm,scm->scl", g[:, None] * np.array([1.0, -1.0])[None, :, None, None], p)
+    np.testing.assert_allclose(h.min(axis=2), margin[ok], atol=1e-12)
 
 
 def test_compiled_and_numpy_edge_optima_agree():

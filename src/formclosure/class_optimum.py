@@ -139,6 +139,11 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
         )
         _merge(found, retry, cert, chosen)
         tau[retry[found]] = tau_h[rows[found]]
-    bound = class_upper_bound(faces, lo, hi, tau, cert.multipliers)
-    bound = np.where(cert.certified, np.minimum(bound, cert.quality), bound)
+    # a certified point is the class optimum; the others get the multipliers' proven bound
+    bound = cert.quality.copy()
+    open_ = np.flatnonzero(~cert.certified)
+    if open_.size:
+        bound[open_] = class_upper_bound(
+            faces.take(open_), lo[open_], hi[open_], tau[open_], cert.multipliers[open_]
+        )
     return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)

@@ -30,6 +30,7 @@ from formclosure.wrench import FACE_SIGN, ORIENTATIONS, face_planes
 POSITIVE_TOL = 1e-12
 PAIRS = tuple(combinations(range(4), 2))
 _PAIR_ROLES = np.array([(a, b, *sorted({0, 1, 2, 3} - {a, b})) for a, b in PAIRS])
+_PAIR_FACES = _PAIR_ROLES[:, :2]
 
 
 def determinant_rows(angles: np.ndarray) -> np.ndarray:
@@ -128,7 +129,7 @@ def bounding_pair(g: np.ndarray) -> np.ndarray:
     for c in (c1, c2):
         p, q = gram[:, c, a], gram[:, c, b]
         worst = np.minimum(worst, np.minimum(p - gamma * q, q - gamma * p) / det)
-    return np.array(PAIRS)[np.argmax(worst, axis=1)]
+    return _PAIR_FACES[np.argmax(worst, axis=1)]
 
 
 def class_margins(
@@ -149,7 +150,7 @@ def class_margins(
     n_sets = lo.shape[0]
     planes = face_affine_planes(angles) if planes is None else planes
     rows = planes.det_rows  # (S, 4, 4): (-1)^l det_l = rows[l] . tau
-    norms = np.linalg.norm(rows, axis=2)
+    norms = np.sqrt(np.einsum("slm,slm->sl", rows, rows))
     g = rows / np.where(norms > 0.0, norms, 1.0)[..., None]
     vertices, free, base = _box_points()
     corner = np.where(vertices[None], hi[:, None, :], lo[:, None, :])  # (S, 16, 4)
@@ -157,7 +158,7 @@ def class_margins(
     sets = np.arange(n_sets)
     pair = bounding_pair(g)
     h_base = h_corner[:, base]  # (S, 32, 4)
-    g_free = np.moveaxis(g[:, :, free], 1, 2)  # (S, 32, 4 faces): g_l at the free contact
+    g_free = g[:, :, free].transpose(0, 2, 1)  # (S, 32, 4 faces): g_l at the free contact
     # move the free contact up from its lower end by x until the pair's faces are equal
     gap = h_base[sets, :, pair[:, 0]] - h_base[sets, :, pair[:, 1]]  # (S, 32)
     slope = g_free[sets, :, pair[:, 0]] - g_free[sets, :, pair[:, 1]]
@@ -175,7 +176,7 @@ def class_margins(
     valid = np.concatenate([np.ones((n_sets, 16), bool), ok], axis=1)
     per_class = np.where(valid[:, None, :], np.stack([low, -high], axis=1), -np.inf)
     best = np.argmax(per_class, axis=2)  # (S, 2)
-    margin = np.take_along_axis(per_class, best[..., None], axis=2)[..., 0]
+    margin = per_class.max(axis=2)
     # the maximiser: a corner, or a base vertex with the free contact moved up by x
     e = np.maximum(best - 16, 0)
     point = corner[sets[:, None], np.where(best >= 16, base[e], best)]  # (S, 2, 4)

@@ -32,8 +32,9 @@ from formclosure.closure_region import POSITIVE_TOL, class_margins
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidEdgeSet
 from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.force_space import GAP_LIMIT, case_s, upper_bounds
+from formclosure.force_space import GAP_LIMIT, bounds_and_case
 from formclosure.generated.numpy import lagrange
+from formclosure.interior_point import backend_in_use
 from formclosure.structures import STRUCTURES
 from formclosure.wrench import ORIENTATIONS
 
@@ -49,6 +50,9 @@ STATUS = {
     "none": "not certified: closure exists but no candidate has Q > 0",
     "below": "below the cutoff: proven not to reach it (not solved further)",
 }
+_CODES = ("",) + tuple(STATUS)  # status keys by code; 0: not decided yet
+_CODE = {key: c for c, key in enumerate(_CODES)}
+_WORDS = ("",) + tuple(STATUS.values())
 STAGES = (
     "interior point",
     "Newton on the identified structure's Lagrange system",
@@ -223,12 +227,14 @@ def edge_optimal_contacts_many(
     hi = np.asarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
+    compiled = backend_in_use(backend) == "compiled"
+    if compiled:  # stages 1-2 compiled (the NumPy functions stay the reference)
+        from formclosure import front_compiled as front
     # 1. force space
-    gap, q_f = upper_bounds(angles)
-    case = case_s(angles, gap, q_f)
+    gap, q_f, case = front.bounds_and_case(angles) if compiled else bounds_and_case(angles)
     ordered = np.sort(edges, axis=1)
     distinct = 1 + (np.diff(ordered, axis=1) != 0).sum(axis=1)
-    status = np.where(distinct < 3, "edges", np.where(gap < GAP_LIMIT, "", "gap")).astype(object)
+    status = np.where(distinct < 3, _CODE["edges"], np.where(gap < GAP_LIMIT, 0, _CODE["gap"]))
     quality = np.zeros(n)
     torques = 0.5 * (lo + hi)
     certified = np.zeros(n, dtype=bool)
@@ -236,11 +242,16 @@ def edge_optimal_contacts_many(
     iterations = np.zeros(n, dtype=int)
     candidates = np.zeros(n, dtype=int)
     # 2. closure classes
-    open_sets = np.flatnonzero(status == "")
-    planes = face_planes(angles[open_sets])
-    margin, deepest = class_margins(angles[open_sets], lo[open_sets], hi[open_sets], planes)
+    open_sets = np.flatnonzero(status == 0)
+    if compiled:
+        planes, margin, deepest = front.planes_and_margins(
+            angles[open_sets], lo[open_sets], hi[open_sets]
+        )
+    else:
+        planes = face_planes(angles[open_sets])
+        margin, deepest = class_margins(angles[open_sets], lo[open_sets], hi[open_sets], planes)
     has = margin > POSITIVE_TOL  # (S', 2)
-    status[open_sets[~has.any(axis=1)]] = "box"
+    status[open_sets[~has.any(axis=1)]] = _CODE["box"]
     rows, cls = np.nonzero(has)
     sets = open_sets[rows]
     signs = np.array(ORIENTATIONS)[cls]
@@ -315,14 +326,14 @@ def edge_optimal_contacts_many(
     torques[win[good]] = tau_p[bp[good]]
     orientation[win[good]] = signs[bp[good]].astype(int)
     certified[win[good]] = all_certified[win[good]]
-    status[win[good]] = np.where(all_certified[win[good]], "optimal", "not certified")
+    status[win[good]] = np.where(all_certified[win[good]], _CODE["optimal"], _CODE["not certified"])
     if pruned_p.any():  # a class stopped below the cutoff and nothing reached it
         reached = np.zeros(n, dtype=bool)
         np.logical_or.at(reached, sets, cert_p & (q_p >= cut[sets]))
         stopped = np.zeros(n, dtype=bool)
         np.logical_or.at(stopped, sets, pruned_p)
         below = stopped & ~reached
-        status[below] = "below"
+        status[below] = _CODE["below"]
         certified[below] = False
         gap[below] = np.maximum(cut[below] - quality[below], 0.0)
     # the winning classes' certificates, for the diagnostics (computed anew where the
@@ -345,18 +356,18 @@ def edge_optimal_contacts_many(
             cert_w = certify_many(faces_w, lo[win[good]], hi[win[good]], tau_p[wp], mu_p[wp])
         for name in CERT_FIELDS:
             getattr(certificates, name)[win[good]] = getattr(cert_w, name)
-    status[win[~good]] = "none"
+    status[win[~good]] = _CODE["none"]
     return EdgeOptimalBatch(
         quality,
         torques,
         certified,
         q_f,
-        tuple(STATUS[s] for s in status),
+        tuple(_WORDS[c] for c in status.tolist()),
         edges,
         angles,
         lo,
         hi,
-        np.where(status == "gap", 0, case),
+        np.where(status == _CODE["gap"], 0, case),
         orientation,
         iterations,
         candidates,

@@ -46,23 +46,37 @@ def angular_order(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, gaps
 
 
+def _sorted_gaps(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angles in ``[0, 2 pi)`` sorted along the last axis, and the gaps between consecutive ones
+    (the last wraps around)."""
+    s = np.sort(np.mod(np.asarray(angles, dtype=float), TWO_PI), axis=-1)
+    gaps = np.diff(s, axis=-1, append=s[..., :1] + TWO_PI)
+    return s, gaps
+
+
+def _q_f(g: np.ndarray) -> np.ndarray:
+    q_f = np.where(g < np.pi, kernels.upper_bound(np.minimum(g, np.pi)), 0.0)
+    return np.maximum(q_f, 0.0)
+
+
 def upper_bounds(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Largest gap g and upper bound Q_f (eq. 6; 0 where g >= pi) for ``(..., 4)`` angles."""
-    _, gaps = angular_order(np.asarray(angles, dtype=float))
+    _, gaps = _sorted_gaps(angles)
     g = np.max(gaps, axis=-1)
-    q_f = np.where(g < np.pi, kernels.upper_bound(np.minimum(g, np.pi)), 0.0)
-    return g, np.maximum(q_f, 0.0)
+    return g, _q_f(g)
 
 
-def case_s(angles: np.ndarray, gap: np.ndarray, q_f: np.ndarray) -> np.ndarray:
-    """The case s of Proposition 2 for ``(..., 4)`` angles: ``1 + [C_13 < Q_f] + [C_24 < Q_f]``
-    (Def. 5), 0 where the origin is not strictly inside P_f."""
-    angles = np.asarray(angles, dtype=float)
-    order, _ = angular_order(angles)
-    s = np.take_along_axis(angles, order, axis=-1)
-    c13 = kernels.internal_bound(s[..., [0, 2]])
-    c24 = kernels.internal_bound(s[..., [1, 3]])
-    return np.where(gap < np.pi, 1 + (c13 < q_f - 1e-12) + (c24 < q_f - 1e-12), 0)
+def bounds_and_case(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`upper_bounds` and the case s of Proposition 2 for ``(..., 4)`` angles, from one
+    sort: ``s = 1 + [C_13 < Q_f] + [C_24 < Q_f]`` (Def. 5), 0 where the origin is not strictly
+    inside P_f (``|cos((a_i - a_k) / 2)|`` does not change when an angle moves by 2 pi)."""
+    s, gaps = _sorted_gaps(angles)
+    g = np.max(gaps, axis=-1)
+    q_f = _q_f(g)
+    c13 = kernels.internal_bound(s[..., 0::2])
+    c24 = kernels.internal_bound(s[..., 1::2])
+    case = np.where(g < np.pi, 1 + (c13 < q_f - 1e-12) + (c24 < q_f - 1e-12), 0)
+    return g, q_f, case
 
 
 def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:

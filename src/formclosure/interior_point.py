@@ -77,7 +77,7 @@ def interior_start(faces: ClassFaces, lo, hi, closure_point) -> np.ndarray:
     fractions = np.minimum(limit, 1.0)[:, None] * np.array([0.02, 0.1, 0.25, 0.5, 0.75])
     trial = closure_point[:, None, :] + fractions[..., None] * (mid - closure_point)[:, None]
     q = faces.distances(trial).min(axis=2)
-    best = np.argmax(np.nan_to_num(q, nan=-np.inf), axis=1)
+    best = np.argmax(np.where(np.isnan(q), -np.inf, q), axis=1)
     return trial[np.arange(lo.shape[0]), best]
 
 

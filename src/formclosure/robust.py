@@ -191,7 +191,7 @@ def _inside(faces: ShiftedFaces, lo, hi, points) -> np.ndarray:
     fractions = np.minimum(limit, 1.0)[:, None] * np.array([0.02, 0.1, 0.25, 0.5, 0.75])
     trial = points[:, None, :] + fractions[..., None] * (mid - points)[:, None]
     q = faces.distances(trial).min(axis=2)
-    return trial[np.arange(len(points)), np.argmax(np.nan_to_num(q, nan=-np.inf), axis=1)]
+    return trial[np.arange(len(points)), np.argmax(np.where(np.isnan(q), -np.inf, q), axis=1)]
 
 
 def _bound(faces: ShiftedFaces, lo, hi, tau, z, value) -> np.ndarray:

@@ -169,7 +169,7 @@ def polish(
         x = _newton_steps(faces, x, structure, bound)
     new_tau = np.clip(x[:, :4], lo, hi)
     new_q = faces.distances(new_tau).min(axis=1)
-    better = np.nan_to_num(new_q, nan=-np.inf) >= start_q - 1e-14 * (1.0 + np.abs(start_q))
+    better = np.where(np.isnan(new_q), -np.inf, new_q) >= start_q - 1e-14 * (1.0 + np.abs(start_q))
     out_tau = np.where(better[:, None], new_tau, np.clip(tau, lo, hi))
     out_mu = np.where(better[:, None], x[:, 4:8], mu)
     return out_tau, out_mu
