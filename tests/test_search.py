@@ -85,7 +85,19 @@ def test_compiled_set_bounds_and_expansion_follow_numpy():
     compiled_side = search._Bounds(a, lo, hi, "compiled")
     sets = np.array([c for c in combinations_with_replacement(range(14), 4)])
     sets = sets[1 + (np.diff(sets, axis=1) != 0).sum(axis=1) >= 3]
-    np.testing.assert_allclose(compiled_side.sets(sets), numpy_side.sets(sets), atol=1e-13)
+    hull = numpy_side.sets(sets, np.inf)  # no level: r(H) alone
+    np.testing.assert_allclose(hull, hull_bound(a[sets], lo[sets], hi[sets]), atol=1e-15)
+    for level in (np.inf, 0.0, float(np.median(hull[hull > 0])), 0.5 * hull.max()):
+        got, want = compiled_side.sets(sets, level), numpy_side.sets(sets, level)
+        np.testing.assert_allclose(got, want, atol=1e-13)
+        # a set is cut to the level only where the level test proves it below the level
+        cut = hull > want
+        assert np.all(want[cut] == level)
+        if np.isfinite(level):
+            below = numpy_side.below(sets, level)
+            assert np.array_equal(cut, (hull > level) & below)
+            assert np.array_equal(compiled_side.below(sets, level), below)
+            assert 0 < cut.sum() or level == 0.0
     nodes = [((0, 3), (3, 6), (6, 10), (10, 14)), ((0, 7), (0, 7), (7, 14), (7, 14))]
     up = np.array([[0.0, 0.0, 1.0], [0.3, 0.1, 0.9]])
     for prune in (-np.inf, 0.3):

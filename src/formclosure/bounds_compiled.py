@@ -13,6 +13,8 @@ from numba import njit
 
 from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
 from formclosure.face_affine import FACES
+from formclosure.front_compiled import _face_planes
+from formclosure.level_test import PAIRS, ROUND_TOL
 
 _STEPS = np.array(REFINE_STEPS)
 
@@ -83,6 +85,107 @@ def hull_bounds(angles, lo, hi, sets, out):
 
 
 FACES_ARRAY = np.ascontiguousarray(FACES)
+PAIRS_ARRAY = np.ascontiguousarray(PAIRS)
+
+
+@njit(cache=True)
+def _level_value(c, d, mu, lo, hi):
+    """``max over the box of sum_l mu_l f_l`` and its rounding margin (``level_test``)."""
+    top = 0.0
+    size = 0.0
+    scale = 0.0
+    for m in range(4):
+        coef = 0.0
+        for f in range(4):
+            coef += mu[f] * c[f, m]
+        top += max(coef * lo[m], coef * hi[m])
+        size += abs(coef)
+        scale = max(scale, abs(lo[m]), abs(hi[m]))
+    offset = 0.0
+    for f in range(4):
+        offset += mu[f] * d[f]
+    value = top + offset
+    return value, ROUND_TOL * (1.0 + size * scale + abs(offset))
+
+
+@njit(cache=True)
+def _below_level(a4, lo, hi, level, det_rows, normal_rows, normal_z, c, d, mu):
+    """``level_test.below_level`` of one set (work arrays passed in)."""
+    _face_planes(a4, det_rows, normal_rows, normal_z, 0)
+    for sign in (1.0, -1.0):
+        for f in range(4):
+            n0 = 0.0
+            n1 = 0.0
+            for m in range(4):
+                centre = 0.5 * (lo[m] + hi[m])
+                n0 += normal_rows[0, f, 0, m] * centre
+                n1 += normal_rows[0, f, 1, m] * centre
+            nz = normal_z[0, f]
+            norm = np.sqrt(n0 * n0 + n1 * n1 + nz * nz)
+            inv = 1.0 / norm if norm > 0.0 else 0.0
+            for m in range(4):
+                c[f, m] = sign * det_rows[0, f, m] - level * inv * (
+                    n0 * normal_rows[0, f, 0, m] + n1 * normal_rows[0, f, 1, m]
+                )
+            d[f] = -level * inv * nz * nz
+        proven = False
+        for f in range(4):  # one face alone
+            for g in range(4):
+                mu[g] = 1.0 if g == f else 0.0
+            value, tol = _level_value(c, d, mu, lo, hi)
+            if value < -tol:
+                proven = True
+                break
+        for p in range(6):  # the breaks on each pair of faces
+            if proven:
+                break
+            fa, fb = PAIRS_ARRAY[p, 0], PAIRS_ARRAY[p, 1]
+            for m in range(4):
+                den = c[fa, m] - c[fb, m]
+                if den == 0.0:
+                    continue
+                lam = -c[fb, m] / den
+                if not (lam > 0.0 and lam < 1.0):
+                    continue
+                for g in range(4):
+                    mu[g] = 0.0
+                mu[fa] = lam
+                mu[fb] = 1.0 - lam
+                value, tol = _level_value(c, d, mu, lo, hi)
+                if value < -tol:
+                    proven = True
+                    break
+        if not proven:
+            return False
+    return True
+
+
+@njit(cache=True)
+def below_level_all(angles, lo, hi, level, out):
+    """``level_test.below_level`` of ``(S, 4)`` sets at levels ``(S,)`` into ``out``."""
+    det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
+    normal_z, c, d, mu = np.empty((1, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
+    for s in range(angles.shape[0]):
+        out[s] = _below_level(
+            angles[s], lo[s], hi[s], level[s], det_rows, normal_rows, normal_z, c, d, mu
+        )
+
+
+@njit(cache=True)
+def hull_level_bounds(angles, lo, hi, sets, level, out):
+    """``hull_bounds``, and ``level`` where r(H) exceeds it but the set is proven below it."""
+    hull_bounds(angles, lo, hi, sets, out)
+    det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
+    normal_z, c, d, mu = np.empty((1, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
+    a4, t_lo, t_hi = np.empty(4), np.empty(4), np.empty(4)
+    for s in range(sets.shape[0]):
+        if not out[s] > level:
+            continue
+        for m in range(4):
+            e = sets[s, m]
+            a4[m], t_lo[m], t_hi[m] = angles[e], lo[e], hi[e]
+        if _below_level(a4, t_lo, t_hi, level, det_rows, normal_rows, normal_z, c, d, mu):
+            out[s] = level
 
 
 @njit(cache=True)

@@ -5,13 +5,15 @@ one of them. With the edges in a cluster order (``cluster_order``), a *node* is 
 ranges (one per contact, in non-decreasing order, any two equal or disjoint) and stands for
 every set drawn one edge from each range. A priority queue holds nodes and single sets keyed by
 an upper bound on their Q (``bounds``): the hull of all the node's wrench segments
-(``GroupBound``) for a node, the exact hull radius r(H) for a set. Each round pops the most
-promising entries, solves the sets among them with the batched edge-optimal solver, splits the
-nodes (halving their widest range) and bounds the children in one vectorised call; small
-children are expanded into their sets at once. Entries whose bound does not exceed the
-incumbent are dropped. The search ends with a proof: nothing left has a bound above the
-incumbent; otherwise (time limit) it reports the largest bound still open, so
-``upper_bound_global - Q`` is a certified gap.
+(``GroupBound``) for a node, the exact hull radius r(H) for a set. A set whose r(H) exceeds
+the incumbent is kept only if the level test (``level_test``: a linear relaxation of the faces
+at the incumbent) cannot prove it below, and the test is repeated before a queued set is
+solved. Each round pops the most promising entries, solves the sets among them with the
+batched edge-optimal solver, splits the nodes (halving their widest range) and bounds the
+children in one vectorised call; small children are expanded into their sets at once.
+Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
+nothing left has a bound above the incumbent; otherwise (time limit) it reports the largest
+bound still open, so ``upper_bound_global - Q`` is a certified gap.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 from formclosure.bounds import GroupBound, hull_bound, sphere_directions
 from formclosure.edge_table import EdgeTable
 from formclosure.interior_point import backend_in_use
+from formclosure.level_test import below_level
 
 DIRECTIONS = 512  # lattice directions of the group bound (plus an equator ring and the poles)
 LEAF_SETS = 96  # a node with at most this many sets is expanded into them
@@ -157,12 +160,26 @@ class _Bounds:
         )
         return out, out_dir
 
-    def sets(self, sets: np.ndarray) -> np.ndarray:
-        """r(H) of single sets (which includes the torque-axis bound and Q_f)."""
+    def sets(self, sets: np.ndarray, level: float) -> np.ndarray:
+        """r(H) of single sets (which includes the torque-axis bound and Q_f), or ``level``
+        where r(H) exceeds it but ``level_test`` proves the set below it."""
         if not self.compiled:
-            return hull_bound(self.angles[sets], self.lo[sets], self.hi[sets])
+            a, lo, hi = self.angles[sets], self.lo[sets], self.hi[sets]
+            out = hull_bound(a, lo, hi)
+            above = np.flatnonzero(out > level)
+            out[above[below_level(a[above], lo[above], hi[above], level)]] = level
+            return out
         out = np.empty(sets.shape[0])
-        self.kernels.hull_bounds(self.angles, self.lo, self.hi, sets, out)
+        self.kernels.hull_level_bounds(self.angles, self.lo, self.hi, sets, level, out)
+        return out
+
+    def below(self, sets: np.ndarray, level: float) -> np.ndarray:
+        """``level_test.below_level`` of sets (edge indices in the search's order)."""
+        a, lo, hi = self.angles[sets], self.lo[sets], self.hi[sets]
+        if not self.compiled:
+            return below_level(a, lo, hi, level)
+        out = np.empty(sets.shape[0], dtype=bool)
+        self.kernels.below_level_all(a, lo, hi, np.full(sets.shape[0], level), out)
         return out
 
     def expand(self, nodes: list, parent: np.ndarray, prune: float) -> np.ndarray:
@@ -212,7 +229,7 @@ def _dive(ranges, direction, bounds, order, solve, incumbent, heap, seq, stats) 
     solved = []
     sets = bounds.expand(small, np.array([direction] * len(small)), prune) if small else []
     if len(sets):
-        ub = bounds.sets(sets)
+        ub = bounds.sets(sets, prune)
         stats.bounded += len(sets)
         rank = [k for k in np.argsort(-ub, kind="stable") if ub[k] > prune]
         now, later = rank[:DIVE_SETS], rank[DIVE_SETS:]
@@ -288,7 +305,12 @@ def best_first(
                     heap.clear()
                     break
                 (nodes if kind == 0 else sets).append((-neg, item, direction))
-            # solve the sets (table indices, sorted as Algorithm 1 lists them)
+            # solve the sets (table indices, sorted as Algorithm 1 lists them) that the level
+            # test does not already exclude at the incumbent (they were queued before it rose)
+            if sets and incumbent > 0.0:
+                popped = np.array([s for _, s, _ in sets], dtype=np.int64)
+                keep = ~bounds.below(popped, incumbent + PRUNE_TOL)
+                sets = [x for x, k in zip(sets, keep, strict=True) if k]
             nodes_only = 0 if sets else nodes_only + 1
             if sets:
                 round_sets = min(2 * round_sets, ROUND_SETS[1])
@@ -324,7 +346,7 @@ def best_first(
             if small:
                 cand = bounds.expand(small, np.array(small_parents), prune)
                 if cand.size:
-                    ub = bounds.sets(cand)
+                    ub = bounds.sets(cand, prune)
                     stats.bounded += len(cand)
                     for k in np.flatnonzero(ub > prune):
                         heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(cand[k]), None))
