@@ -201,49 +201,181 @@ class _Bounds:
         return out[:count]
 
 
-def _dive(ranges, direction, bounds, order, solve, incumbent, heap, seq, stats) -> dict:
-    """Split ``ranges`` down its best child until small children appear, solve the best sets
-    of those, and push every sibling and every set left over back onto ``heap`` (nothing is
-    dropped that a bound does not exclude)."""
-    prune = incumbent + PRUNE_TOL
-    while True:
-        stats.nodes += 1
+class _HeapQueue:
+    """The queue on ``heapq``: nodes and sets as tuples ``(-bound, seq, kind, item, direction)``
+    (kind 0: a node, ``item`` its ranges; kind 1: a set), bounded by ``_Bounds``."""
+
+    def __init__(self, bounds: _Bounds, n: int, stats: SearchStats) -> None:
+        self.bounds, self.stats = bounds, stats
+        self.heap: list = [(-np.inf, 0, 0, ((0, n),) * 4, (0.0, 0.0, 1.0))]
+        self.seq = 1
+        self.pending: list = []
+
+    def __len__(self) -> int:
+        return len(self.heap)
+
+    def top(self) -> float:
+        return -self.heap[0][0] if self.heap else -np.inf
+
+    def top_is_node(self) -> bool:
+        return bool(self.heap) and self.heap[0][2] == 0
+
+    def _push(self, bound: float, kind: int, item, direction) -> None:
+        heapq.heappush(self.heap, (-bound, self.seq, kind, item, direction))
+        self.seq += 1
+
+    def pop_round(self, prune: float, max_nodes: int, max_sets: int):
+        """Pop up to ``max_nodes`` nodes (kept for :meth:`split_pending`) and ``max_sets``
+        sets (returned with their bounds); an entry at most ``prune`` ends the search."""
+        sets, bounds = [], []
+        self.pending = []
+        while self.heap and len(self.pending) < max_nodes and len(sets) < max_sets:
+            neg, _, kind, item, direction = heapq.heappop(self.heap)
+            if -neg <= prune:
+                self.heap.clear()
+                break
+            if kind == 0:
+                self.pending.append((item, direction))
+            else:
+                sets.append(item)
+                bounds.append(-neg)
+        return np.array(sets, dtype=np.int64).reshape(-1, 4), np.array(bounds)
+
+    def _children(self, ranges, direction, prune: float, follow: bool):
+        """Split a node: queue its large children above ``prune`` (but, with ``follow`` and no
+        small children, return the best one instead) and return its small children."""
+        self.stats.nodes += 1
         children = _split(ranges)
         small = [c for c in children if _node_sets(c) <= LEAF_SETS]
         large = [c for c in children if _node_sets(c) > LEAF_SETS]
-        follow = None
+        chosen = None
         if large:
             parents = np.array([direction] * len(large))
-            ub, dirs = bounds.nodes(np.array(large, dtype=np.int64), parents, prune)
-            stats.bounded += len(large)
+            ub, dirs = self.bounds.nodes(np.array(large, dtype=np.int64), parents, prune)
+            self.stats.bounded += len(large)
             best = int(np.argmax(ub))
             for k in np.flatnonzero(ub > prune):
-                if not small and k == best:
-                    follow = (large[k], tuple(dirs[k]))
+                if follow and not small and k == best:
+                    chosen = (large[k], tuple(dirs[k]))
                     continue
-                heapq.heappush(heap, (-float(ub[k]), seq, 0, large[k], tuple(dirs[k])))
-                seq += 1
-        if follow is None:
-            break
-        ranges, direction = follow
-    solved = []
-    sets = bounds.expand(small, np.array([direction] * len(small)), prune) if small else []
-    if len(sets):
-        ub = bounds.sets(sets, prune)
-        stats.bounded += len(sets)
+                self._push(float(ub[k]), 0, large[k], tuple(dirs[k]))
+        return small, chosen
+
+    def _leaf_sets(self, small, direction, prune: float):
+        """The sets of small children whose bound exceeds ``prune``, with their bounds."""
+        if not small:
+            return np.empty((0, 4), dtype=np.int64), np.empty(0)
+        sets = self.bounds.expand(small, np.array([direction] * len(small)), prune)
+        ub = self.bounds.sets(sets, prune) if len(sets) else np.empty(0)
+        self.stats.bounded += len(sets)
+        return sets, ub
+
+    def split_pending(self, prune: float) -> None:
+        """Split the nodes :meth:`pop_round` popped and queue what beats ``prune``."""
+        for ranges, direction in self.pending:
+            small, _ = self._children(ranges, direction, prune, False)
+            sets, ub = self._leaf_sets(small, direction, prune)
+            for k in np.flatnonzero(ub > prune):
+                self._push(float(ub[k]), 1, tuple(sets[k]), None)
+        self.pending = []
+
+    def dive(self, prune: float, dive_sets: int):
+        """Follow the best child of the top node down to its leaves; queue every sibling and
+        every set beyond the best ``dive_sets`` (returned with their bounds), so that nothing
+        is dropped that a bound does not exclude."""
+        _, _, _, ranges, direction = heapq.heappop(self.heap)
+        while True:
+            small, chosen = self._children(ranges, direction, prune, True)
+            if chosen is None:
+                break
+            ranges, direction = chosen
+        sets, ub = self._leaf_sets(small, direction, prune)
         rank = [k for k in np.argsort(-ub, kind="stable") if ub[k] > prune]
-        now, later = rank[:DIVE_SETS], rank[DIVE_SETS:]
-        if now:
-            idx = np.sort(order[sets[now]], axis=1)
-            quality, results = solve(idx, prune if incumbent > 0 else None)
-            stats.solved += len(now)
-            solved = [
-                (float(q), tuple(i), r) for q, i, r in zip(quality, idx, results, strict=True)
-            ]
-        for k in later:
-            heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(sets[k]), None))
-            seq += 1
-    return {"seq": seq, "solved": solved}
+        for k in rank[dive_sets:]:
+            self._push(float(ub[k]), 1, tuple(sets[k]), None)
+        now = np.array(rank[:dive_sets], dtype=np.int64)
+        return sets[now].reshape(-1, 4), ub[now]
+
+
+class _ArrayQueue:
+    """The same queue compiled (``search_compiled``): the heap in arrays that grow by
+    doubling, the bounds of ``_Bounds``' compiled kernels."""
+
+    def __init__(self, bounds: _Bounds, n: int, stats: SearchStats) -> None:
+        from formclosure import search_compiled
+
+        self.kernels, self.stats = search_compiled, stats
+        g = bounds.groups
+        self.bounds = (bounds.table, bounds.lengths, g.directions, g.points) + (
+            bounds.angles,
+            bounds.lo,
+            bounds.hi,
+        )
+        self.counters = np.zeros(5, dtype=np.int64)
+        self.heap = self._arrays(1 << 16)
+        root = np.array([[0, n]] * 4, dtype=np.int64)
+        self.kernels._push(*self.heap, self.counters, np.inf, 0, root, np.array([0.0, 0.0, 1.0]))
+        self.out_sets = np.empty((ROUND_SETS[1] + DIVE_SETS, 4), dtype=np.int64)
+        self.out_bounds = np.empty(ROUND_SETS[1] + DIVE_SETS)
+
+    @staticmethod
+    def _arrays(cap: int) -> tuple:
+        return (
+            np.empty(cap),
+            np.empty(cap, dtype=np.int64),
+            np.empty(cap, dtype=np.int8),
+            np.empty((cap, 4, 2), dtype=np.int64),
+            np.empty((cap, 3)),
+        )
+
+    def _reserve(self, entries: int) -> None:
+        """Room for ``entries`` more pushes (and the popped nodes parked at the end)."""
+        size, cap = int(self.counters[self.kernels.SIZE]), self.heap[0].shape[0]
+        if size + entries < cap:
+            return
+        new = self._arrays(max(2 * cap, size + 2 * entries))
+        for old, grown in zip(self.heap, new, strict=True):
+            grown[:size] = old[:size]
+        self.heap = new
+
+    def _sync(self) -> None:
+        self.stats.nodes = int(self.counters[self.kernels.NODES])
+        self.stats.bounded = int(self.counters[self.kernels.BOUNDED])
+
+    def __len__(self) -> int:
+        return int(self.counters[self.kernels.SIZE])
+
+    def top(self) -> float:
+        return float(self.heap[0][0]) if len(self) else -np.inf
+
+    def top_is_node(self) -> bool:
+        return len(self) > 0 and self.heap[2][0] == 0
+
+    def pop_round(self, prune: float, max_nodes: int, max_sets: int):
+        self._reserve(max_nodes * (5 * LEAF_SETS + 5) + max_nodes)
+        k = self.kernels.pop_round(
+            self.heap, self.counters, prune, max_nodes, max_sets, self.out_sets, self.out_bounds
+        )
+        return self.out_sets[:k].copy(), self.out_bounds[:k].copy()
+
+    def split_pending(self, prune: float) -> None:
+        self.kernels.split_pending(self.heap, self.counters, self.bounds, prune, LEAF_SETS)
+        self._sync()
+
+    def dive(self, prune: float, dive_sets: int):
+        self._reserve(5 * LEAF_SETS + 5 * 4 * 64)
+        k = self.kernels.dive(
+            self.heap,
+            self.counters,
+            self.bounds,
+            prune,
+            LEAF_SETS,
+            dive_sets,
+            self.out_sets,
+            self.out_bounds,
+        )
+        self._sync()
+        return self.out_sets[:k].copy(), self.out_bounds[:k].copy()
 
 
 def best_first(
@@ -263,100 +395,64 @@ def best_first(
     order = cluster_order(table.angles, table.tau_min, table.tau_max)
     angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
     stats = SearchStats()
-    heap: list = []
-    seq = 0
     incumbent, best_set, best = 0.0, None, None
     open_bound = 0.0  # the largest bound of solved sets that are not proven optimal
+    queue: _HeapQueue | _ArrayQueue | None = None
     if n >= 3:
         bounds = _Bounds(angles, lo, hi, backend)
-        root = ((0, n),) * 4
-        heap.append((-np.inf, 0, 0, root, (0.0, 0.0, 1.0)))
-        seq = 1
+        queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, n, stats)
     start = time.perf_counter()
     finished = True
     round_sets = ROUND_SETS[0]
     nodes_only = 0  # rounds in a row that solved no set
     stopped = ""
+
+    def evaluate(sets: np.ndarray, ub: np.ndarray) -> None:
+        """Solve sets (search order) and keep the best; a set whose optimum is not proven
+        keeps the smaller of its bounds open."""
+        nonlocal incumbent, best_set, best, open_bound
+        idx = np.sort(order[sets], axis=1)  # table indices, sorted as Algorithm 1 lists them
+        quality, results = solve(idx, incumbent + PRUNE_TOL if incumbent > 0 else None)
+        stats.solved += len(sets)
+        for k in range(len(sets)):
+            proven = quality[k] + getattr(results[k], "gap", 0.0)
+            open_bound = max(open_bound, min(float(ub[k]), proven))
+            if quality[k] > incumbent:
+                incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
+
     try:
-        while heap:
-            if -heap[0][0] <= incumbent + PRUNE_TOL:
+        while queue is not None and len(queue):
+            if queue.top() <= incumbent + PRUNE_TOL:
                 break
             if time_limit is not None and time.perf_counter() - start > time_limit:
                 finished = False
                 break
             stats.rounds += 1
             dive = nodes_only >= DIVE_AFTER or (incumbent == 0.0 and nodes_only > 0)
-            if dive and heap[0][2] == 0:
+            if dive and queue.top_is_node():
                 # a primal heuristic: follow the best child down to a leaf and solve its best
                 # sets, so that there is an incumbent to prune with (siblings are kept)
-                _, _, _, item, direction = heapq.heappop(heap)
-                found = _dive(item, direction, bounds, order, solve, incumbent, heap, seq, stats)
-                seq = found["seq"]
+                sets, ub = queue.dive(incumbent + PRUNE_TOL, DIVE_SETS)
                 nodes_only = 0
-                for q, s_idx, res in found["solved"]:
-                    open_bound = max(open_bound, q + getattr(res, "gap", 0.0))
-                    if q > incumbent:
-                        incumbent, best_set, best = q, s_idx, res
+                if len(sets):
+                    evaluate(sets, ub)
                 continue
-            nodes, sets = [], []
-            while heap and len(nodes) < ROUND_NODES and len(sets) < round_sets:
-                neg, _, kind, item, direction = heapq.heappop(heap)
-                if -neg <= incumbent + PRUNE_TOL:
-                    heap.clear()
-                    break
-                (nodes if kind == 0 else sets).append((-neg, item, direction))
-            # solve the sets (table indices, sorted as Algorithm 1 lists them) that the level
-            # test does not already exclude at the incumbent (they were queued before it rose)
-            if sets and incumbent > 0.0:
-                popped = np.array([s for _, s, _ in sets], dtype=np.int64)
-                keep = ~bounds.below(popped, incumbent + PRUNE_TOL)
-                sets = [x for x, k in zip(sets, keep, strict=True) if k]
-            nodes_only = 0 if sets else nodes_only + 1
-            if sets:
+            sets, ub = queue.pop_round(incumbent + PRUNE_TOL, ROUND_NODES, round_sets)
+            # the level test at the incumbent first (the sets were queued before it rose)
+            if len(sets) and incumbent > 0.0:
+                keep = ~bounds.below(sets, incumbent + PRUNE_TOL)
+                sets, ub = sets[keep], ub[keep]
+            nodes_only = 0 if len(sets) else nodes_only + 1
+            if len(sets):
                 round_sets = min(2 * round_sets, ROUND_SETS[1])
-                idx = np.sort(order[np.array([s for _, s, _ in sets])], axis=1)
-                quality, results = solve(idx, incumbent + PRUNE_TOL if incumbent > 0 else None)
-                stats.solved += len(sets)
-                for k in range(len(sets)):
-                    # a set whose optimum is not proven keeps the smaller of its bounds open
-                    proven = quality[k] + getattr(results[k], "gap", 0.0)
-                    open_bound = max(open_bound, min(sets[k][0], proven))
-                    if quality[k] > incumbent:
-                        incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
+                evaluate(sets, ub)
             # split the nodes; small children become sets, the others are bounded as groups
-            children, small, parents, small_parents = [], [], [], []
-            for _, ranges, direction in nodes:
-                stats.nodes += 1
-                for child in _split(ranges):
-                    if _node_sets(child) <= LEAF_SETS:
-                        small.append(child)
-                        small_parents.append(direction)
-                    else:
-                        children.append(child)
-                        parents.append(direction)
-            prune = incumbent + PRUNE_TOL
-            if children:
-                ub, dirs = bounds.nodes(
-                    np.array(children, dtype=np.int64), np.array(parents), prune
-                )
-                stats.bounded += len(children)
-                for k in np.flatnonzero(ub > prune):
-                    heapq.heappush(heap, (-float(ub[k]), seq, 0, children[k], tuple(dirs[k])))
-                    seq += 1
-            if small:
-                cand = bounds.expand(small, np.array(small_parents), prune)
-                if cand.size:
-                    ub = bounds.sets(cand, prune)
-                    stats.bounded += len(cand)
-                    for k in np.flatnonzero(ub > prune):
-                        heapq.heappush(heap, (-float(ub[k]), seq, 1, tuple(cand[k]), None))
-                        seq += 1
+            queue.split_pending(incumbent + PRUNE_TOL)
             if progress is not None:
-                top = -heap[0][0] if heap else incumbent
                 progress(
                     {
                         "quality": incumbent,
-                        "upper_bound": max(top, incumbent, open_bound),
+                        "upper_bound": max(queue.top(), incumbent, open_bound),
                         "solved": stats.solved,
                         "bounded": stats.bounded,
                     }
@@ -368,6 +464,6 @@ def best_first(
 
     # everything dropped had a bound at most the incumbent of its time; what is left is bounded
     # by the top of the queue
-    top = -heap[0][0] if heap else -np.inf
+    top = queue.top() if queue is not None else -np.inf
     upper = max(incumbent, open_bound, top)
     return SearchResult(best_set, best, incumbent, float(upper), finished, stats, stopped)

@@ -1,0 +1,278 @@
+"""The best-first search's queue compiled with numba: nodes and sets on an array heap.
+
+The same steps as ``search._Queue`` (which, with the NumPy bounds, stays the reference:
+``tests/test_search.py`` runs both): a round pops the most promising entries, hands back the
+sets among them for solving, and then splits the nodes it popped (halving the widest range),
+bounds the large children as groups (``bounds_compiled.group_bounds``) and expands the small
+ones into their sets, bounded by r(H) and the level test (``hull_level_bounds``); entries
+whose bound does not exceed the incumbent are not queued.  A dive follows the best child of
+the top node down to its leaves.  The heap orders entries by (bound, insertion number), as
+``heapq`` does the Python queue's tuples, so both take the same path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from formclosure.bounds_compiled import expand, group_bounds, hull_level_bounds
+
+# counters (int64): heap size, next insertion number, nodes split, sets and nodes bounded,
+# nodes popped and waiting to be split
+SIZE, SEQ, NODES, BOUNDED, PENDING = range(5)
+
+
+@njit(cache=True)
+def _less(key, seq, i, j):
+    return key[i] > key[j] or (key[i] == key[j] and seq[i] < seq[j])
+
+
+@njit(cache=True)
+def _swap(key, seq, kind, item, dirs, i, j):
+    key[i], key[j] = key[j], key[i]
+    seq[i], seq[j] = seq[j], seq[i]
+    kind[i], kind[j] = kind[j], kind[i]
+    for a in range(4):
+        for b in range(2):
+            item[i, a, b], item[j, a, b] = item[j, a, b], item[i, a, b]
+    for a in range(3):
+        dirs[i, a], dirs[j, a] = dirs[j, a], dirs[i, a]
+
+
+@njit(cache=True)
+def _push(key, seq, kind, item, dirs, counters, bound, is_set, ranges, direction):
+    """Queue a node (``ranges (4, 2)``) or a set (``ranges[:, 0]``) under ``bound``."""
+    k = counters[SIZE]
+    key[k] = bound
+    seq[k] = counters[SEQ]
+    kind[k] = is_set
+    for a in range(4):
+        for b in range(2):
+            item[k, a, b] = ranges[a, b]
+    for a in range(3):
+        dirs[k, a] = direction[a]
+    counters[SIZE] += 1
+    counters[SEQ] += 1
+    while k > 0:
+        parent = (k - 1) // 2
+        if not _less(key, seq, k, parent):
+            break
+        _swap(key, seq, kind, item, dirs, k, parent)
+        k = parent
+
+
+@njit(cache=True)
+def _pop(key, seq, kind, item, dirs, counters):
+    """Move the top entry to the slot just past the heap (returned) and restore the heap."""
+    last = counters[SIZE] - 1
+    _swap(key, seq, kind, item, dirs, 0, last)
+    counters[SIZE] = last
+    k = 0
+    while True:
+        left, right, best = 2 * k + 1, 2 * k + 2, k
+        if left < last and _less(key, seq, left, best):
+            best = left
+        if right < last and _less(key, seq, right, best):
+            best = right
+        if best == k:
+            break
+        _swap(key, seq, kind, item, dirs, k, best)
+        k = best
+    return last
+
+
+@njit(cache=True)
+def _comb(n, r):
+    out = 1
+    for i in range(r):
+        out = out * (n - i) // (i + 1)
+    return out
+
+
+@njit(cache=True)
+def node_sets(ranges):
+    """``search._node_sets``: multisets drawn from the node."""
+    total, k = 1, 0
+    while k < 4:
+        r = 1
+        while k + r < 4 and ranges[k + r, 0] == ranges[k, 0] and ranges[k + r, 1] == ranges[k, 1]:
+            r += 1
+        total *= _comb(ranges[k, 1] - ranges[k, 0] + r - 1, r)
+        k += r
+    return total
+
+
+@njit(cache=True)
+def split(ranges, children):
+    """``search._split`` into ``children (5, 4, 2)``; returns how many."""
+    widest, width = 0, -1
+    for k in range(4):
+        w = ranges[k, 1] - ranges[k, 0]
+        if w > width:
+            widest, width = k, w
+    start, stop = ranges[widest, 0], ranges[widest, 1]
+    mid = (start + stop) // 2
+    slots = 0
+    for k in range(4):
+        if ranges[k, 0] == start and ranges[k, 1] == stop:
+            slots += 1
+    count = 0
+    for n_left in range(slots, -1, -1):
+        j = 0
+        for k in range(4):
+            children[count, k, 0], children[count, k, 1] = ranges[k, 0], ranges[k, 1]
+            if ranges[k, 0] == start and ranges[k, 1] == stop:
+                if j < n_left:
+                    children[count, k, 1] = mid
+                else:
+                    children[count, k, 0] = mid
+                j += 1
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow):
+    """Split ``node``: queue its small children's sets and its large children above ``prune``.
+
+    With ``follow`` the best large child is not queued but returned (index into the returned
+    children, -1 if none or if there are small children), for a dive.
+    """
+    key, seq, kind, item, dirs = heap
+    table, lengths, directions, points, angles, lo, hi = bounds
+    counters[NODES] += 1
+    children = np.empty((5, 4, 2), dtype=np.int64)
+    count = split(node, children)
+    large = np.zeros(5, dtype=np.bool_)
+    n_small = 0
+    for c in range(count):
+        large[c] = node_sets(children[c]) > leaf_sets
+        n_small += not large[c]
+    out_dir = np.empty((5, 3))
+    ub = np.full(5, -np.inf)
+    big = np.flatnonzero(large)
+    if big.size:
+        parent = np.empty((big.size, 3))
+        for r in range(big.size):
+            parent[r] = direction
+        b_ub, b_dir = np.empty(big.size), np.empty((big.size, 3))
+        group_bounds(table, lengths, directions, points, children[big], parent, b_ub, b_dir, prune)
+        counters[BOUNDED] += big.size
+        for r in range(big.size):
+            ub[big[r]], out_dir[big[r]] = b_ub[r], b_dir[r]
+    chosen = -1
+    if follow and n_small == 0:
+        best = -np.inf
+        for c in range(count):
+            if large[c] and ub[c] > best:
+                best, chosen = ub[c], c
+        if not best > prune:
+            chosen = -1
+    for c in range(count):
+        if large[c] and ub[c] > prune and c != chosen:
+            _push(key, seq, kind, item, dirs, counters, ub[c], 0, children[c], out_dir[c])
+    return children, count, large, chosen, out_dir
+
+
+@njit(cache=True)
+def _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_sets):
+    """The sets of the small children whose bound exceeds ``prune``, with their bounds."""
+    table, lengths, directions, points, angles, lo, hi = bounds
+    small = np.flatnonzero(~large[:count])
+    if small.size == 0:
+        return np.empty((0, 4), dtype=np.int64), np.empty(0)
+    parent = np.empty((small.size, 3))
+    for r in range(small.size):
+        parent[r] = direction
+    cand = np.empty((small.size * leaf_sets, 4), dtype=np.int64)
+    n = expand(children[small], cand, points, parent, prune)
+    ub = np.empty(n)
+    hull_level_bounds(angles, lo, hi, cand[:n], prune, ub)
+    counters[BOUNDED] += n
+    return cand[:n], ub
+
+
+@njit(cache=True)
+def _queue_sets(heap, counters, sets, ub, prune):
+    key, seq, kind, item, dirs = heap
+    ranges = np.zeros((4, 2), dtype=np.int64)
+    none = np.zeros(3)
+    for s in range(sets.shape[0]):
+        if ub[s] > prune:
+            ranges[:, 0] = sets[s]
+            _push(key, seq, kind, item, dirs, counters, ub[s], 1, ranges, none)
+
+
+@njit(cache=True)
+def pop_round(heap, counters, prune, max_nodes, max_sets, out_sets, out_bounds):
+    """Pop up to ``max_nodes`` nodes (kept after the heap, for :func:`split_pending`) and
+    ``max_sets`` sets (into the outputs; returns how many); an entry at most ``prune`` ends
+    the search (the heap is emptied)."""
+    key, seq, kind, item, dirs = heap
+    n_sets = 0
+    counters[PENDING] = 0
+    cap = key.shape[0]
+    while counters[SIZE] > 0 and counters[PENDING] < max_nodes and n_sets < max_sets:
+        if not key[0] > prune:
+            counters[SIZE] = 0
+            break
+        slot = _pop(key, seq, kind, item, dirs, counters)
+        if kind[slot] == 1:
+            out_sets[n_sets] = item[slot, :, 0]
+            out_bounds[n_sets] = key[slot]
+            n_sets += 1
+        else:  # keep the node at the end of the arrays until it is split
+            p = cap - 1 - counters[PENDING]
+            _swap(key, seq, kind, item, dirs, slot, p)
+            counters[PENDING] += 1
+    return n_sets
+
+
+@njit(cache=True)
+def split_pending(heap, counters, bounds, prune, leaf_sets):
+    """Split the nodes :func:`pop_round` popped, in the order popped, and queue what beats
+    ``prune``."""
+    key, seq, kind, item, dirs = heap
+    cap = key.shape[0]
+    for r in range(counters[PENDING]):
+        p = cap - 1 - r
+        node, direction = item[p].copy(), dirs[p].copy()
+        children, count, large, _, _ = _children(
+            heap, counters, bounds, node, direction, prune, leaf_sets, False
+        )
+        sets, ub = _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_sets)
+        _queue_sets(heap, counters, sets, ub, prune)
+    counters[PENDING] = 0
+
+
+@njit(cache=True)
+def dive(heap, counters, bounds, prune, leaf_sets, dive_sets, out_sets, out_bounds):
+    """``search._Queue.dive``: follow the best child of the top node (which must be a node)
+    down to its leaves; queue every sibling and every set beyond the best ``dive_sets``,
+    which go into the outputs (returns how many)."""
+    key, seq, kind, item, dirs = heap
+    slot = _pop(key, seq, kind, item, dirs, counters)
+    node, direction = item[slot].copy(), dirs[slot].copy()
+    while True:
+        children, count, large, chosen, out_dir = _children(
+            heap, counters, bounds, node, direction, prune, leaf_sets, True
+        )
+        if chosen < 0:
+            break
+        node, direction = children[chosen].copy(), out_dir[chosen].copy()
+    sets, ub = _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_sets)
+    rank = np.argsort(-ub, kind="mergesort")
+    n_out = 0
+    ranges = np.zeros((4, 2), dtype=np.int64)
+    none = np.zeros(3)
+    for r in rank:
+        if not ub[r] > prune:
+            break
+        if n_out < dive_sets:
+            out_sets[n_out] = sets[r]
+            out_bounds[n_out] = ub[r]
+            n_out += 1
+        else:
+            ranges[:, 0] = sets[r]
+            _push(key, seq, kind, item, dirs, counters, ub[r], 1, ranges, none)
+    return n_out
