@@ -147,7 +147,7 @@ class GroupBound:
             direction[small] = np.where(use[:, None], parent[small], direction[small])
         small = small[value[small] > prune]
         if small.size:
-            refined, u = self.refine(ranges[small], direction[small], value[small])
+            refined, u = self.refine(ranges[small], direction[small], value[small], prune)
             better = refined < value[small]
             value[small] = np.where(better, refined, value[small])
             direction[small] = np.where(better[:, None], u, direction[small])
@@ -161,10 +161,11 @@ class GroupBound:
         return np.where(valid, np.einsum("npc,nc->np", pts, u), -np.inf).max(axis=1)
 
     def refine(
-        self, ranges: np.ndarray, start: np.ndarray, value: np.ndarray
+        self, ranges: np.ndarray, start: np.ndarray, value: np.ndarray, prune: float = -np.inf
     ) -> tuple[np.ndarray, np.ndarray]:
         """Pattern search from directions ``start (N, 3)`` for a smaller support of the node's
-        segments (all nodes in lock-step; the edges of each node padded to a common count)."""
+        segments (all nodes in lock-step; the edges of each node padded to a common count).
+        A node stops once its bound is at most ``prune`` (it is excluded either way)."""
         n = ranges.shape[0]
         edges = _node_edges(ranges)  # (N, M) with -1 padding
         pts = self.points[np.maximum(edges, 0)].reshape(n, -1, 3)  # (N, 2M, 3)
@@ -183,7 +184,7 @@ class GroupBound:
                 h = h.max(axis=2)  # (N, 8)
                 k = np.argmin(h, axis=1)
                 hk = h[np.arange(n), k]
-                better = hk < best
+                better = (hk < best) & (best > prune)
                 best = np.where(better, hk, best)
                 u = np.where(better[:, None], trial[np.arange(n), k], u)
         return best, u

@@ -22,10 +22,20 @@ _STEPS = np.array(REFINE_STEPS)
 @njit(cache=True)
 def _upper_bound(a4):
     """Q_f (eq. 6) of four angles: cos(g / 2) for the largest gap g, 0 unless g < pi."""
-    s = np.sort(np.mod(a4, 2.0 * np.pi))
-    g = s[0] + 2.0 * np.pi - s[3]
-    for i in range(3):
-        g = max(g, s[i + 1] - s[i])
+    two_pi = 2.0 * np.pi
+    w0, w1, w2, w3 = a4[0] % two_pi, a4[1] % two_pi, a4[2] % two_pi, a4[3] % two_pi
+    # a sorting network of four values
+    if w0 > w1:
+        w0, w1 = w1, w0
+    if w2 > w3:
+        w2, w3 = w3, w2
+    if w0 > w2:
+        w0, w2 = w2, w0
+    if w1 > w3:
+        w1, w3 = w3, w1
+    if w1 > w2:
+        w1, w2 = w2, w1
+    g = max(w0 + two_pi - w3, w1 - w0, w2 - w1, w3 - w2)
     return np.cos(0.5 * g) if g < np.pi else 0.0
 
 
@@ -253,45 +263,49 @@ def group_bounds(table, lengths, directions, points, ranges, parent, out, out_di
             if h < best:
                 best = h
                 arg = k
-        u = directions[arg].copy()
+                if best <= prune:  # the node is excluded: its exact bound does not matter
+                    break
+        u0, u1, u2 = directions[arg, 0], directions[arg, 1], directions[arg, 2]
         if small:
             if h0 < best:
                 best = h0
-                u = parent[p].copy()
+                u0, u1, u2 = parent[p, 0], parent[p, 1], parent[p, 2]
         if small and best > prune:
             for step in steps:
                 for _ in range(REFINE_REPEATS):
-                    if abs(u[0]) < 0.9:
+                    # a tangent basis (t1, t2) at u: t1 = u x r / |u x r|, t2 = u x t1
+                    if abs(u0) < 0.9:
                         r0, r1, r2 = 1.0, 0.0, 0.0
                     else:
                         r0, r1, r2 = 0.0, 1.0, 0.0
-                    t1 = np.array(
-                        [u[1] * r2 - u[2] * r1, u[2] * r0 - u[0] * r2, u[0] * r1 - u[1] * r0]
-                    )
-                    t1 /= np.sqrt((t1**2).sum())
-                    t2 = np.array(
-                        [
-                            u[1] * t1[2] - u[2] * t1[1],
-                            u[2] * t1[0] - u[0] * t1[2],
-                            u[0] * t1[1] - u[1] * t1[0],
-                        ]
-                    )
-                    k_best = -1
+                    a0, a1, a2 = u1 * r2 - u2 * r1, u2 * r0 - u0 * r2, u0 * r1 - u1 * r0
+                    inv = 1.0 / np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                    a0, a1, a2 = a0 * inv, a1 * inv, a2 * inv
+                    b0, b1, b2 = u1 * a2 - u2 * a1, u2 * a0 - u0 * a2, u0 * a1 - u1 * a0
                     h_best = np.inf
-                    v_best = u.copy()
+                    w0, w1, w2 = u0, u1, u2
                     for k in range(8):
-                        v = u + step * (neighbours[k, 0] * t1 + neighbours[k, 1] * t2)
-                        v /= np.sqrt((v**2).sum())
-                        h = _node_support(points, edges, count, v[0], v[1], v[2])
+                        c1, c2 = step * neighbours[k, 0], step * neighbours[k, 1]
+                        v0, v1, v2 = (
+                            u0 + c1 * a0 + c2 * b0,
+                            u1 + c1 * a1 + c2 * b1,
+                            u2 + c1 * a2 + c2 * b2,
+                        )
+                        inv = 1.0 / np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+                        v0, v1, v2 = v0 * inv, v1 * inv, v2 * inv
+                        h = _node_support(points, edges, count, v0, v1, v2)
                         if h < h_best:
                             h_best = h
-                            k_best = k
-                            v_best = v
-                    if k_best >= 0 and h_best < best:
+                            w0, w1, w2 = v0, v1, v2
+                    if h_best < best:
                         best = h_best
-                        u = v_best
+                        u0, u1, u2 = w0, w1, w2
+                    if best <= prune:
+                        break
+                if best <= prune:
+                    break
         out[p] = max(best, 0.0)
-        out_dir[p] = u
+        out_dir[p, 0], out_dir[p, 1], out_dir[p, 2] = u0, u1, u2
 
 
 STEPS_ARRAY = _STEPS
