@@ -139,3 +139,28 @@ def test_class_upper_bound_is_never_below_the_class_optimum():
         assert at_start[k] >= q_true - 1e-12, k
     # at converged optima the bound is tight
     assert np.median(at_optimum[ipm.converged] - q_ipm[ipm.converged]) < 1e-10
+
+
+def test_kernels_cache_under_the_digest_of_the_whole_source(tmp_path, monkeypatch):
+    """numba checks a cached kernel against its own file only; the cache directory follows
+    every source file, so a kernel calling another module's kernel is never stale."""
+    from formclosure import bounds_compiled, kernel_cache, search_compiled
+
+    digest = kernel_cache.source_digest()
+    for kernel in (search_compiled.split_pending, bounds_compiled.hull_bounds):
+        assert f"numba-{digest}" in kernel._cache._cache_path
+    # the digest is that of the files: a copy has the same one, an edited copy another
+    import shutil
+
+    copy = tmp_path / "formclosure"
+    shutil.copytree(kernel_cache.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(kernel_cache, "PACKAGE", copy)
+    try:
+        kernel_cache.source_digest.cache_clear()
+        assert kernel_cache.source_digest() == digest
+        (copy / "bounds.py").write_text((copy / "bounds.py").read_text() + "\n# edited\n")
+        kernel_cache.source_digest.cache_clear()
+        assert kernel_cache.source_digest() != digest
+    finally:
+        monkeypatch.undo()
+        kernel_cache.source_digest.cache_clear()

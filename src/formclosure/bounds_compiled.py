@@ -9,17 +9,17 @@ plane through three wrench points: normal (w_j - w_i) x (w_k - w_i), offset n . 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
 from formclosure.face_affine import FACES
 from formclosure.front_compiled import _face_planes
+from formclosure.kernel_cache import njit
 from formclosure.level_test import PAIRS, ROUND_TOL
 
 _STEPS = np.array(REFINE_STEPS)
 
 
-@njit(cache=True)
+@njit
 def _upper_bound(a4):
     """Q_f (eq. 6) of four angles: cos(g / 2) for the largest gap g, 0 unless g < pi."""
     two_pi = 2.0 * np.pi
@@ -39,7 +39,7 @@ def _upper_bound(a4):
     return np.cos(0.5 * g) if g < np.pi else 0.0
 
 
-@njit(cache=True)
+@njit
 def _hull_side(cx, cy, tz, upper, faces, side_tol):
     best = np.inf
     for f in range(4):
@@ -69,9 +69,10 @@ def _hull_side(cx, cy, tz, upper, faces, side_tol):
     return best
 
 
-@njit(cache=True)
-def hull_bounds(angles, lo, hi, sets, out):
-    """``bounds.hull_bound`` of ``sets (M, 4)`` (edge indices into the arrays) into ``out``."""
+@njit
+def hull_bounds(angles, points, sets, out):
+    """``bounds.hull_bound`` of ``sets (M, 4)`` (edge indices) into ``out``; ``points (E, 2, 3)``
+    are both ends ``(cos a, sin a, tau)`` of every edge's wrench segment (``GroupBound``)."""
     cx = np.empty(4)
     cy = np.empty(4)
     a4 = np.empty(4)
@@ -82,10 +83,10 @@ def hull_bounds(angles, lo, hi, sets, out):
         for m in range(4):
             e = sets[s, m]
             a4[m] = angles[e]
-            cx[m] = np.cos(angles[e])
-            cy[m] = np.sin(angles[e])
-            t_lo[m] = lo[e]
-            t_hi[m] = hi[e]
+            cx[m] = points[e, 0, 0]
+            cy[m] = points[e, 0, 1]
+            t_lo[m] = points[e, 0, 2]
+            t_hi[m] = points[e, 1, 2]
         q = min(
             _upper_bound(a4),
             _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL),
@@ -98,7 +99,7 @@ FACES_ARRAY = np.ascontiguousarray(FACES)
 PAIRS_ARRAY = np.ascontiguousarray(PAIRS)
 
 
-@njit(cache=True)
+@njit
 def _level_value(c, d, mu, lo, hi):
     """``max over the box of sum_l mu_l f_l`` and its rounding margin (``level_test``)."""
     top = 0.0
@@ -118,7 +119,7 @@ def _level_value(c, d, mu, lo, hi):
     return value, ROUND_TOL * (1.0 + size * scale + abs(offset))
 
 
-@njit(cache=True)
+@njit
 def _below_level(a4, lo, hi, level, det_rows, normal_rows, normal_z, c, d, mu):
     """``level_test.below_level`` of one set (work arrays passed in)."""
     _face_planes(a4, det_rows, normal_rows, normal_z, 0)
@@ -170,7 +171,7 @@ def _below_level(a4, lo, hi, level, det_rows, normal_rows, normal_z, c, d, mu):
     return True
 
 
-@njit(cache=True)
+@njit
 def below_level_all(angles, lo, hi, level, out):
     """``level_test.below_level`` of ``(S, 4)`` sets at levels ``(S,)`` into ``out``."""
     det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
@@ -181,10 +182,10 @@ def below_level_all(angles, lo, hi, level, out):
         )
 
 
-@njit(cache=True)
-def hull_level_bounds(angles, lo, hi, sets, level, out):
+@njit
+def hull_level_bounds(angles, points, sets, level, out):
     """``hull_bounds``, and ``level`` where r(H) exceeds it but the set is proven below it."""
-    hull_bounds(angles, lo, hi, sets, out)
+    hull_bounds(angles, points, sets, out)
     det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
     normal_z, c, d, mu = np.empty((1, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
     a4, t_lo, t_hi = np.empty(4), np.empty(4), np.empty(4)
@@ -193,12 +194,12 @@ def hull_level_bounds(angles, lo, hi, sets, level, out):
             continue
         for m in range(4):
             e = sets[s, m]
-            a4[m], t_lo[m], t_hi[m] = angles[e], lo[e], hi[e]
+            a4[m], t_lo[m], t_hi[m] = angles[e], points[e, 0, 2], points[e, 1, 2]
         if _below_level(a4, t_lo, t_hi, level, det_rows, normal_rows, normal_z, c, d, mu):
             out[s] = level
 
 
-@njit(cache=True)
+@njit
 def _node_support(points, edges, count, u0, u1, u2):
     h = -np.inf
     for q in range(count):
@@ -208,7 +209,7 @@ def _node_support(points, edges, count, u0, u1, u2):
     return h
 
 
-@njit(cache=True)
+@njit
 def group_bounds(table, lengths, directions, points, ranges, parent, out, out_dir, prune):
     """``GroupBound.bound`` of nodes ``ranges (N, 4, 2)`` into ``out`` (and the direction that
     gave it into ``out_dir``).
@@ -312,7 +313,7 @@ STEPS_ARRAY = _STEPS
 NEIGHBOURS_ARRAY = np.ascontiguousarray(NEIGHBOURS)
 
 
-@njit(cache=True)
+@njit
 def _set_support(points, i0, i1, i2, i3, u):
     h = -np.inf
     for e in (i0, i1, i2, i3):
@@ -323,7 +324,7 @@ def _set_support(points, i0, i1, i2, i3, u):
     return h
 
 
-@njit(cache=True)
+@njit
 def expand(ranges, out, points, parent, prune):
     """The valid sets (at least three distinct edges) of nodes ``ranges (N, 4, 2)`` whose
     support in their node's direction ``parent (N, 3)`` exceeds ``prune`` (the others are

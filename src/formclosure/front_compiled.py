@@ -13,10 +13,10 @@ torque column and the normal ``(w_j - w_i) x (w_k - w_i)``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from formclosure.closure_region import _PAIR_ROLES, _box_points
 from formclosure.face_affine import FACE_SIGN, FACES, FacePlanes
+from formclosure.kernel_cache import njit
 
 _VERTICES, _FREE, _BASE = (np.ascontiguousarray(x) for x in _box_points())
 _FACES = np.ascontiguousarray(FACES)
@@ -24,7 +24,7 @@ _ROLES = np.ascontiguousarray(_PAIR_ROLES)
 _SIGN = np.ascontiguousarray(FACE_SIGN)
 
 
-@njit(cache=True)
+@njit
 def _force_space(a, out_gap, out_qf, out_case, k):
     """Largest gap, Q_f and the case s of four angles (``force_space.bounds_and_case``)."""
     two_pi = 2.0 * np.pi
@@ -43,7 +43,7 @@ def _force_space(a, out_gap, out_qf, out_case, k):
     out_case[k] = case
 
 
-@njit(cache=True)
+@njit
 def _face_planes(a, det_rows, normal_rows, normal_z, k):
     """eq. 5 for the four faces: ``(-1)^l det_l = det_rows[l] . tau``, ``n_l = B_l tau + n_z``."""
     c = np.cos(a)
@@ -67,7 +67,7 @@ def _face_planes(a, det_rows, normal_rows, normal_z, k):
         normal_z[k, f] = (c[j] - c[i]) * (s[m] - s[i]) - (s[j] - s[i]) * (c[m] - c[i])
 
 
-@njit(cache=True)
+@njit
 def _class_margins(rows, lo, hi, margin, point, k):
     """``class_margins`` of one set: the best of 48 candidates per class."""
     g = np.zeros((4, 4))
@@ -147,14 +147,14 @@ def _class_margins(rows, lo, hi, margin, point, k):
         margin[k, c] = 0.0 if degenerate else value[c]
 
 
-@njit(cache=True)
+@njit
 def force_space_all(angles, out_gap, out_qf, out_case):
     """Stage 1 for ``(S, 4)`` angles into the outputs."""
     for k in range(angles.shape[0]):
         _force_space(angles[k], out_gap, out_qf, out_case, k)
 
 
-@njit(cache=True)
+@njit
 def closure_all(angles, lo, hi, det_rows, normal_rows, normal_z, margin, point):
     """Face planes and stage 2 for ``(S, 4)`` edge sets into the outputs."""
     for k in range(angles.shape[0]):

@@ -3,18 +3,19 @@
 Same algorithm, same constants, same order of operations as the NumPy path (which stays the
 reference: ``tests/test_compiled.py`` compares the two).  The NumPy path pays for about a hundred
 array operations per iteration whatever the batch size; here an iteration of one problem is a
-few hundred floating-point operations.  Compiled on first use and cached on disk (numba's
-``cache=True``); used when numba is installed (the ``fast`` extra, which ``make install``
-installs) unless ``FORMCLOSURE_BACKEND=numpy``.
+few hundred floating-point operations.  Compiled on first use and cached on disk (one cache per
+version of the source, ``kernel_cache``); used when numba is installed (the ``fast`` extra,
+which ``make install`` installs) unless ``FORMCLOSURE_BACKEND=numpy``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from formclosure.kernel_cache import njit
 
 
-@njit(cache=True)
+@njit
 def _faces(rows, nz, tau, d, grad, v, inv):
     """D, grad D, grad rho and 1 / rho of the four faces at ``tau`` (in place)."""
     for f in range(4):
@@ -39,7 +40,7 @@ def _faces(rows, nz, tau, d, grad, v, inv):
             grad[f, m] = (rows[f, m] - df * v[f, m]) * inv[f]
 
 
-@njit(cache=True)
+@njit
 def _min_distance_minus(rows, nz, tau, t, out):
     """``D_l(tau) - t`` for the four faces (in place)."""
     for f in range(4):
@@ -54,7 +55,7 @@ def _min_distance_minus(rows, nz, tau, t, out):
         out[f] = (a / np.sqrt(rho2) if rho2 > 0.0 else -np.inf) - t
 
 
-@njit(cache=True)
+@njit
 def _below_level(rows, nz, z, v, inv, lo, hi, q):
     """``certificate.below_level`` for one problem at the current iterate."""
     c0 = 0.0
@@ -78,7 +79,7 @@ def _below_level(rows, nz, z, v, inv, lo, hi, q):
     return total < -1e-13 * (1.0 + size * biggest + abs(q * c0))
 
 
-@njit(cache=True)
+@njit
 def _barrier(t, c, s_lo, s_hi, mu):
     logs = 0.0
     for f in range(4):
@@ -90,7 +91,7 @@ def _barrier(t, c, s_lo, s_hi, mu):
     return -t - mu * logs
 
 
-@njit(cache=True)
+@njit
 def solve_all(
     rows,
     nz,
@@ -328,7 +329,7 @@ def solve_all(
                 break
 
 
-@njit(cache=True)
+@njit
 def _lu_solve_n(a, b, x, n):
     """``a x = b`` (n x n) by Gaussian elimination with partial pivoting; False if singular."""
     for k in range(n):
@@ -355,7 +356,7 @@ def _lu_solve_n(a, b, x, n):
     return True
 
 
-@njit(cache=True)
+@njit
 def newton_all(rows, nz, btb, x, active, fixed, bound, steps):
     """``structure_newton``'s Newton steps on every problem's 9 x 9 system (x in place)."""
     d = np.empty(4)
@@ -443,11 +444,10 @@ pinv_rcond = 1e-12  # structure_newton.PINV_RCOND
 
 
 def warm() -> None:
-    """Compile (and cache on disk) the kernel by solving one small problem: ``make install``."""
-    from formclosure.edge_optimal import edge_optimal_contacts_many
+    """Compile (and cache on disk) every kernel by solving one small part: ``make install``."""
+    import formclosure as fc
 
-    angles = np.array([[0.0, 2.0, 3.0, 4.5]])
-    edge_optimal_contacts_many(angles, -np.ones((1, 4)), np.ones((1, 4)), backend="compiled")
+    fc.optimal_grasp(fc.Polygon([(0, 0), (3, 0), (3, 1), (1, 2), (0, 1)]), 0.1)
 
 
 if __name__ == "__main__":

@@ -170,7 +170,7 @@ class _Bounds:
             out[above[below_level(a[above], lo[above], hi[above], level)]] = level
             return out
         out = np.empty(sets.shape[0])
-        self.kernels.hull_level_bounds(self.angles, self.lo, self.hi, sets, level, out)
+        self.kernels.hull_level_bounds(self.angles, self.groups.points, sets, level, out)
         return out
 
     def below(self, sets: np.ndarray, level: float) -> np.ndarray:

@@ -13,21 +13,21 @@ the top node down to its leaves.  The heap orders entries by (bound, insertion n
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from formclosure.bounds_compiled import expand, group_bounds, hull_level_bounds
+from formclosure.kernel_cache import njit
 
 # counters (int64): heap size, next insertion number, nodes split, sets and nodes bounded,
 # nodes popped and waiting to be split
 SIZE, SEQ, NODES, BOUNDED, PENDING = range(5)
 
 
-@njit(cache=True)
+@njit
 def _less(key, seq, i, j):
     return key[i] > key[j] or (key[i] == key[j] and seq[i] < seq[j])
 
 
-@njit(cache=True)
+@njit
 def _swap(key, seq, kind, item, dirs, i, j):
     key[i], key[j] = key[j], key[i]
     seq[i], seq[j] = seq[j], seq[i]
@@ -39,7 +39,7 @@ def _swap(key, seq, kind, item, dirs, i, j):
         dirs[i, a], dirs[j, a] = dirs[j, a], dirs[i, a]
 
 
-@njit(cache=True)
+@njit
 def _push(key, seq, kind, item, dirs, counters, bound, is_set, ranges, direction):
     """Queue a node (``ranges (4, 2)``) or a set (``ranges[:, 0]``) under ``bound``."""
     k = counters[SIZE]
@@ -61,7 +61,7 @@ def _push(key, seq, kind, item, dirs, counters, bound, is_set, ranges, direction
         k = parent
 
 
-@njit(cache=True)
+@njit
 def _pop(key, seq, kind, item, dirs, counters):
     """Move the top entry to the slot just past the heap (returned) and restore the heap."""
     last = counters[SIZE] - 1
@@ -81,7 +81,7 @@ def _pop(key, seq, kind, item, dirs, counters):
     return last
 
 
-@njit(cache=True)
+@njit
 def _comb(n, r):
     out = 1
     for i in range(r):
@@ -89,7 +89,7 @@ def _comb(n, r):
     return out
 
 
-@njit(cache=True)
+@njit
 def node_sets(ranges):
     """``search._node_sets``: multisets drawn from the node."""
     total, k = 1, 0
@@ -102,7 +102,7 @@ def node_sets(ranges):
     return total
 
 
-@njit(cache=True)
+@njit
 def split(ranges, children):
     """``search._split`` into ``children (5, 4, 2)``; returns how many."""
     widest, width = 0, -1
@@ -131,7 +131,7 @@ def split(ranges, children):
     return count
 
 
-@njit(cache=True)
+@njit
 def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow):
     """Split ``node``: queue its small children's sets and its large children above ``prune``.
 
@@ -174,7 +174,7 @@ def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow)
     return children, count, large, chosen, out_dir
 
 
-@njit(cache=True)
+@njit
 def _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_sets):
     """The sets of the small children whose bound exceeds ``prune``, with their bounds."""
     table, lengths, directions, points, angles, lo, hi = bounds
@@ -187,12 +187,12 @@ def _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_
     cand = np.empty((small.size * leaf_sets, 4), dtype=np.int64)
     n = expand(children[small], cand, points, parent, prune)
     ub = np.empty(n)
-    hull_level_bounds(angles, lo, hi, cand[:n], prune, ub)
+    hull_level_bounds(angles, points, cand[:n], prune, ub)
     counters[BOUNDED] += n
     return cand[:n], ub
 
 
-@njit(cache=True)
+@njit
 def _queue_sets(heap, counters, sets, ub, prune):
     key, seq, kind, item, dirs = heap
     ranges = np.zeros((4, 2), dtype=np.int64)
@@ -203,7 +203,7 @@ def _queue_sets(heap, counters, sets, ub, prune):
             _push(key, seq, kind, item, dirs, counters, ub[s], 1, ranges, none)
 
 
-@njit(cache=True)
+@njit
 def pop_round(heap, counters, prune, max_nodes, max_sets, out_sets, out_bounds):
     """Pop up to ``max_nodes`` nodes (kept after the heap, for :func:`split_pending`) and
     ``max_sets`` sets (into the outputs; returns how many); an entry at most ``prune`` ends
@@ -228,7 +228,7 @@ def pop_round(heap, counters, prune, max_nodes, max_sets, out_sets, out_bounds):
     return n_sets
 
 
-@njit(cache=True)
+@njit
 def split_pending(heap, counters, bounds, prune, leaf_sets):
     """Split the nodes :func:`pop_round` popped, in the order popped, and queue what beats
     ``prune``."""
@@ -245,7 +245,7 @@ def split_pending(heap, counters, bounds, prune, leaf_sets):
     counters[PENDING] = 0
 
 
-@njit(cache=True)
+@njit
 def dive(heap, counters, bounds, prune, leaf_sets, dive_sets, out_sets, out_bounds):
     """``search._Queue.dive``: follow the best child of the top node (which must be a node)
     down to its leaves; queue every sibling and every set beyond the best ``dive_sets``,
