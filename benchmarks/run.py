@@ -161,10 +161,10 @@ def _search_run(vertices, margin, search, budget, torque_scale="radius") -> dict
     """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS."""
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
-    # load the compiled kernels before the clock starts
-    fc.optimal_grasp(
-        fc.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)]), 0.01, torque_scale, search=search
-    )
+    # load every compiled kernel (from numba's cache) before the clock starts: a search on a
+    # small random part runs each of them
+    warm = random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0)
+    fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search)
     start = time.perf_counter()
     r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
     seconds = time.perf_counter() - start
