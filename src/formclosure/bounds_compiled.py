@@ -12,7 +12,7 @@ import numpy as np
 
 from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
 from formclosure.face_affine import FACES
-from formclosure.front_compiled import _face_planes
+from formclosure.front_compiled import _face_planes, sorted_angles
 from formclosure.kernel_cache import njit
 from formclosure.level_test import PAIRS, ROUND_TOL
 
@@ -22,20 +22,7 @@ _STEPS = np.array(REFINE_STEPS)
 @njit
 def _upper_bound(a4):
     """Q_f (eq. 6) of four angles: cos(g / 2) for the largest gap g, 0 unless g < pi."""
-    two_pi = 2.0 * np.pi
-    w0, w1, w2, w3 = a4[0] % two_pi, a4[1] % two_pi, a4[2] % two_pi, a4[3] % two_pi
-    # a sorting network of four values
-    if w0 > w1:
-        w0, w1 = w1, w0
-    if w2 > w3:
-        w2, w3 = w3, w2
-    if w0 > w2:
-        w0, w2 = w2, w0
-    if w1 > w3:
-        w1, w3 = w3, w1
-    if w1 > w2:
-        w1, w2 = w2, w1
-    g = max(w0 + two_pi - w3, w1 - w0, w2 - w1, w3 - w2)
+    g = sorted_angles(a4)[4]
     return np.cos(0.5 * g) if g < np.pi else 0.0
 
 

@@ -25,16 +25,31 @@ _SIGN = np.ascontiguousarray(FACE_SIGN)
 
 
 @njit
+def sorted_angles(a):
+    """Four angles wrapped to ``[0, 2 pi)`` and sorted (a sorting network), and the largest
+    gap between consecutive ones (the last wraps around)."""
+    two_pi = 2.0 * np.pi
+    w0, w1, w2, w3 = a[0] % two_pi, a[1] % two_pi, a[2] % two_pi, a[3] % two_pi
+    if w0 > w1:
+        w0, w1 = w1, w0
+    if w2 > w3:
+        w2, w3 = w3, w2
+    if w0 > w2:
+        w0, w2 = w2, w0
+    if w1 > w3:
+        w1, w3 = w3, w1
+    if w1 > w2:
+        w1, w2 = w2, w1
+    return w0, w1, w2, w3, max(w0 + two_pi - w3, w1 - w0, w2 - w1, w3 - w2)
+
+
+@njit
 def _force_space(a, out_gap, out_qf, out_case, k):
     """Largest gap, Q_f and the case s of four angles (``force_space.bounds_and_case``)."""
-    two_pi = 2.0 * np.pi
-    s = np.sort(np.mod(a, two_pi))
-    g = s[0] + two_pi - s[3]
-    for i in range(3):
-        g = max(g, s[i + 1] - s[i])
+    s0, s1, s2, s3, g = sorted_angles(a)
     q_f = max(np.cos(0.5 * min(g, np.pi)), 0.0) if g < np.pi else 0.0
-    c13 = abs(np.cos(0.5 * (s[0] - s[2])))
-    c24 = abs(np.cos(0.5 * (s[1] - s[3])))
+    c13 = abs(np.cos(0.5 * (s0 - s2)))
+    c24 = abs(np.cos(0.5 * (s1 - s3)))
     case = 0
     if g < np.pi:
         case = 1 + int(c13 < q_f - 1e-12) + int(c24 < q_f - 1e-12)

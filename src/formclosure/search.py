@@ -9,8 +9,10 @@ an upper bound on their Q (``bounds``): the hull of all the node's wrench segmen
 the incumbent is kept only if the level test (``level_test``: a linear relaxation of the faces
 at the incumbent) cannot prove it below, and the test is repeated before a queued set is
 solved. Each round pops the most promising entries, solves the sets among them with the
-batched edge-optimal solver, splits the nodes (halving their widest range) and bounds the
-children in one vectorised call; small children are expanded into their sets at once.
+batched edge-optimal solver, then splits the nodes (halving their widest range), bounds their
+large children as groups and expands the small ones into their sets at once. The queue is a
+``heapq`` list (``_HeapQueue``, the reference) or, with the compiled backend, an array heap in
+numba (``_ArrayQueue``, ``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
 nothing left has a bound above the incumbent; otherwise (time limit) it reports the largest
 bound still open, so ``upper_bound_global - Q`` is a certified gap.
