@@ -172,3 +172,26 @@ def test_progress_reports_incumbent_and_bound():
     assert seen and all(s["upper_bound"] >= s["quality"] - 1e-12 for s in seen)
     assert seen[-1]["quality"] == pytest.approx(r.quality)
     assert [s["quality"] for s in seen] == sorted(s["quality"] for s in seen)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_an_interrupt_mid_round_keeps_the_proof(backend):
+    """Ctrl-C while the popped sets are being solved: what the round took off the queue stays
+    in the certified bound, which must not fall below the true optimum."""
+    rng = np.random.default_rng(11)
+    part = fc.Polygon(random_polygon(rng, 40, convex=False, scale=1.0))
+    table = part.edge_table(0.005, "radius")
+    full = search.best_first(table, _solver(part, 0.005), backend=backend)
+    for stop_at in (1, 2, 3):
+        calls = []
+
+        def solve(sets, cutoff=None, stop_at=stop_at, calls=calls):
+            calls.append(len(sets))
+            if len(calls) == stop_at:
+                raise KeyboardInterrupt
+            return _solver(part, 0.005)(sets, cutoff)
+
+        r = search.best_first(table, solve, backend=backend)
+        assert not r.finished and r.stopped == "interrupted"
+        assert r.upper_bound_global >= full.quality - 1e-12
+        assert r.quality <= full.quality + 1e-12

@@ -407,6 +407,7 @@ def best_first(
     finished = True
     round_sets = ROUND_SETS[0]
     nodes_only = 0  # rounds in a row that solved no set
+    in_flight = -np.inf
     stopped = ""
 
     def evaluate(sets: np.ndarray, ub: np.ndarray) -> None:
@@ -430,6 +431,9 @@ def best_first(
                 finished = False
                 break
             stats.rounds += 1
+            # what this round takes off the queue is bounded by the top until it is done (an
+            # interrupt in between must not lose it from the proof)
+            in_flight = queue.top()
             dive = nodes_only >= DIVE_AFTER or (incumbent == 0.0 and nodes_only > 0)
             if dive and queue.top_is_node():
                 # a primal heuristic: follow the best child down to a leaf and solve its best
@@ -438,6 +442,7 @@ def best_first(
                 nodes_only = 0
                 if len(sets):
                     evaluate(sets, ub)
+                in_flight = -np.inf
                 continue
             sets, ub = queue.pop_round(incumbent + PRUNE_TOL, ROUND_NODES, round_sets)
             # the level test at the incumbent first (the sets were queued before it rose)
@@ -450,6 +455,7 @@ def best_first(
                 evaluate(sets, ub)
             # split the nodes; small children become sets, the others are bounded as groups
             queue.split_pending(incumbent + PRUNE_TOL)
+            in_flight = -np.inf
             if progress is not None:
                 progress(
                     {
@@ -467,5 +473,5 @@ def best_first(
     # everything dropped had a bound at most the incumbent of its time; what is left is bounded
     # by the top of the queue
     top = queue.top() if queue is not None else -np.inf
-    upper = max(incumbent, open_bound, top)
+    upper = max(incumbent, open_bound, top, in_flight)
     return SearchResult(best_set, best, incumbent, float(upper), finished, stats, stopped)
