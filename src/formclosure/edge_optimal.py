@@ -16,7 +16,8 @@ Every stage works on a leading set axis; only the sets still undecided after a s
    bounded below it, and ``Diagnostics.gap`` is the proven distance to the true optimum.
 
 ``edge_optimal`` is the batch of one.  ``method="enumeration"`` runs step 4 for every class
-(the paper's route, kept for reproduction and comparison).
+(the paper's route, kept for reproduction and comparison).  With the compiled backend, steps
+1-2 run as one numba kernel (``front_compiled``; the NumPy functions are the reference).
 """
 
 from __future__ import annotations
