@@ -327,7 +327,8 @@ def markdown(rep: dict) -> str:
         "| status |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in g["polygons"] + [rep["bracket"]]:
+    by_size = sorted(g["polygons"], key=lambda r: r["edges"])  # 80 is drawn last (seeds)
+    for r in by_size + [rep["bracket"]]:
         name = "bracket.dxf " if r is rep["bracket"] else ""
         lines.append(
             f"| {name}{r['edges']} | {r['search']} | {r['seconds']:.3f} | {r['peak_mib']:.0f} | "
@@ -335,7 +336,7 @@ def markdown(rep: dict) -> str:
             f"| {r['gap']:.1e} | {r['status']} |"
         )
     lines += [""]
-    for n, ratio in g["paper_over_best_first"].items():
+    for n, ratio in sorted(g["paper_over_best_first"].items(), key=lambda kv: int(kv[0])):
         lines.append(f"- {n} edges: Algorithm 1 / best-first time = {ratio:.1f} (target >= 100)")
     lines += [
         "- targets: 64 edges <= 1 s, 256 <= 5 s, 1,000 <= 30 s, peak RSS <= 1 GiB, every result "
@@ -366,8 +367,9 @@ def main() -> None:
     parser.add_argument("--sets", type=int, default=1000)
     parser.add_argument("--brute", type=int, default=20)
     parser.add_argument("--enumerated", type=int, default=100)
-    parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64, 256, 1000])
-    parser.add_argument("--paper-sizes", type=int, nargs="*", default=[8, 16, 32, 64])
+    # drawn in this order from one seed: 80 (the most Algorithm 1 takes) last keeps the others
+    parser.add_argument("--sizes", type=int, nargs="*", default=[8, 16, 32, 64, 256, 1000, 80])
+    parser.add_argument("--paper-sizes", type=int, nargs="*", default=[8, 16, 32, 64, 80])
     parser.add_argument("--budget", type=float, default=120.0, help="seconds per search")
     parser.add_argument("--parts", type=int, default=200, help="parts for the batch section")
     args = parser.parse_args()
