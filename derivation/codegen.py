@@ -89,6 +89,7 @@ class BackendPrinter(PythonCodePrinter):
 PRINTERS = {
     "numpy": BackendPrinter("np", "abs"),
     "casadi": BackendPrinter("ca", "fabs"),
+    "scalar": BackendPrinter("np", "abs"),  # NumPy's scalar functions: numba compiles them
 }
 
 

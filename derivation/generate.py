@@ -1,7 +1,7 @@
 """Rewrite ``generated/`` from the derivations: ``python -m derivation.generate [--out DIR]``.
 
-Every topic module is rendered once per backend (NumPy and CasADi).  Run with
-``PYTHONHASHSEED=0`` (``make generate`` does) so that set orderings are reproducible.
+Every topic module is rendered once per backend (NumPy, CasADi, and scalar code for numba).
+Run with ``PYTHONHASHSEED=0`` (``make generate`` does) so that set orderings are reproducible.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ TOPICS = {
     "bisector": (bisector, "Bisector-plane form of the equal-distance constraints."),
     "lagrange": (lagrange, "Evaluation function F of the Lagrange conditions."),
 }
-BACKENDS = ("numpy", "casadi")
+BACKENDS = ("numpy", "casadi", "scalar")
 
 
 def render_all() -> dict[str, str]:

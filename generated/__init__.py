@@ -9,4 +9,5 @@
 
 - ``formclosure.generated.numpy``
 - ``formclosure.generated.casadi``
+- ``formclosure.generated.scalar``
 """

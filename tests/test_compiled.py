@@ -152,15 +152,18 @@ def test_kernels_cache_under_the_digest_of_the_whole_source(tmp_path, monkeypatc
     # the digest is that of the files: a copy has the same one, an edited copy another
     import shutil
 
-    copy = tmp_path / "formclosure"
-    shutil.copytree(kernel_cache.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(kernel_cache, "PACKAGE", copy)
+    copies = tuple(tmp_path / str(k) for k in range(len(kernel_cache.SOURCES)))
+    for root, copy in zip(kernel_cache.SOURCES, copies, strict=True):
+        shutil.copytree(root, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(kernel_cache, "SOURCES", copies)
     try:
         kernel_cache.source_digest.cache_clear()
         assert kernel_cache.source_digest() == digest
-        (copy / "bounds.py").write_text((copy / "bounds.py").read_text() + "\n# edited\n")
-        kernel_cache.source_digest.cache_clear()
-        assert kernel_cache.source_digest() != digest
+        for edited in (copies[0] / "bounds.py", copies[1] / "scalar" / "faces.py"):
+            edited.write_text(edited.read_text() + "\n# edited\n")
+            kernel_cache.source_digest.cache_clear()
+            assert kernel_cache.source_digest() != digest
+            digest = kernel_cache.source_digest()
     finally:
         monkeypatch.undo()
         kernel_cache.source_digest.cache_clear()

@@ -15,7 +15,6 @@ import math
 import os
 import signal
 import socket
-import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -27,6 +26,7 @@ from pathlib import Path
 
 from formclosure.document import (
     SolveOptions,
+    StatusLine,
     file_error,
     no_grasp_message,
     solve_document,
@@ -566,30 +566,15 @@ def connect(address: str, timeout: float = 10.0):
         ) from None
 
 
-class BatchProgress:
+class BatchProgress(StatusLine):
     """A progress bar on stderr (a terminal only): done / total, failures, rate, time left."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self.shown = False
 
     def __call__(self, info: dict) -> None:
         if not self.enabled:
             return
-        width = 30
-        total = max(info["total"], 1)
-        fill = int(width * info["done"] / total)
         if info["done"] == 0:
             rest = f"starting ({info['skipped']} already done)"
         else:
             left = (info["total"] - info["done"]) / info["rate"]
             rest = f"{info['failed']} failed  {info['rate']:.2f} parts/s  ~{left:.0f} s left"
-        line = f"[{'#' * fill}{'.' * (width - fill)}] {info['done']}/{info['total']}  {rest}"
-        sys.stderr.write("\r" + line.ljust(78))
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.show(f"{self.bar(info['done'], info['total'])}  {rest}")

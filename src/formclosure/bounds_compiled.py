@@ -12,7 +12,7 @@ import numpy as np
 
 from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
 from formclosure.face_affine import FACES
-from formclosure.front_compiled import _face_planes, sorted_angles
+from formclosure.front_compiled import _face_planes, _q_f, sorted_angles
 from formclosure.kernel_cache import njit
 from formclosure.level_test import PAIRS, ROUND_TOL
 
@@ -23,7 +23,7 @@ _STEPS = np.array(REFINE_STEPS)
 def _upper_bound(a4):
     """Q_f (eq. 6) of four angles: cos(g / 2) for the largest gap g, 0 unless g < pi."""
     g = sorted_angles(a4)[4]
-    return np.cos(0.5 * g) if g < np.pi else 0.0
+    return _q_f(g) if g < np.pi else 0.0
 
 
 @njit

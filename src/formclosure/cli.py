@@ -15,6 +15,7 @@ import numpy as np
 from formclosure.document import (
     PartSolution,
     SolveOptions,
+    StatusLine,
     file_error,
     no_grasp_message,
     once,
@@ -280,38 +281,26 @@ def build_parser() -> Parser:
     return parser
 
 
-class Progress:
+class Progress(StatusLine):
     """A progress line on stderr, shown only after about a second and only on a terminal:
     the incumbent Q and the certified gap (best-first), or sets done (the paper's search)."""
 
     def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+        super().__init__(enabled)
         self.start = time.perf_counter()
-        self.shown = False
 
     def __call__(self, info: dict) -> None:
         if not self.enabled or time.perf_counter() - self.start < 1.0:
             return
         if "total" in info:
-            width = 30
-            fill = int(width * info["done"] / max(info["total"], 1))
-            line = (
-                f"searching edge sets [{'#' * fill}{'.' * (width - fill)}] "
-                f"{info['done']}/{info['total']}  Q {info['quality']:.6f}"
-            )
+            bar = self.bar(info["done"], info["total"])
+            self.show(f"searching edge sets {bar}  Q {info['quality']:.6f}")
         else:
             gap = info["upper_bound"] - info["quality"]
-            line = (
+            self.show(
                 f"searching: Q {info['quality']:.6f}, gap {gap:.2e}, "
                 f"{info['solved']} sets solved, {info['bounded']} bounded"
             )
-        sys.stderr.write("\r" + line.ljust(78))
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
 
 
 def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> ObjectOptimalResult:

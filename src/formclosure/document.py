@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -23,6 +24,32 @@ from formclosure.robust import BOXES
 from formclosure.tolerance import check_length
 
 SCHEMA = "formclosure.solve/1"
+
+
+class StatusLine:
+    """One line on stderr, rewritten in place, shown only on a terminal (the progress of
+    ``formclosure solve`` and ``formclosure batch``)."""
+
+    WIDTH = 30  # characters of a bar
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.shown = False
+
+    @classmethod
+    def bar(cls, done: int, total: int) -> str:
+        fill = int(cls.WIDTH * done / max(total, 1))
+        return f"[{'#' * fill}{'.' * (cls.WIDTH - fill)}] {done}/{total}"
+
+    def show(self, line: str) -> None:
+        sys.stderr.write("\r" + line.ljust(78))
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,8 @@ of eq. 5 (``face_affine.face_planes``) and stage 2 (``closure_region.class_margi
 tolerances and tie-breaking as the NumPy functions, which stay the reference
 (``tests/test_compiled.py`` compares them); the NumPy path pays for about a hundred array
 operations per call whatever the batch size, which is most of the time of a single set.
-The face planes are those of ``face_plane_affine``: ``det(w_i, w_j, w_k)`` expanded along the
-torque column and the normal ``(w_j - w_i) x (w_k - w_i)``.
+The formulas are the generated scalar kernels (``generated/scalar``, from ``derivation/``),
+compiled here.
 """
 
 from __future__ import annotations
@@ -16,12 +16,18 @@ import numpy as np
 
 from formclosure.closure_region import _PAIR_ROLES, _box_points
 from formclosure.face_affine import FACE_SIGN, FACES, FacePlanes
+from formclosure.generated.scalar import faces as faces_kernels
+from formclosure.generated.scalar import force_space as force_kernels
 from formclosure.kernel_cache import njit
 
 _VERTICES, _FREE, _BASE = (np.ascontiguousarray(x) for x in _box_points())
 _FACES = np.ascontiguousarray(FACES)
 _ROLES = np.ascontiguousarray(_PAIR_ROLES)
 _SIGN = np.ascontiguousarray(FACE_SIGN)
+# the generated scalar kernels, compiled
+_face_plane_affine = njit(faces_kernels.face_plane_affine)
+_q_f = njit(force_kernels.upper_bound)
+_internal_bound = njit(force_kernels.internal_bound)
 
 
 @njit
@@ -47,9 +53,9 @@ def sorted_angles(a):
 def _force_space(a, out_gap, out_qf, out_case, k):
     """Largest gap, Q_f and the case s of four angles (``force_space.bounds_and_case``)."""
     s0, s1, s2, s3, g = sorted_angles(a)
-    q_f = max(np.cos(0.5 * min(g, np.pi)), 0.0) if g < np.pi else 0.0
-    c13 = abs(np.cos(0.5 * (s0 - s2)))
-    c24 = abs(np.cos(0.5 * (s1 - s3)))
+    q_f = max(_q_f(min(g, np.pi)), 0.0) if g < np.pi else 0.0
+    c13 = _internal_bound((s0, s2))
+    c24 = _internal_bound((s1, s3))
     case = 0
     if g < np.pi:
         case = 1 + int(c13 < q_f - 1e-12) + int(c24 < q_f - 1e-12)
@@ -60,26 +66,20 @@ def _force_space(a, out_gap, out_qf, out_case, k):
 
 @njit
 def _face_planes(a, det_rows, normal_rows, normal_z, k):
-    """eq. 5 for the four faces: ``(-1)^l det_l = det_rows[l] . tau``, ``n_l = B_l tau + n_z``."""
-    c = np.cos(a)
-    s = np.sin(a)
+    """eq. 5 for the four faces (``face_affine.face_planes``, from the generated
+    ``face_plane_affine``): ``(-1)^l det_l = det_rows[l] . tau``, ``n_l = B_l tau + n_z``."""
     for f in range(4):
         i, j, m = _FACES[f, 0], _FACES[f, 1], _FACES[f, 2]
+        offset, jac = _face_plane_affine((a[i], a[j], a[m]))
         for q in range(4):
             det_rows[k, f, q] = 0.0
             normal_rows[k, f, 0, q] = 0.0
             normal_rows[k, f, 1, q] = 0.0
-        sign = _SIGN[f]
-        det_rows[k, f, i] = sign * (c[j] * s[m] - c[m] * s[j])
-        det_rows[k, f, j] = -sign * (c[i] * s[m] - c[m] * s[i])
-        det_rows[k, f, m] = sign * (c[i] * s[j] - c[j] * s[i])
-        normal_rows[k, f, 0, i] = s[m] - s[j]
-        normal_rows[k, f, 0, j] = -(s[m] - s[i])
-        normal_rows[k, f, 0, m] = s[j] - s[i]
-        normal_rows[k, f, 1, i] = c[j] - c[m]
-        normal_rows[k, f, 1, j] = c[m] - c[i]
-        normal_rows[k, f, 1, m] = -(c[j] - c[i])
-        normal_z[k, f] = (c[j] - c[i]) * (s[m] - s[i]) - (s[j] - s[i]) * (c[m] - c[i])
+        for v, c in enumerate((i, j, m)):
+            det_rows[k, f, c] = _SIGN[f] * jac[v]
+            normal_rows[k, f, 0, c] = jac[3 + v]
+            normal_rows[k, f, 1, c] = jac[6 + v]
+        normal_z[k, f] = offset[3]
 
 
 @njit

@@ -3,9 +3,10 @@
 numba checks a cached kernel against its own source file only; a kernel that calls a kernel
 of another module, or reads a constant from one (numba freezes globals when it compiles),
 would keep running the old code after that module changed.  So the compiled modules define
-their kernels with :func:`njit`, which points numba's cache at
-``__pycache__/numba-<digest of every source file of the package>`` (unless the user chose a
-cache directory, ``NUMBA_CACHE_DIR``): any change of the source compiles every kernel anew.
+their kernels with :func:`njit`, which points numba's cache at ``__pycache__/numba-<digest>``,
+the digest of every source file of the package and of its generated kernels (unless the user
+chose a cache directory, ``NUMBA_CACHE_DIR``): any change of the source compiles every kernel
+anew.
 """
 
 from __future__ import annotations
@@ -19,16 +20,21 @@ from pathlib import Path
 
 import numba
 
+from formclosure import generated
+
 PACKAGE = Path(__file__).resolve().parent
+# the package and its generated kernels (which the compiled modules compile too)
+SOURCES = (PACKAGE, Path(generated.__file__).resolve().parent)
 
 
 @cache
 def source_digest() -> str:
-    """A digest of every ``.py`` file of the package (names and contents)."""
+    """A digest of every ``.py`` file of the package and of ``generated`` (names, contents)."""
     h = hashlib.sha256()
-    for path in sorted(PACKAGE.rglob("*.py")):
-        h.update(str(path.relative_to(PACKAGE)).encode())
-        h.update(path.read_bytes())
+    for root in SOURCES:
+        for path in sorted(root.rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
