@@ -157,23 +157,53 @@ def paper_section(repeats: int) -> dict:
     }
 
 
-def _search_run(vertices, margin, search, budget, torque_scale="radius") -> dict:
-    """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS."""
+REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
+REPEATS = 5
+
+
+def _proof_seconds(part, margin, torque_scale, quality: float) -> float:
+    """The best-first search with the optimum handed in as the incumbent: the proof alone
+    (the bounds and the few sets they cannot exclude), what no incumbent can make cheaper."""
+    from formclosure import search
+    from formclosure.object_optimal import _solver
+
+    table = part.edge_table(margin, torque_scale)
+    solve = _solver(table, "analytic")
+    runs = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        search.best_first(table, solve, known=quality)
+        runs.append(time.perf_counter() - start)
+    return statistics.median(runs)
+
+
+def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=False) -> dict:
+    """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS.
+
+    A search that takes less than ``REPEAT_BELOW_S`` is timed as the median of ``REPEATS``
+    runs (both searches alike); ``proof``: also time the proof alone (``_proof_seconds``).
+    """
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
     # load every compiled kernel (from numba's cache) before the clock starts: a search on a
     # small random part runs each of them
     warm = random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0)
     fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search)
-    start = time.perf_counter()
-    r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
-    seconds = time.perf_counter() - start
+    runs = []
+    while not runs or (runs[0] < REPEAT_BELOW_S and len(runs) < REPEATS):
+        start = time.perf_counter()
+        r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
+        runs.append(time.perf_counter() - start)
+    seconds = statistics.median(runs)
+    extra = {"proof_seconds": _proof_seconds(part, margin, torque_scale, r.quality)} if proof else {}
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {
         "edges": len(part.edges),
         "usable_edges": len(r.table),
         "search": search,
         "seconds": seconds,
+        "runs": len(runs),
+        **extra,
         "peak_mib": peak / 2**20,
         "quality": r.quality,
         "status": r.status,
@@ -194,15 +224,21 @@ def polygons_section(sizes, paper_sizes, budget: float) -> dict:
     rows = []
     for n in sizes:
         v = random_polygon(rng, n, convex=False, scale=1.0).tolist()
-        rows.append(_in_fresh_process(v, 0.005, "best-first", budget))
+        rows.append(_in_fresh_process(v, 0.005, "best-first", budget, "radius", n in paper_sizes))
         if n in paper_sizes:
             rows.append(_in_fresh_process(v, 0.005, "paper", budget))
-    ratios = {}
+    ratios, proof = {}, {}
     for n in paper_sizes:
         pair = {r["search"]: r for r in rows if r["edges"] == n}
         if "paper" in pair and "best-first" in pair:
             ratios[str(n)] = pair["paper"]["seconds"] / pair["best-first"]["seconds"]
-    return {"polygons": rows, "paper_over_best_first": ratios, "budget_s": budget}
+            proof[str(n)] = pair["paper"]["seconds"] / pair["best-first"]["proof_seconds"]
+    return {
+        "polygons": rows,
+        "paper_over_best_first": ratios,
+        "paper_over_proof": proof,
+        "budget_s": budget,
+    }
 
 
 def bracket_section(budget: float) -> dict:
@@ -320,8 +356,9 @@ def markdown(rep: dict) -> str:
         "",
         "## Whole parts (best-first search; Algorithm 1 where listed)",
         "",
-        "Seeded random star polygons, margin 0.005, torque scale 'radius'; each run in a fresh "
-        f"process (peak RSS is that process's), time limit {g['budget_s']:.0f} s.",
+        "Seeded random star polygons, margin 0.005, torque scale 'radius'; each size in a fresh "
+        f"process (peak RSS is that process's), time limit {g['budget_s']:.0f} s; a search "
+        f"under {REPEAT_BELOW_S} s is the median of {REPEATS} runs.",
         "",
         "| edges | search | seconds | peak RSS MiB | edge sets | bounded | solved | Q | gap "
         "| status |",
@@ -337,7 +374,12 @@ def markdown(rep: dict) -> str:
         )
     lines += [""]
     for n, ratio in sorted(g["paper_over_best_first"].items(), key=lambda kv: int(kv[0])):
-        lines.append(f"- {n} edges: Algorithm 1 / best-first time = {ratio:.1f} (target >= 100)")
+        row = next(r for r in g["polygons"] if r["edges"] == int(n) and "proof_seconds" in r)
+        lines.append(
+            f"- {n} edges: Algorithm 1 / best-first time = {ratio:.1f} (target >= 100); the "
+            f"proof alone (the optimum handed in) takes {1e3 * row['proof_seconds']:.1f} ms, "
+            f"Algorithm 1 / proof = {g['paper_over_proof'][n]:.1f}"
+        )
     lines += [
         "- targets: 64 edges <= 1 s, 256 <= 5 s, 1,000 <= 30 s, peak RSS <= 1 GiB, every result "
         "proven optimal (gap <= 1e-9); the bracket <= 5 s",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -228,16 +229,31 @@ class Polygon:
                 raise InvalidPolygon(f"center must be two finite numbers, got {center!r}")
             self.center = c
 
+    @cached_property
+    def _frame(self) -> tuple[np.ndarray, ...]:
+        """Per edge: start, end, length, unit direction, inward unit normal, normal angle in
+        [0, 2 pi), and the outline length before its start (the outline never changes)."""
+        start = self.vertices
+        end = np.roll(self.vertices, -1, axis=0)
+        length = np.linalg.norm(end - start, axis=1)
+        d = (end - start) / length[:, None]
+        sign = 1.0 if self.clockwise else -1.0
+        inward = np.column_stack([sign * d[:, 1], -sign * d[:, 0]])
+        angle = np.mod(np.arctan2(inward[:, 1], inward[:, 0]), 2.0 * np.pi)
+        before = np.concatenate([[0.0], np.cumsum(length)[:-1]])
+        return start, end, length, d, inward, angle, before
+
+    @cached_property
+    def _edges(self) -> tuple[PartEdge, ...]:
+        start, end, _, _, inward, _, _ = self._frame
+        return tuple(
+            PartEdge(self.labels[k], start[k], end[k], inward[k], self.numbers[k])
+            for k in range(len(self.vertices))
+        )
+
     @property
     def edges(self) -> list[PartEdge]:
-        out = []
-        n = len(self.vertices)
-        for k in range(n):
-            a, b = self.vertices[k], self.vertices[(k + 1) % n]
-            d = (b - a) / np.linalg.norm(b - a)
-            inward = np.array([d[1], -d[0]]) if self.clockwise else np.array([-d[1], d[0]])
-            out.append(PartEdge(self.labels[k], a, b, inward, self.numbers[k]))
-        return out
+        return list(self._edges)
 
     def number(self, label: str) -> int:
         """The 0-based number of edge ``label`` in the input numbering (``E3+E4`` -> 2)."""
@@ -251,12 +267,7 @@ class Polygon:
         given as vertices) and its distance along the outline from the first vertex."""
         k = self.labels.index(label)
         p = np.asarray(point, dtype=float)
-        before = float(
-            sum(
-                np.linalg.norm(self.vertices[(j + 1) % len(self.vertices)] - self.vertices[j])
-                for j in range(k)
-            )
-        )
+        before = float(self._frame[6][k])
         along = float(np.linalg.norm(p - self.vertices[k]))
         source, walked = None, 0.0
         for j, (_, src, a, b) in enumerate(self.pieces[k]):
@@ -271,6 +282,10 @@ class Polygon:
 
     def radius(self) -> float:
         """Largest distance from the centre of mass to a vertex."""
+        return self._radius
+
+    @cached_property
+    def _radius(self) -> float:
         return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
 
     def torque_scale(self, torque_scale: float | str = "radius") -> float:
@@ -289,21 +304,26 @@ class Polygon:
     def usable_edges(self, margin: float = 0.0) -> list[tuple[PartEdge, np.ndarray, np.ndarray]]:
         """(edge, first usable point, last usable point) of every edge longer than 2 margin."""
         margin = _check_margin(margin)
-        out, unusable = [], []
-        for e in self.edges:
-            if e.length <= 2.0 * margin:
-                unusable.append(e.label)
-                continue
-            d = (e.end - e.start) / e.length
+        usable = self._usable(margin)
+        out = []
+        for k in usable:
+            e = self._edges[k]
+            d = self._frame[3][k]
             out.append((e, e.start + margin * d, e.end - margin * d))
-        if unusable:
+        return out
+
+    def _usable(self, margin: float) -> np.ndarray:
+        """Indices of the edges longer than twice ``margin`` (a warning names the others)."""
+        length = self._frame[2]
+        unusable = np.flatnonzero(length <= 2.0 * margin)
+        if unusable.size:
             warnings.warn(
-                f"{self._summary(unusable)} not longer than twice the margin {margin}: "
-                "no contact can be placed on them",
+                f"{self._summary([self.labels[k] for k in unusable])} not longer than twice "
+                f"the margin {margin}: no contact can be placed on them",
                 GeometryWarning,
                 stacklevel=3,
             )
-        return out
+        return np.flatnonzero(length > 2.0 * margin)
 
     def _summary(self, labels: list[str]) -> str:
         """``edges E2, E5 are`` or, for long lists, ``250 edges (248 on flattened curves:
@@ -332,33 +352,34 @@ class Polygon:
                 optimal contacts independent of the drawing's unit; ``1.0`` is the paper's.
         """
         lam = self.torque_scale(torque_scale)
-        angles, lo, hi, labels = [], [], [], []
-        for e, p0, p1 in self.usable_edges(margin):
-            t0, t1 = lam * self.torque(p0, e.normal), lam * self.torque(p1, e.normal)
-            angles.append(float(np.mod(np.arctan2(e.normal[1], e.normal[0]), 2.0 * np.pi)))
-            lo.append(min(t0, t1))
-            hi.append(max(t0, t1))
-            labels.append(e.label)
-        if len(labels) < 3:
+        margin = _check_margin(margin)
+        k = self._usable(margin)
+        start, end, _, d, inward, angle, _ = self._frame
+        a = np.arctan2(inward[k, 1], inward[k, 0])
+        t0 = lam * faces_kernels.contact_torque(start[k] + margin * d[k], self.center, a)
+        t1 = lam * faces_kernels.contact_torque(end[k] - margin * d[k], self.center, a)
+        if len(k) < 3:
             raise InvalidPolygon(
-                f"only {len(labels)} edges are usable with margin {margin}: a form-closure "
+                f"only {len(k)} edges are usable with margin {margin}: a form-closure "
                 "grasp needs three; lower the margin"
             )
-        return EdgeTable(angles, lo, hi, labels)
+        labels = [self.labels[j] for j in k]
+        return EdgeTable(angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels)
 
     def contact_point(
         self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"
     ) -> np.ndarray:
         """The point of edge ``label`` whose contact force has the given (scaled) torque."""
         lam = self.torque_scale(torque_scale)
-        for e in self.edges:
-            if e.label == label:
-                d = (e.end - e.start) / e.length
-                slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
-                s = (torque / lam - self.torque(e.start, e.normal)) / slope
-                s = float(np.clip(s, margin, e.length - margin))
-                return e.start + s * d
-        raise InvalidPolygon(f"the part has no edge {label!r}")
+        try:
+            k = self.labels.index(label)
+        except ValueError:
+            raise InvalidPolygon(f"the part has no edge {label!r}") from None
+        e, d = self._edges[k], self._frame[3][k]
+        slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
+        s = (torque / lam - self.torque(e.start, e.normal)) / slope
+        s = float(np.clip(s, margin, self._frame[2][k] - margin))
+        return e.start + s * d
 
 
 def _check_margin(margin) -> float:

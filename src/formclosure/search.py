@@ -386,18 +386,22 @@ def best_first(
     time_limit: float | None = None,
     progress: Callable[[dict], None] | None = None,
     backend: str | None = None,
+    known: float = 0.0,
 ) -> SearchResult:
     """The best edge set of ``table`` by best-first branch and bound.
 
     ``solve(sets (S, 4), cutoff) -> (quality (S,), results)`` evaluates edge sets (table
     indices), and may stop on a set proven unable to reach ``cutoff``; a result's ``gap``
     attribute, when present, is its proven distance to its optimum (or to the cutoff).
+    ``known``: a quality some set is known to reach (the search starts with it as the
+    incumbent; when no set beats it the result has no set and ``quality = known``): with the
+    optimum given, the search is the proof alone (the benchmark times it so).
     """
     n = len(table)
     order = cluster_order(table.angles, table.tau_min, table.tau_max)
     angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
     stats = SearchStats()
-    incumbent, best_set, best = 0.0, None, None
+    incumbent, best_set, best = max(float(known), 0.0), None, None
     open_bound = 0.0  # the largest bound of solved sets that are not proven optimal
     queue: _HeapQueue | _ArrayQueue | None = None
     if n >= 3:
