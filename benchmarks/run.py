@@ -195,7 +195,9 @@ def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=F
         r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
         runs.append(time.perf_counter() - start)
     seconds = statistics.median(runs)
-    extra = {"proof_seconds": _proof_seconds(part, margin, torque_scale, r.quality)} if proof else {}
+    extra = {}
+    if proof:
+        extra["proof_seconds"] = _proof_seconds(part, margin, torque_scale, r.quality)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {
         "edges": len(part.edges),

@@ -149,6 +149,21 @@ def _solver(part, margin):
     return make(part.edge_table(margin, "radius"), "analytic")
 
 
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_a_known_quality_starts_the_search_as_its_incumbent(backend):
+    part = fc.Polygon(random_polygon(np.random.default_rng(2), 20, convex=False, scale=1.0))
+    table, solve = part.edge_table(0.01, "radius"), _solver(part, 0.01)
+    full = search.best_first(table, solve, backend=backend)
+    # the optimum handed in: nothing beats it, the proof stands, far fewer sets are solved
+    proof = search.best_first(table, solve, backend=backend, known=full.quality)
+    assert proof.best_set is None and proof.finished and proof.quality == full.quality
+    assert proof.upper_bound_global <= full.quality + 1e-9
+    assert proof.stats.solved < full.stats.solved
+    # a quality just below it: the search still finds the optimal set
+    below = search.best_first(table, solve, backend=backend, known=full.quality - 1e-3)
+    assert below.best_set == full.best_set and below.quality == full.quality
+
+
 def test_time_limit_reports_a_certified_gap():
     rng = np.random.default_rng(5)
     part = fc.Polygon(random_polygon(rng, 300, convex=False, scale=1.0))
