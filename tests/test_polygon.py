@@ -47,6 +47,25 @@ def test_orientation_and_inward_normals():
             )
 
 
+def test_the_outline_is_read_only_and_its_edge_table_follows_the_vertices():
+    """The edge geometry is computed once per part, so the outline cannot change under it."""
+    p = fc.Polygon([(0, 0), (3, 0), (3, 1), (1, 2), (0, 1)], center=(1.0, 0.5))
+    with pytest.raises(ValueError, match="read-only"):
+        p.vertices[0, 0] = 5.0
+    with pytest.raises(ValueError, match="read-only"):
+        p.edges[0].normal[0] = 1.0
+    # the table from the cached frames equals the definition, edge by edge
+    table = p.edge_table(0.1, 1.0)
+    for k, (e, p0, p1) in enumerate(p.usable_edges(0.1)):
+        taus = [(q - p.center)[0] * e.normal[1] - (q - p.center)[1] * e.normal[0] for q in (p0, p1)]
+        assert table.labels[k] == e.label
+        assert table.angles[k] == pytest.approx(math.atan2(e.normal[1], e.normal[0]) % math.tau)
+        assert (table.tau_min[k], table.tau_max[k]) == pytest.approx((min(taus), max(taus)))
+    # the outline position of a contact point
+    source, along = p.locate("E3", (3.0 - 1.0, 1.5))
+    assert source is None and along == pytest.approx(3.0 + 1.0 + math.sqrt(1.25))
+
+
 def test_margin_makes_short_edges_unusable():
     p = fc.Polygon([(0, 0), (4, 0), (4.05, 0.05), (4, 1), (0, 1)])
     with pytest.warns(fc.GeometryWarning, match="not longer than twice the margin"):

@@ -58,6 +58,20 @@ class PartEdge:
         return float(np.linalg.norm(self.end - self.start))
 
 
+@dataclass(frozen=True)
+class _EdgeFrame:
+    """Per edge k (from vertex k to k + 1): its ends, length, unit direction, inward unit
+    normal, the normal's angle in [0, 2 pi) and the outline length before its start."""
+
+    start: np.ndarray
+    end: np.ndarray
+    length: np.ndarray
+    direction: np.ndarray
+    inward: np.ndarray
+    angle: np.ndarray
+    before: np.ndarray
+
+
 def _signed_area(v: np.ndarray) -> float:
     v = v - v[0]  # local coordinates: no cancellation for parts far from the origin
     x, y = v[:, 0], v[:, 1]
@@ -214,6 +228,7 @@ class Polygon:
         area = _signed_area(v)
         if abs(area) <= 1e-14 * scale**2:
             raise InvalidPolygon("the outline has zero area")
+        v.setflags(write=False)  # the edge geometry is computed once (``_frame``)
         self.vertices = v
         self.labels = tuple(labels)
         self.pieces = tuple(tuple(p) for p in pieces)
@@ -230,9 +245,8 @@ class Polygon:
             self.center = c
 
     @cached_property
-    def _frame(self) -> tuple[np.ndarray, ...]:
-        """Per edge: start, end, length, unit direction, inward unit normal, normal angle in
-        [0, 2 pi), and the outline length before its start (the outline never changes)."""
+    def _frame(self) -> _EdgeFrame:
+        """The edges' geometry, computed once (the outline is read-only)."""
         start = self.vertices
         end = np.roll(self.vertices, -1, axis=0)
         length = np.linalg.norm(end - start, axis=1)
@@ -241,13 +255,16 @@ class Polygon:
         inward = np.column_stack([sign * d[:, 1], -sign * d[:, 0]])
         angle = np.mod(np.arctan2(inward[:, 1], inward[:, 0]), 2.0 * np.pi)
         before = np.concatenate([[0.0], np.cumsum(length)[:-1]])
-        return start, end, length, d, inward, angle, before
+        frame = _EdgeFrame(start, end, length, d, inward, angle, before)
+        for array in (end, length, d, inward, angle, before):
+            array.setflags(write=False)
+        return frame
 
     @cached_property
     def _edges(self) -> tuple[PartEdge, ...]:
-        start, end, _, _, inward, _, _ = self._frame
+        f = self._frame
         return tuple(
-            PartEdge(self.labels[k], start[k], end[k], inward[k], self.numbers[k])
+            PartEdge(self.labels[k], f.start[k], f.end[k], f.inward[k], self.numbers[k])
             for k in range(len(self.vertices))
         )
 
@@ -267,7 +284,7 @@ class Polygon:
         given as vertices) and its distance along the outline from the first vertex."""
         k = self.labels.index(label)
         p = np.asarray(point, dtype=float)
-        before = float(self._frame[6][k])
+        before = float(self._frame.before[k])
         along = float(np.linalg.norm(p - self.vertices[k]))
         source, walked = None, 0.0
         for j, (_, src, a, b) in enumerate(self.pieces[k]):
@@ -307,14 +324,13 @@ class Polygon:
         usable = self._usable(margin)
         out = []
         for k in usable:
-            e = self._edges[k]
-            d = self._frame[3][k]
+            e, d = self._edges[k], self._frame.direction[k]
             out.append((e, e.start + margin * d, e.end - margin * d))
         return out
 
     def _usable(self, margin: float) -> np.ndarray:
         """Indices of the edges longer than twice ``margin`` (a warning names the others)."""
-        length = self._frame[2]
+        length = self._frame.length
         unusable = np.flatnonzero(length <= 2.0 * margin)
         if unusable.size:
             warnings.warn(
@@ -354,17 +370,18 @@ class Polygon:
         lam = self.torque_scale(torque_scale)
         margin = _check_margin(margin)
         k = self._usable(margin)
-        start, end, _, d, inward, angle, _ = self._frame
-        a = np.arctan2(inward[k, 1], inward[k, 0])
-        t0 = lam * faces_kernels.contact_torque(start[k] + margin * d[k], self.center, a)
-        t1 = lam * faces_kernels.contact_torque(end[k] - margin * d[k], self.center, a)
+        f = self._frame
+        a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
+        d = margin * f.direction[k]
+        t0 = lam * faces_kernels.contact_torque(f.start[k] + d, self.center, a)
+        t1 = lam * faces_kernels.contact_torque(f.end[k] - d, self.center, a)
         if len(k) < 3:
             raise InvalidPolygon(
                 f"only {len(k)} edges are usable with margin {margin}: a form-closure "
                 "grasp needs three; lower the margin"
             )
         labels = [self.labels[j] for j in k]
-        return EdgeTable(angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels)
+        return EdgeTable(f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels)
 
     def contact_point(
         self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"
@@ -375,10 +392,10 @@ class Polygon:
             k = self.labels.index(label)
         except ValueError:
             raise InvalidPolygon(f"the part has no edge {label!r}") from None
-        e, d = self._edges[k], self._frame[3][k]
+        e, d = self._edges[k], self._frame.direction[k]
         slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
         s = (torque / lam - self.torque(e.start, e.normal)) / slope
-        s = float(np.clip(s, margin, self._frame[2][k] - margin))
+        s = float(np.clip(s, margin, self._frame.length[k] - margin))
         return e.start + s * d
 
 
