@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from formclosure import bounds_compiled
+from formclosure.bounds import hull_bound
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts_many
-from formclosure.level_test import below_level
+from formclosure.level_test import TIGHTEN_GAP, below_level, tightened
 from formclosure.samples import random_edge_sets
 from formclosure.wrench import face_distances
 
@@ -59,3 +60,22 @@ def test_excludes_sets_well_below_the_level_and_compiled_agrees():
         assert ref.mean() > share
         fast = _compiled(ANGLES[closure], lo[closure], hi[closure], level)
         assert np.array_equal(ref, fast)
+
+
+def test_tightened_bounds_stay_above_the_optimum_and_tighten_loose_hulls():
+    """A tightened bound is a level the test proves: never below the set's optimum; on small
+    boxes (short edges) with a low incumbent it cuts most loose hull radii, and it stays
+    above the incumbent."""
+    for lo, hi in ((LO, HI), (SMALL_LO, SMALL_HI)):
+        q = edge_optimal_contacts_many(ANGLES, lo, hi).quality
+        hull = hull_bound(ANGLES, lo, hi)
+        for incumbent in (1e-9, 0.02, 0.1):
+            keep = (hull > incumbent) & ~below_level(ANGLES, lo, hi, incumbent)
+            bound = tightened(ANGLES[keep], lo[keep], hi[keep], incumbent, hull[keep])
+            assert np.all(bound >= q[keep] - 1e-12)
+            assert np.all(bound > incumbent) and np.all(bound <= hull[keep])
+            loose = hull[keep] - incumbent > TIGHTEN_GAP * hull[keep]
+            if lo is SMALL_LO and incumbent == 0.02:
+                # most hulls far above their optimum come down
+                far = loose & (hull[keep] > 2.0 * q[keep] + 0.05)
+                assert (bound[far] < hull[keep][far]).mean() > 0.5

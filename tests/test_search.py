@@ -12,7 +12,9 @@ from scipy.spatial import ConvexHull
 import formclosure as fc
 from formclosure import search
 from formclosure.bounds import hull_bound, sphere_directions, torque_axis_bound
+from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts_many
+from formclosure.level_test import TIGHTEN_GAP
 from formclosure.samples import random_edge_sets, random_polygon
 
 SETS = random_edge_sets(800, seed=21)
@@ -90,14 +92,19 @@ def test_compiled_set_bounds_and_expansion_follow_numpy():
     for level in (np.inf, 0.0, float(np.median(hull[hull > 0])), 0.5 * hull.max()):
         got, want = compiled_side.sets(sets, level), numpy_side.sets(sets, level)
         np.testing.assert_allclose(got, want, atol=1e-13)
-        # a set is cut to the level only where the level test proves it below the level
+        # a set is cut to the level where the level test proves it below the level; a set
+        # kept above it only to a higher level the test proves, where r(H) was loose
         cut = hull > want
-        assert np.all(want[cut] == level)
+        assert np.all(want >= np.minimum(hull, level))
         if np.isfinite(level):
             below = numpy_side.below(sets, level)
-            assert np.array_equal(cut, (hull > level) & below)
+            assert np.array_equal(want[cut] == level, below[cut])
+            assert np.array_equal(cut & (want == level), (hull > level) & below)
             assert np.array_equal(compiled_side.below(sets, level), below)
             assert 0 < cut.sum() or level == 0.0
+            raised = np.flatnonzero(cut & (want > level))
+            assert np.all(hull[raised] - level > TIGHTEN_GAP * hull[raised])
+            assert numpy_side.below(sets[raised], want[raised]).all()
     nodes = [((0, 3), (3, 6), (6, 10), (10, 14)), ((0, 7), (0, 7), (7, 14), (7, 14))]
     up = np.array([[0.0, 0.0, 1.0], [0.3, 0.1, 0.9]])
     for prune in (-np.inf, 0.3):
@@ -162,6 +169,36 @@ def test_a_known_quality_starts_the_search_as_its_incumbent(backend):
     # a quality just below it: the search still finds the optimal set
     below = search.best_first(table, solve, backend=backend, known=full.quality - 1e-3)
     assert below.best_set == full.best_set and below.quality == full.quality
+
+
+def _d_shape(n: int) -> fc.Polygon:
+    """A disc with one flat (a D-shaped shaft), the arc in ``n - 1`` edges."""
+    start, stop = np.pi - np.arcsin(0.8), 2 * np.pi + np.arcsin(0.8)
+    t = np.linspace(start, stop, n)
+    return fc.Polygon(np.column_stack([np.cos(t), np.sin(t)]))
+
+
+def test_loose_hull_radii_are_tightened_and_not_solved_first():
+    """On a D shape one contact on the flat and three on the arc give hull radii above the
+    optimum (two contacts on the flat) but a tiny Q; their bounds come down to levels the
+    test proves, so the search does not solve them first (797 sets solved at 80 edges
+    without it, 20 with it).  Both queues take the same path."""
+    part = _d_shape(80)
+    table = part.edge_table(0.0, "radius")
+    r = search.best_first(table, _solver(part, 0.0))
+    assert r.finished and r.upper_bound_global <= r.quality + 1e-9
+    assert r.stats.solved <= 60
+    assert list(r.best_set).count(len(table) - 1) == 2  # two contacts on the flat
+    q_ip, _, _ = ipopt_contacts(
+        table.angles[list(r.best_set)],
+        table.tau_min[list(r.best_set)],
+        table.tau_max[list(r.best_set)],
+    )
+    assert r.quality == pytest.approx(q_ip, abs=1e-8)
+    small = _d_shape(40)
+    table = small.edge_table(0.0, "radius")
+    runs = [search.best_first(table, _solver(small, 0.0), backend=b) for b in ("numpy", "compiled")]
+    assert runs[0].stats == runs[1].stats and runs[0].best_set == runs[1].best_set
 
 
 def test_time_limit_reports_a_certified_gap():

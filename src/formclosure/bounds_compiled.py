@@ -14,7 +14,7 @@ from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_
 from formclosure.face_affine import FACES
 from formclosure.front_compiled import _face_planes, _q_f, sorted_angles
 from formclosure.kernel_cache import njit
-from formclosure.level_test import PAIRS, ROUND_TOL
+from formclosure.level_test import PAIRS, ROUND_TOL, TIGHTEN_GAP, TIGHTEN_STEPS
 
 _STEPS = np.array(REFINE_STEPS)
 
@@ -171,7 +171,9 @@ def below_level_all(angles, lo, hi, level, out):
 
 @njit
 def hull_level_bounds(angles, points, sets, level, out):
-    """``hull_bounds``, and ``level`` where r(H) exceeds it but the set is proven below it."""
+    """``hull_bounds``, and ``level`` where r(H) exceeds it but the set is proven below it;
+    a set above ``level`` with a loose r(H) gets the least level the test proves
+    (``level_test.tightened``)."""
     hull_bounds(angles, points, sets, out)
     det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
     normal_z, c, d, mu = np.empty((1, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
@@ -184,6 +186,16 @@ def hull_level_bounds(angles, points, sets, level, out):
             a4[m], t_lo[m], t_hi[m] = angles[e], points[e, 0, 2], points[e, 1, 2]
         if _below_level(a4, t_lo, t_hi, level, det_rows, normal_rows, normal_z, c, d, mu):
             out[s] = level
+            continue
+        bound = out[s]
+        for _ in range(TIGHTEN_STEPS):  # halve the gap to the level while the test proves it
+            if not bound - level > TIGHTEN_GAP * bound:
+                break
+            mid = 0.5 * (bound + level)
+            if not _below_level(a4, t_lo, t_hi, mid, det_rows, normal_rows, normal_z, c, d, mu):
+                break
+            bound = mid
+        out[s] = bound
 
 
 @njit

@@ -17,7 +17,9 @@ piecewise-linear function of ``mu_a``, so the best weights on the pair are among
 
 A set is proven below q when both classes are.  The test never removes a set that reaches q
 (``tests/test_level_test.py`` checks it against the solver); it may keep sets that do not.
-``bounds_compiled.hull_level_bounds`` is the same test compiled, this module the reference.
+Any level it proves is a bound, so a set kept above the incumbent gets the least of a few
+midpoints it proves (``tightened``).  ``bounds_compiled.hull_level_bounds`` is the same
+compiled, this module the reference.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from formclosure.wrench import ORIENTATIONS
 
 PAIRS = np.array(list(combinations(range(4), 2)))
 ROUND_TOL = 1e-12  # relative margin for rounding in the sum
+TIGHTEN_GAP = 0.25  # a bound this far (relative) above the level is tightened ...
+TIGHTEN_STEPS = 4  # ... by at most this many halvings of its gap to the level
 
 
 def linear_faces(planes, lo, hi, level, orientation):
@@ -81,3 +85,27 @@ def below_level(angles, lo, hi, level) -> np.ndarray:
         size = np.abs(coef).sum(axis=2) * np.maximum(np.abs(lo), np.abs(hi)).max(axis=1)[:, None]
         proven &= np.any(value < -ROUND_TOL * (1.0 + size + np.abs(value - top)), axis=1)
     return proven
+
+
+def tightened(angles, lo, hi, level: float, bound: np.ndarray) -> np.ndarray:
+    """Tighter valid bounds for sets above ``level`` that the test cannot prove below it.
+
+    While a set's bound is more than ``TIGHTEN_GAP`` (relative) above ``level``, the test is
+    tried at the midpoint; where it proves the set below, the midpoint is the new bound (at
+    most ``TIGHTEN_STEPS`` halvings).  A hull radius far above the incumbent is often loose
+    (a contact that could hold either torque sign in H holds one in P_w): such sets then queue
+    below the sets that can beat the incumbent instead of being solved first.
+    """
+    angles = np.asarray(angles, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    bound = np.array(bound, dtype=float)
+    live = np.arange(bound.size)
+    for _ in range(TIGHTEN_STEPS):
+        live = live[bound[live] - level > TIGHTEN_GAP * bound[live]]
+        if not live.size:
+            break
+        mid = 0.5 * (bound[live] + level)
+        proven = below_level(angles[live], lo[live], hi[live], mid)
+        live = live[proven]
+        bound[live] = mid[proven]
+    return bound

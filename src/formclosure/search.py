@@ -8,9 +8,11 @@ an upper bound on their Q (``bounds``): the hull of all the node's wrench segmen
 (``GroupBound``) for a node, the exact hull radius r(H) for a set. A set whose r(H) exceeds
 the incumbent is kept only if the level test (``level_test``: a linear relaxation of the faces
 at the incumbent) cannot prove it below, and the test is repeated before a queued set is
-solved. Each round pops the most promising entries, solves the sets among them with the
-batched edge-optimal solver, then splits the nodes (halving their widest range), bounds their
-large children as groups and expands the small ones into their sets at once. The queue is a
+solved; a kept set whose r(H) is far above the incumbent queues under the least of a few
+higher levels the test proves (``level_test.tightened``). Each round pops the most promising
+entries, solves the sets among them with the batched edge-optimal solver, then splits the
+nodes (halving their widest range), bounds their large children as groups and expands the
+small ones into their sets at once. The queue is a
 ``heapq`` list (``_HeapQueue``, the reference) or, with the compiled backend, an array heap in
 numba (``_ArrayQueue``, ``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
@@ -32,7 +34,7 @@ import numpy as np
 from formclosure.bounds import GroupBound, hull_bound, sphere_directions
 from formclosure.edge_table import EdgeTable
 from formclosure.interior_point import backend_in_use
-from formclosure.level_test import below_level
+from formclosure.level_test import below_level, tightened
 
 DIRECTIONS = 512  # lattice directions of the group bound (plus an equator ring and the poles)
 LEAF_SETS = 96  # a node with at most this many sets is expanded into them
@@ -164,12 +166,16 @@ class _Bounds:
 
     def sets(self, sets: np.ndarray, level: float) -> np.ndarray:
         """r(H) of single sets (which includes the torque-axis bound and Q_f), or ``level``
-        where r(H) exceeds it but ``level_test`` proves the set below it."""
+        where r(H) exceeds it but ``level_test`` proves the set below it; a set kept above
+        ``level`` with a loose r(H) gets a lower level the test proves (``tightened``)."""
         if not self.compiled:
             a, lo, hi = self.angles[sets], self.lo[sets], self.hi[sets]
             out = hull_bound(a, lo, hi)
             above = np.flatnonzero(out > level)
-            out[above[below_level(a[above], lo[above], hi[above], level)]] = level
+            proven = below_level(a[above], lo[above], hi[above], level)
+            out[above[proven]] = level
+            kept = above[~proven]
+            out[kept] = tightened(a[kept], lo[kept], hi[kept], level, out[kept])
             return out
         out = np.empty(sets.shape[0])
         self.kernels.hull_level_bounds(self.angles, self.groups.points, sets, level, out)
