@@ -243,12 +243,13 @@ def polygons_section(sizes, paper_sizes, budget: float) -> dict:
     }
 
 
-def bracket_section(budget: float) -> dict:
+def file_section(name: str, budget: float) -> dict:
+    """The best-first search on an example part file (default reader options, margin 0)."""
     from formclosure.readers import read_part
 
-    part, notes = read_part(ROOT / "examples" / "bracket.dxf")
+    part, notes = read_part(ROOT / "examples" / name)
     return {
-        "file": "examples/bracket.dxf",
+        "file": f"examples/{name}",
         "notes": notes,
         **_in_fresh_process(part.vertices.tolist(), 0.0, "best-first", budget),
     }
@@ -367,8 +368,9 @@ def markdown(rep: dict) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     by_size = sorted(g["polygons"], key=lambda r: r["edges"])  # 80 is drawn last (seeds)
-    for r in by_size + [rep["bracket"]]:
-        name = "bracket.dxf " if r is rep["bracket"] else ""
+    files = [rep[k] for k in ("bracket", "d_shaft") if k in rep]
+    for r in by_size + files:
+        name = Path(r["file"]).name + " " if "file" in r else ""
         lines.append(
             f"| {name}{r['edges']} | {r['search']} | {r['seconds']:.3f} | {r['peak_mib']:.0f} | "
             f"{r['edge_sets']} | {r.get('bounded', '-')} | {r['solved']} | {r['quality']:.6f} "
@@ -384,7 +386,8 @@ def markdown(rep: dict) -> str:
         )
     lines += [
         "- targets: 64 edges <= 1 s, 256 <= 5 s, 1,000 <= 30 s, peak RSS <= 1 GiB, every result "
-        "proven optimal (gap <= 1e-9); the bracket <= 5 s",
+        "proven optimal (gap <= 1e-9); the bracket <= 5 s (the D shaft has no target: one flat on "
+        "an arc, where hull radii are loose)",
         "",
     ]
     b = rep.get("batch")
@@ -423,7 +426,8 @@ def main() -> None:
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),
         "paper_object": paper_section(5),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
-        "bracket": bracket_section(args.budget),
+        "bracket": file_section("bracket.dxf", args.budget),
+        "d_shaft": file_section("d_shaft.dxf", args.budget),
         "batch": batch_section(args.parts),
     }
     OUT.mkdir(parents=True, exist_ok=True)

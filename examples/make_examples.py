@@ -4,6 +4,8 @@
   notch in the top edge (one closed LWPOLYLINE, as drawn in one stroke).
 - bracket_lines.dxf: the same outline as separate LINE and ARC entities, as most CAD programs
   export an outline, with a d = 10 mm bolt-hole CIRCLE.
+- d_shaft.dxf: the section of a d = 40 mm shaft with a 4 mm deep flat (a D cut), one ARC and
+  one LINE, as a CAD program exports it.
 - plate.svg: an L-shaped plate drawn by matplotlib's savefig from a polygon patch (with the
   standard SVG 1.1 DOCTYPE and the figure's white background, as matplotlib writes them).
 """
@@ -56,6 +58,21 @@ def write_dxf_files() -> None:
     doc.saveas(HERE / "bracket_lines.dxf")
 
 
+def write_d_shaft() -> None:
+    import ezdxf
+
+    doc = ezdxf.new("R2010")
+    doc.header["$INSUNITS"] = 4
+    msp = doc.modelspace()
+    r, flat = 20.0, 16.0  # radius; the flat at y = 16 (4 mm deep)
+    half = math.sqrt(r * r - flat * flat)
+    start = math.degrees(math.atan2(flat, -half))  # from the flat's left end, counter-clockwise
+    end = math.degrees(math.atan2(flat, half))  # round to its right end
+    msp.add_arc((0.0, 0.0), r, start, end)
+    msp.add_line((half, flat), (-half, flat))
+    doc.saveas(HERE / "d_shaft.dxf")
+
+
 def _fillet_centre(p, q):
     """Centre of the counter-clockwise quarter circle of radius R from p to q."""
     mx, my = (p[0] + q[0]) / 2, (p[1] + q[1]) / 2
@@ -85,4 +102,5 @@ def write_svg() -> None:
 
 if __name__ == "__main__":
     write_dxf_files()
+    write_d_shaft()
     write_svg()
