@@ -6,6 +6,7 @@ from __future__ import annotations
 import http.server
 import json
 import math
+import re
 import subprocess
 import sys
 import threading
@@ -194,6 +195,24 @@ def test_lines_and_arcs_equal_one_polyline_with_bulges():
     assert lines.area == pytest.approx(poly.area, rel=1e-12)
     q_lines, q_poly = fc.optimal_grasp(lines).quality, fc.optimal_grasp(poly).quality
     assert q_lines == pytest.approx(q_poly, abs=1e-6)
+
+
+def test_a_d_cut_shaft_arc_and_line_is_flattened_and_proven():
+    """One ARC (the long way round, start angle above the end angle) and one LINE; the optimum
+    holds two contacts on the flat, and the search proves it."""
+    part, notes = read_part(EXAMPLES / "d_shaft.dxf")
+    assert "outer loop of 2 entities on layer 0" in notes[0]
+    half = math.sqrt(20.0**2 - 16.0**2)
+    segment = math.acos(16.0 / 20.0)  # half the angle the flat cuts off
+    area = 20.0**2 * (math.pi - segment) + half * 16.0
+    # chords of sagitta <= the 0.001 mm chord tolerance cut off about 2/3 x arc x 0.001
+    assert 0.0 < area - part.area <= 2.0 / 3.0 * 40.0 * (math.pi - segment) * 0.001
+    r = fc.optimal_grasp(part)
+    assert r.status == "optimal" and r.gap <= 1e-9
+    flat = [c for c in r.contacts if c.source == "LINE 1"]
+    assert len(flat) == 2 and all(c.point[1] == pytest.approx(16.0) for c in flat)
+    # the others on the arc, named by the entity and the fraction along it
+    assert all(re.fullmatch(r"ARC 1, \d+ %", c.source) for c in r.contacts if c not in flat)
 
 
 def square_dxf(path: Path, gap: float = 0.0, layer: str = "0", block: bool = False):

@@ -40,7 +40,8 @@ class EdgeSource:
         if self.curve is None:
             return self.entity
         f = self.start + float(np.clip(t, 0.0, 1.0)) * (self.end - self.start)
-        return f"{self.entity}, {self.curve}, {100.0 * f:.0f} %"
+        which = f"{self.curve}, " if self.curve else ""  # "": the entity is the curve
+        return f"{self.entity}, {which}{100.0 * f:.0f} %"
 
 
 @dataclass(frozen=True)
