@@ -93,8 +93,9 @@ def tightened(angles, lo, hi, level: float, bound: np.ndarray) -> np.ndarray:
     While a set's bound is more than ``TIGHTEN_GAP`` (relative) above ``level``, the test is
     tried at the midpoint; where it proves the set below, the midpoint is the new bound (at
     most ``TIGHTEN_STEPS`` halvings).  A hull radius far above the incumbent is often loose
-    (a contact that could hold either torque sign in H holds one in P_w): such sets then queue
-    below the sets that can beat the incumbent instead of being solved first.
+    (H holds both ends of every contact's torque range at once, P_w one torque per contact):
+    such sets then queue below the sets that can beat the incumbent instead of being solved
+    first.
     """
     angles = np.asarray(angles, dtype=float)
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)

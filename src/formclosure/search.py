@@ -12,9 +12,9 @@ solved; a kept set whose r(H) is far above the incumbent queues under the least 
 higher levels the test proves (``level_test.tightened``). Each round pops the most promising
 entries, solves the sets among them with the batched edge-optimal solver, then splits the
 nodes (halving their widest range), bounds their large children as groups and expands the
-small ones into their sets at once. The queue is a
-``heapq`` list (``_HeapQueue``, the reference) or, with the compiled backend, an array heap in
-numba (``_ArrayQueue``, ``search_compiled``); both take the same steps in the same order.
+small ones into their sets at once. The queue is a ``heapq`` list (``_HeapQueue``, the
+reference) or, with the compiled backend, an array heap in numba (``_ArrayQueue``,
+``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
 nothing left has a bound above the incumbent; otherwise (time limit) it reports the largest
 bound still open, so ``upper_bound_global - Q`` is a certified gap.
