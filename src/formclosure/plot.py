@@ -12,6 +12,7 @@ from formclosure.polygon import Polygon
 FORMATS = (".png", ".svg", ".pdf")
 SIZE_INCHES = (15.0, 5.0)
 DPI = 100
+LABEL_EDGES = 24  # parts with more edges get labels on the contact edges only
 
 
 def plot_grasp(
@@ -31,6 +32,7 @@ def plot_grasp(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     path = Path(path)
@@ -48,20 +50,25 @@ def plot_grasp(
         size = float(np.ptp(part.vertices, axis=0).max())
         ax_part.fill(v[:, 0], v[:, 1], color="0.93", zorder=0)
         ax_part.plot(v[:, 0], v[:, 1], color="0.55", lw=1)
+        # every edge's label on small parts; on parts of many (flattened) edges only the
+        # contact edges', which would otherwise be lost among the others
+        named = {c.label for c in result.contacts}
+        usable = []
         for e in part.edges:
-            mid = 0.5 * (e.start + e.end)
-            ax_part.annotate(
-                e.label,
-                mid - 0.06 * size * e.normal,
-                ha="center",
-                va="center",
-                fontsize=8,
-                color="0.3",
-            )
+            if len(part.edges) <= LABEL_EDGES or e.label in named:
+                mid = 0.5 * (e.start + e.end)
+                ax_part.annotate(
+                    e.label,
+                    mid - 0.06 * size * e.normal,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="0.3",
+                )
             if e.length > 2 * margin:
                 d = (e.end - e.start) / e.length
-                a, b = e.start + margin * d, e.end - margin * d
-                ax_part.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", lw=2.5)
+                usable.append((e.start + margin * d, e.end - margin * d))
+        ax_part.add_collection(LineCollection(usable, color="tab:blue", lw=2.5))
         ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
         if regions is not None and regions.segments is not None:
             for k, seg in enumerate(regions.segments):
@@ -74,17 +81,20 @@ def plot_grasp(
                     solid_capstyle="butt",
                     label=f"regions (±{regions.tolerance:.3g})" if k == 0 else None,
                 )
+        tails = []
         for c in result.contacts:
             p = np.array(c.point)
             f = np.array([np.cos(c.angle), np.sin(c.angle)])
-            tail = p - 0.18 * size * f
+            tails.append(p - 0.18 * size * f)
             ax_part.annotate(
-                "", p, tail, arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
+                "", p, tails[-1], arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
             )
             ax_part.plot(*p, "o", color="tab:red", ms=6)
+        ax_part.update_datalim(np.array(tails).reshape(-1, 2))  # the arrows inside the frame
+        ax_part.autoscale_view()
         ax_part.set_aspect("equal")
         ax_part.set_title(f"contacts: {', '.join(c.label for c in result.contacts)}")
-        ax_part.legend(loc="lower right", fontsize=8)
+        ax_part.legend(loc="best", fontsize=8)
     else:
         ax_part.axis("off")
         rows = [f"{c.label}: angle {c.angle:.4f}, torque {c.torque:.4f}" for c in result.contacts]
