@@ -226,6 +226,24 @@ def test_progress_reports_incumbent_and_bound():
     assert [s["quality"] for s in seen] == sorted(s["quality"] for s in seen)
 
 
+def test_a_few_popped_sets_wait_for_the_children_of_a_node_above_them():
+    """Sets popped under a node with a higher bound wait until that node is split, so one
+    solver call takes them with the sets its children bring (6 calls on this part before)."""
+    rng = np.random.default_rng(5)
+    part = [fc.Polygon(random_polygon(rng, n, convex=False, scale=1.0)) for n in (8, 16, 32)][2]
+    table, calls = part.edge_table(0.005, "radius"), []
+
+    def solve(sets, cutoff=None):
+        calls.append(len(sets))
+        return _solver(part, 0.005)(sets, cutoff)
+
+    r = search.best_first(table, solve)
+    assert r.finished and r.upper_bound_global <= r.quality + 1e-9
+    assert len(calls) <= 4 and sum(calls) == r.stats.solved
+    paper = fc.optimal_grasp(part, 0.005, "radius", search="paper")
+    assert r.quality == pytest.approx(paper.quality, abs=1e-9)
+
+
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
 def test_an_interrupt_mid_round_keeps_the_proof(backend):
     """Ctrl-C while the popped sets are being solved: what the round took off the queue stays

@@ -42,6 +42,7 @@ ROUND_NODES = 64  # nodes split per round
 ROUND_SETS = (4, 512)  # sets solved per round: the first round's, doubling up to the last
 DIVE_SETS = 8  # sets a dive solves at its leaf
 DIVE_AFTER = 20  # rounds without a solve that start a dive
+HOLD_SETS = 8  # fewer popped sets than this wait for the children of a node above them
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
 
 
@@ -418,6 +419,7 @@ def best_first(
     round_sets = ROUND_SETS[0]
     nodes_only = 0  # rounds in a row that solved no set
     in_flight = -np.inf
+    held_sets, held_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)  # popped, not solved
     stopped = ""
 
     def evaluate(sets: np.ndarray, ub: np.ndarray) -> None:
@@ -434,8 +436,8 @@ def best_first(
                 incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
 
     try:
-        while queue is not None and len(queue):
-            if queue.top() <= incumbent + PRUNE_TOL:
+        while queue is not None and (len(queue) or len(held_ub)):
+            if max(queue.top(), held_ub.max(initial=-np.inf)) <= incumbent + PRUNE_TOL:
                 break
             if time_limit is not None and time.perf_counter() - start > time_limit:
                 finished = False
@@ -454,15 +456,22 @@ def best_first(
                     evaluate(sets, ub)
                 in_flight = -np.inf
                 continue
+            node_first = queue.top_is_node()
             sets, ub = queue.pop_round(incumbent + PRUNE_TOL, ROUND_NODES, round_sets)
             # the level test at the incumbent first (the sets were queued before it rose)
             if len(sets) and incumbent > 0.0:
                 keep = ~bounds.below(sets, incumbent + PRUNE_TOL)
                 sets, ub = sets[keep], ub[keep]
             nodes_only = 0 if len(sets) else nodes_only + 1
-            if len(sets):
+            held_sets = np.concatenate([held_sets, sets])
+            held_ub = np.concatenate([held_ub, ub])
+            # a few sets wait while a node above them is split (best-first order allows it),
+            # so that one solver call takes them with the sets its children bring
+            wait = len(held_ub) < HOLD_SETS and node_first and in_flight > held_ub.max(initial=0)
+            if len(held_ub) and not wait:
                 round_sets = min(2 * round_sets, ROUND_SETS[1])
-                evaluate(sets, ub)
+                evaluate(held_sets, held_ub)  # (they stay in the proof until solved)
+                held_sets, held_ub = held_sets[:0], held_ub[:0]
             # split the nodes; small children become sets, the others are bounded as groups
             queue.split_pending(incumbent + PRUNE_TOL)
             in_flight = -np.inf
@@ -470,7 +479,9 @@ def best_first(
                 progress(
                     {
                         "quality": incumbent,
-                        "upper_bound": max(queue.top(), incumbent, open_bound),
+                        "upper_bound": max(
+                            queue.top(), incumbent, open_bound, held_ub.max(initial=0.0)
+                        ),
                         "solved": stats.solved,
                         "bounded": stats.bounded,
                     }
@@ -483,5 +494,5 @@ def best_first(
     # everything dropped had a bound at most the incumbent of its time; what is left is bounded
     # by the top of the queue
     top = queue.top() if queue is not None else -np.inf
-    upper = max(incumbent, open_bound, top, in_flight)
+    upper = max(incumbent, open_bound, top, in_flight, held_ub.max(initial=-np.inf))
     return SearchResult(best_set, best, incumbent, float(upper), finished, stats, stopped)
