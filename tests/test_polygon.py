@@ -68,7 +68,7 @@ def test_the_outline_is_read_only_and_its_edge_table_follows_the_vertices():
 
 def test_margin_makes_short_edges_unusable():
     p = fc.Polygon([(0, 0), (4, 0), (4.05, 0.05), (4, 1), (0, 1)])
-    with pytest.warns(fc.GeometryWarning, match="not longer than twice the margin"):
+    with pytest.warns(fc.GeometryWarning, match="margin .* at each end that is a corner"):
         table = p.edge_table(margin=0.1)
     assert len(table) == 4
     with pytest.raises(fc.InvalidPolygon, match="margin must be"):

@@ -215,6 +215,37 @@ def test_a_d_cut_shaft_arc_and_line_is_flattened_and_proven():
     assert all(re.fullmatch(r"ARC 1, \d+ %", c.source) for c in r.contacts if c not in flat)
 
 
+@pytest.mark.filterwarnings("ignore::formclosure.GeometryWarning")
+def test_the_margin_applies_at_corners_not_at_the_chord_breaks_of_a_curve():
+    """0.5 mm on a shaft whose arc is flattened into 0.4 mm chords: the arc stays usable
+    (only the chords at the flat's two corners lose it), the contacts keep 0.5 mm from the
+    corners; the bracket drawn as one LWPOLYLINE with bulges and as LINEs and ARCs has the
+    same corners and the same grasp."""
+    part, _ = read_part(EXAMPLES / "d_shaft.dxf")
+    assert part.corners.sum() == 2  # the ends of the flat
+    corners = part.vertices[part.corners]
+    with pytest.warns(fc.GeometryWarning, match="margin .* at each end that is a corner"):
+        table = part.edge_table(0.5)
+    assert len(table) >= len(part.vertices) - 4  # every chord but those at the corners
+    r = fc.optimal_grasp(part, 0.5)
+    assert r.status == "optimal"
+    for c in r.contacts:
+        assert np.linalg.norm(corners - np.array(c.point), axis=1).min() >= 0.5 - 1e-9
+    assert sum(c.source == "LINE 1" for c in r.contacts) == 2
+    # vertices alone: every vertex is a corner, and the margin applies at each
+    plain = fc.Polygon(part.vertices)
+    assert plain.corners.all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fc.GeometryWarning)
+        with pytest.raises(fc.InvalidPolygon, match="usable with margin 0.5"):
+            plain.edge_table(0.5)
+    lines, _ = read_part(EXAMPLES / "bracket_lines.dxf")
+    poly, _ = read_part(EXAMPLES / "bracket.dxf")
+    assert lines.corners.sum() == poly.corners.sum() == 12  # 8 fillet ends, 4 notch corners
+    q_lines, q_poly = fc.optimal_grasp(lines, 1.0).quality, fc.optimal_grasp(poly, 1.0).quality
+    assert q_lines == pytest.approx(q_poly, abs=1e-6)
+
+
 def square_dxf(path: Path, gap: float = 0.0, layer: str = "0", block: bool = False):
     import ezdxf
 

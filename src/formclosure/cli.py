@@ -116,7 +116,8 @@ def build_parser() -> Parser:
         default=0.0,
         metavar="M",
         help="security distance excluded at both ends of every edge (the paper's margin; "
-        "default 0)",
+        "default 0); it applies at the outline's corners, not at the chord breaks of a "
+        "flattened arc or curve",
     )
     reading.add_argument(
         "--torque-scale",

@@ -297,7 +297,8 @@ def optimal_grasp(
 
     Args:
         part: the part outline, or its edge table.
-        margin: security distance excluded at both ends of every edge.
+        margin: security distance excluded at both ends of every edge, at the corners of
+            the outline (not at the chord breaks of a curve a reader flattened).
         torque_scale: the metric constant lambda of the wrench space.  The default for a part
             with an outline is ``"radius"`` (1 / the largest distance from the centre of mass
             to the outline): Q and the optimal contacts then do not depend on the drawing's

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from formclosure.object_optimal import ObjectOptimalResult
-from formclosure.polygon import Polygon
+from formclosure.polygon import GeometryWarning, Polygon
 
 FORMATS = (".png", ".svg", ".pdf")
 SIZE_INCHES = (15.0, 5.0)
@@ -53,7 +54,6 @@ def plot_grasp(
         # every edge's label on small parts; on parts of many (flattened) edges only the
         # contact edges', which would otherwise be lost among the others
         named = {c.label for c in result.contacts}
-        usable = []
         for e in part.edges:
             if len(part.edges) <= LABEL_EDGES or e.label in named:
                 mid = 0.5 * (e.start + e.end)
@@ -65,9 +65,9 @@ def plot_grasp(
                     fontsize=8,
                     color="0.3",
                 )
-            if e.length > 2 * margin:
-                d = (e.end - e.start) / e.length
-                usable.append((e.start + margin * d, e.end - margin * d))
+        with warnings.catch_warnings():  # the solve has said which edges are unusable
+            warnings.simplefilter("ignore", GeometryWarning)
+            usable = [(a, b) for _, a, b in part.usable_edges(margin)]
         ax_part.add_collection(LineCollection(usable, color="tab:blue", lw=2.5))
         ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
         if regions is not None and regions.segments is not None:

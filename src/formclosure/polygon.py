@@ -320,27 +320,47 @@ class Polygon:
         return lam
 
     def usable_edges(self, margin: float = 0.0) -> list[tuple[PartEdge, np.ndarray, np.ndarray]]:
-        """(edge, first usable point, last usable point) of every edge longer than 2 margin."""
+        """(edge, first usable point, last usable point) of every edge with a usable part."""
         margin = _check_margin(margin)
-        usable = self._usable(margin)
+        at_start, at_end = self._margins(margin)
         out = []
-        for k in usable:
+        for k in self._usable(margin):
             e, d = self._edges[k], self._frame.direction[k]
-            out.append((e, e.start + margin * d, e.end - margin * d))
+            out.append((e, e.start + at_start[k] * d, e.end - at_end[k] * d))
         return out
 
+    @cached_property
+    def corners(self) -> np.ndarray:
+        """``(n,)`` bool: vertex k (where edge k starts) is a corner of the outline.  Every
+        vertex is, except the chord breaks of a curve flattened by a reader (two consecutive
+        pieces of one arc, circle, spline or Bezier): the outline is smooth there."""
+        out = np.ones(len(self.vertices), dtype=bool)
+        for k in range(len(self.vertices)):
+            before, after = self.pieces[k - 1][-1][1], self.pieces[k][0][1]
+            out[k] = not _chord_break(before, after)
+        out.setflags(write=False)
+        return out
+
+    def _margins(self, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """The margin at the start and at the end of every edge: ``margin`` at a corner, 0 at
+        a chord break of a flattened curve (no corner there to keep contacts away from)."""
+        at_start = np.where(self.corners, margin, 0.0)
+        at_end = np.where(np.roll(self.corners, -1), margin, 0.0)
+        return at_start, at_end
+
     def _usable(self, margin: float) -> np.ndarray:
-        """Indices of the edges longer than twice ``margin`` (a warning names the others)."""
-        length = self._frame.length
-        unusable = np.flatnonzero(length <= 2.0 * margin)
+        """Indices of the edges longer than their margins (a warning names the others)."""
+        at_start, at_end = self._margins(margin)
+        usable = self._frame.length > at_start + at_end
+        unusable = np.flatnonzero(~usable)
         if unusable.size:
             warnings.warn(
-                f"{self._summary([self.labels[k] for k in unusable])} not longer than twice "
-                f"the margin {margin}: no contact can be placed on them",
+                f"{self._summary([self.labels[k] for k in unusable])} not longer than the "
+                f"margin {margin} at each end that is a corner: no contact can be placed on them",
                 GeometryWarning,
                 stacklevel=3,
             )
-        return np.flatnonzero(length > 2.0 * margin)
+        return np.flatnonzero(usable)
 
     def _summary(self, labels: list[str]) -> str:
         """``edges E2, E5 are`` or, for long lists, ``250 edges (248 on flattened curves:
@@ -363,7 +383,9 @@ class Polygon:
         """The Fig. 6 table: inward normal angle and real torque range R_i of every usable edge.
 
         Args:
-            margin: length excluded at both ends of every edge (the paper's security distance).
+            margin: length excluded at both ends of every edge (the paper's security
+                distance), at the corners of the outline: the chord breaks of a flattened
+                curve are no corners (``corners``).
             torque_scale: the metric constant lambda; ``"radius"`` (the default) is 1 / the
                 largest distance from the centre of mass to the outline, which makes Q and the
                 optimal contacts independent of the drawing's unit; ``1.0`` is the paper's.
@@ -371,11 +393,13 @@ class Polygon:
         lam = self.torque_scale(torque_scale)
         margin = _check_margin(margin)
         k = self._usable(margin)
+        at_start, at_end = self._margins(margin)
         f = self._frame
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
-        d = margin * f.direction[k]
-        t0 = lam * faces_kernels.contact_torque(f.start[k] + d, self.center, a)
-        t1 = lam * faces_kernels.contact_torque(f.end[k] - d, self.center, a)
+        p0 = f.start[k] + at_start[k, None] * f.direction[k]
+        p1 = f.end[k] - at_end[k, None] * f.direction[k]
+        t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
+        t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
         if len(k) < 3:
             raise InvalidPolygon(
                 f"only {len(k)} edges are usable with margin {margin}: a form-closure "
@@ -396,8 +420,22 @@ class Polygon:
         e, d = self._edges[k], self._frame.direction[k]
         slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
         s = (torque / lam - self.torque(e.start, e.normal)) / slope
-        s = float(np.clip(s, margin, self._frame.length[k] - margin))
+        at_start, at_end = self._margins(float(margin))
+        s = float(np.clip(s, at_start[k], self._frame.length[k] - at_end[k]))
         return e.start + s * d
+
+
+def _chord_break(before: EdgeSource | None, after: EdgeSource | None) -> bool:
+    """Do two consecutive input edges continue one flattened curve (the vertex between them
+    is then no corner)?  Their sources name the same curve and the fractions along it meet
+    (or wrap round a closed one)."""
+    if before is None or after is None or before.curve is None or after.curve is None:
+        return False
+    if (before.entity, before.curve) != (after.entity, after.curve):
+        return False
+    meet = abs(before.end - after.start) <= 1e-9
+    wrap = {round(before.end, 9), round(after.start, 9)} == {0.0, 1.0}
+    return meet or wrap
 
 
 def _check_margin(margin) -> float:
