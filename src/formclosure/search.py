@@ -10,9 +10,10 @@ the incumbent is kept only if the level test (``level_test``: a linear relaxatio
 at the incumbent) cannot prove it below, and the test is repeated before a queued set is
 solved; a kept set whose r(H) is far above the incumbent queues under the least of a few
 higher levels the test proves (``level_test.tightened``). Each round pops the most promising
-entries, solves the sets among them with the batched edge-optimal solver, then splits the
-nodes (halving their widest range), bounds their large children as groups and expands the
-small ones into their sets at once. The queue is a ``heapq`` list (``_HeapQueue``, the
+entries, solves the sets among them with the batched edge-optimal solver (a few sets popped
+under a node of higher bound wait for that node's children, so that one call takes both),
+then splits the nodes (halving their widest range), bounds their large children as groups and
+expands the small ones into their sets at once. The queue is a ``heapq`` list (``_HeapQueue``, the
 reference) or, with the compiled backend, an array heap in numba (``_ArrayQueue``,
 ``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
