@@ -421,6 +421,11 @@ def main() -> None:
     parser.add_argument("--parts", type=int, default=200, help="parts for the batch section")
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
+    # every kernel compiled (or loaded) before anything is timed: after a source edit the
+    # fresh processes below would otherwise compile (and report the compiler's memory)
+    from formclosure import interior_point_compiled
+
+    interior_point_compiled.warm()
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),

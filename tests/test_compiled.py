@@ -42,6 +42,42 @@ def test_make_install_provides_the_compiled_backend():
         backend_in_use("fortran")
 
 
+def test_each_kernel_has_one_signature_so_install_compiles_them_all():
+    """A call with other argument types (a read-only view, another layout) would compile a
+    kernel again in the middle of a user's solve (seconds) after ``make install`` compiled
+    them.  Run apart: after the install's warm-up, a one-set batch with a cutoff (a broadcast
+    cutoff was read-only) and whole-part searches compile nothing more."""
+    import subprocess
+    import sys
+
+    code = """
+import numpy as np, warnings
+import formclosure as fc
+from formclosure import bounds_compiled, front_compiled, interior_point_compiled, search_compiled
+from formclosure.edge_optimal import edge_optimal_contacts_many
+from formclosure.samples import random_edge_sets, random_polygon
+warnings.simplefilter("ignore")
+modules = (bounds_compiled, front_compiled, interior_point_compiled, search_compiled)
+def counts():
+    return {(m.__name__, name): len(getattr(m, name).signatures)
+            for m in modules for name in dir(m) if hasattr(getattr(m, name), "signatures")}
+interior_point_compiled.warm()
+before = counts()
+s = random_edge_sets(3, seed=2)
+a, lo, hi = (np.array([x[k] for x in s]) for k in (1, 2, 3))
+for n in (1, 2, 3):
+    edge_optimal_contacts_many(a[:n], lo[:n], hi[:n], cutoff=0.01)
+for n in (9, 40):
+    fc.optimal_grasp(fc.Polygon(random_polygon(np.random.default_rng(n), n, False, 1.0)), 0.005)
+for key, n in counts().items():
+    if n > before[key]:
+        print(*key, before[key], "->", n)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout == "", done.stdout
+
+
 def test_compiled_iterates_follow_the_numpy_reference():
     sets, _, faces, start = problems()
     lo, hi = LO[sets], HI[sets]

@@ -220,8 +220,10 @@ def interior_point(
     optimum is below its cutoff (``below_cutoff``); the default never stops.
     """
     n_all = lo.shape[0]
+    # a writable copy: a read-only view (broadcast) is another type to numba, which would
+    # compile the kernel again at the first such call
     cutoff = np.full(n_all, -np.inf) if cutoff is None else np.broadcast_to(cutoff, (n_all,))
-    cutoff = np.ascontiguousarray(cutoff, dtype=float)
+    cutoff = np.array(cutoff, dtype=float)
     free = ~fixed_torques(lo, hi)
     tau = np.where(free, start, lo)
     d = faces.distances(tau)

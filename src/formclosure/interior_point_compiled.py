@@ -444,10 +444,17 @@ pinv_rcond = 1e-12  # structure_newton.PINV_RCOND
 
 
 def warm() -> None:
-    """Compile (and cache on disk) every kernel by solving one small part: ``make install``."""
+    """Compile (and cache on disk) every kernel by solving small parts: ``make install``.
+
+    The random 12-edge part makes the search dive and split groups (the square-ish one does
+    not), so that no kernel compiles in the middle of a user's first solve.
+    """
     import formclosure as fc
+    from formclosure.samples import random_polygon
 
     fc.optimal_grasp(fc.Polygon([(0, 0), (3, 0), (3, 1), (1, 2), (0, 1)]), 0.1)
+    part = fc.Polygon(random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0))
+    fc.optimal_grasp(part, 0.005)
 
 
 if __name__ == "__main__":
