@@ -63,9 +63,9 @@ def test_excludes_sets_well_below_the_level_and_compiled_agrees():
 
 
 def test_tightened_bounds_stay_above_the_optimum_and_tighten_loose_hulls():
-    """A tightened bound is a level the test proves: never below the set's optimum; on small
-    boxes (short edges) with a low incumbent it cuts most loose hull radii, and it stays
-    above the incumbent."""
+    """A tightened bound is a level the test proves: never below the set's optimum, above the
+    incumbent, at most r(H); a hull radius far above its optimum comes down (on these random
+    sets few are; the D shape in test_search shows what it does to a search)."""
     for lo, hi in ((LO, HI), (SMALL_LO, SMALL_HI)):
         q = edge_optimal_contacts_many(ANGLES, lo, hi).quality
         hull = hull_bound(ANGLES, lo, hi)
@@ -76,6 +76,6 @@ def test_tightened_bounds_stay_above_the_optimum_and_tighten_loose_hulls():
             assert np.all(bound > incumbent) and np.all(bound <= hull[keep])
             loose = hull[keep] - incumbent > TIGHTEN_GAP * hull[keep]
             if lo is SMALL_LO and incumbent == 0.02:
-                # most hulls far above their optimum come down
+                # the hulls far above their optimum come down
                 far = loose & (hull[keep] > 2.0 * q[keep] + 0.05)
                 assert (bound[far] < hull[keep][far]).mean() > 0.5
