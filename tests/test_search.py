@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import formclosure as fc
-from formclosure import search
+from formclosure import bounds_compiled, search
 from formclosure.bounds import hull_bound, sphere_directions, torque_axis_bound
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts_many
@@ -80,6 +80,65 @@ def test_group_bounds_are_above_every_set_they_cover(seed):
         assert numpy_bound[k] >= hull_bound(a[sets], lo[sets], hi[sets]).max() - 1e-12
 
 
+@pytest.mark.parametrize("n", [1, 2, 7, 64, 301])
+def test_cluster_order_is_a_kd_tree_of_the_halving(n):
+    """Every range the search's halving makes is split by the coordinate of its largest
+    spread: the left half is not beyond the right half there (ties included)."""
+    rng = np.random.default_rng(n)
+    a = rng.uniform(0, 2 * np.pi, n)
+    lo = np.round(rng.uniform(-1, 0, n), 1)  # ties
+    hi = lo + rng.uniform(0, 1, n)
+    order = search.cluster_order(a, lo, hi)
+    assert sorted(order) == list(range(n))
+    features = np.column_stack([np.cos(a), np.sin(a), lo, hi])[order]
+    stack = [(0, n)]
+    while stack:
+        start, stop = stack.pop()
+        if stop - start <= 1:
+            continue
+        mid = start + (stop - start) // 2
+        coord = int(np.argmax(np.ptp(features[start:stop], axis=0)))
+        assert features[start:mid, coord].max() <= features[mid:stop, coord].min()
+        stack += [(start, mid), (mid, stop)]
+
+
+def test_compiled_group_bounds_follow_numpy_on_nodes_of_many_edges():
+    """Nodes of up to 32 edges (all refined), each slot a range or a repeat: the compiled
+    kernel's pattern search looks only at the segments near the support, the NumPy one at
+    all of them; the bounds and directions agree, with and without a level to prune at."""
+    table = small_table(11, n=48)
+    order = search.cluster_order(table.angles, table.tau_min, table.tau_max)
+    a, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
+    rng = np.random.default_rng(11)
+    nodes = []
+    while len(nodes) < 200:
+        cuts = np.sort(rng.choice(np.arange(1, 48), 3, replace=False))
+        bounds = [int(rng.integers(0, cuts[0])), *cuts, int(rng.integers(cuts[2] + 1, 49))]
+        node = [(bounds[s], bounds[s + 1]) for s in sorted(rng.choice(4, 4))]
+        if sum(e - s for s, e in dict.fromkeys(node)) <= 32:
+            nodes.append(node)
+    ranges = np.array(nodes)
+    parent = sphere_directions(16)[rng.integers(0, 16, len(nodes))]
+    numpy_side, compiled_side = (search._Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
+    want, _ = numpy_side.nodes(ranges, parent, -np.inf)
+    got, direction = compiled_side.nodes(ranges, parent, -np.inf)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    # the direction found gives the bound: the support of the node's segments there
+    points = compiled_side.groups.points
+    for k, node in enumerate(nodes):
+        edges = sorted(set().union(*(range(*r) for r in node)))
+        support = (points[edges] @ direction[k]).max()
+        assert max(support, 0.0) == pytest.approx(got[k], abs=1e-12)
+    # at a level: cut below it exactly where the NumPy bound is, the same bound elsewhere
+    level = float(np.median(want))
+    numpy_cut, _ = numpy_side.nodes(ranges, parent, level)
+    compiled_cut, _ = compiled_side.nodes(ranges, parent, level)
+    assert np.array_equal(compiled_cut <= level, numpy_cut <= level)
+    above = numpy_cut > level
+    assert 0 < above.sum() < len(nodes)
+    np.testing.assert_allclose(compiled_cut[above], numpy_cut[above], atol=1e-12)
+
+
 def test_compiled_set_bounds_and_expansion_follow_numpy():
     table = small_table(7, n=14)
     a, lo, hi = table.angles, table.tau_min, table.tau_max
@@ -89,9 +148,14 @@ def test_compiled_set_bounds_and_expansion_follow_numpy():
     sets = sets[1 + (np.diff(sets, axis=1) != 0).sum(axis=1) >= 3]
     hull = numpy_side.sets(sets, np.inf)  # no level: r(H) alone
     np.testing.assert_allclose(hull, hull_bound(a[sets], lo[sets], hi[sets]), atol=1e-15)
+    compiled_hull = np.empty(len(sets))
+    bounds_compiled.hull_bounds(a, compiled_side.groups.points, sets, compiled_hull)
+    np.testing.assert_allclose(compiled_hull, hull, atol=1e-15)
     for level in (np.inf, 0.0, float(np.median(hull[hull > 0])), 0.5 * hull.max()):
         got, want = compiled_side.sets(sets, level), numpy_side.sets(sets, level)
-        np.testing.assert_allclose(got, want, atol=1e-13)
+        dropped = want <= level  # (the compiled kernel stops at a bound that shows it)
+        assert np.array_equal(got <= level, dropped)
+        np.testing.assert_allclose(got[~dropped], want[~dropped], atol=1e-13)
         # a set is cut to the level where the level test proves it below the level; a set
         # kept above it only to a higher level the test proves, where r(H) was loose
         cut = hull > want
@@ -202,18 +266,18 @@ def test_loose_hull_radii_are_tightened_and_not_solved_first():
 
 
 def test_time_limit_reports_a_certified_gap():
-    rng = np.random.default_rng(5)
-    part = fc.Polygon(random_polygon(rng, 300, convex=False, scale=1.0))
-    r = fc.optimal_grasp(part, 0.002, "radius", time_limit=0.5)
+    rng = np.random.default_rng(5)  # a part whose proof takes seconds (300 edges: < 0.5 s)
+    part = fc.Polygon(random_polygon(rng, 1000, convex=False, scale=1.0))
+    r = fc.optimal_grasp(part, 0.0005, "radius", time_limit=0.5)
     assert r.status.startswith("time limit")
     assert r.upper_bound_global > r.quality + 1e-9 and np.isfinite(r.upper_bound_global)
     assert r.gap == pytest.approx(r.upper_bound_global - r.quality)
     if r.form_closure:  # what was found is a real grasp of that quality
         assert fc.quality([c.angle for c in r.contacts], r.torques) == pytest.approx(r.quality)
     with pytest.raises(ValueError, match="time_limit"):
-        fc.optimal_grasp(part, 0.002, "radius", time_limit=0)
+        fc.optimal_grasp(part, 0.0005, "radius", time_limit=0)
     with pytest.raises(ValueError, match="search must be"):
-        fc.optimal_grasp(part, 0.002, "radius", search="random")
+        fc.optimal_grasp(part, 0.0005, "radius", search="random")
 
 
 def test_progress_reports_incumbent_and_bound():

@@ -94,15 +94,24 @@ class GroupBound:
 
     def __init__(self, angles, lo, hi, directions: np.ndarray) -> None:
         u = directions
-        planar = np.cos(angles)[:, None] * u[None, :, 0] + np.sin(angles)[:, None] * u[None, :, 1]
-        vertical = np.maximum(hi[:, None] * u[None, :, 2], lo[:, None] * u[None, :, 2])
-        table = [planar + vertical]  # (E, K)
+        n = len(angles)
+        levels = max(n, 1).bit_length()  # level l holds maxima over 2**l edges
+        # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
+        table = np.zeros((levels, n, u.shape[0]))
+        planar = np.multiply(np.cos(angles)[:, None], u[None, :, 0], out=table[0])
+        planar += np.sin(angles)[:, None] * u[None, :, 1]
+        planar += np.maximum(hi[:, None] * u[None, :, 2], lo[:, None] * u[None, :, 2])
         width = 1
-        while 2 * width <= len(angles):
-            prev = table[-1]
-            table.append(np.maximum(prev[:-width], prev[width:]))
+        for level in range(1, levels):
+            valid = n - width + 1  # starts of level - 1
+            np.maximum(
+                table[level - 1, : valid - width],
+                table[level - 1, width:valid],
+                out=table[level, : valid - width],
+            )
             width *= 2
         self.table = table
+        self.lengths = n - (1 << np.arange(levels)) + 1
         self.directions = directions
         self.points = np.stack(
             [

@@ -29,6 +29,9 @@ def _upper_bound(a4):
 @njit
 def _hull_side(cx, cy, tz, upper, faces, side_tol):
     best = np.inf
+    biggest = 0.0
+    for m in range(4):
+        biggest = max(biggest, abs(cx[m]), abs(cy[m]), abs(tz[m]))
     for f in range(4):
         i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
         ux, uy, uz = cx[j] - cx[i], cy[j] - cy[i], tz[j] - tz[i]
@@ -36,9 +39,6 @@ def _hull_side(cx, cy, tz, upper, faces, side_tol):
         nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
         det = nx * cx[i] + ny * cy[i] + nz * tz[i]
         side = nx * cx[f] + ny * cy[f] + nz * tz[f] - det
-        biggest = 0.0
-        for m in range(4):
-            biggest = max(biggest, abs(cx[m]), abs(cy[m]), abs(tz[m]))
         size = (abs(nx) + abs(ny) + abs(nz)) * (1.0 + biggest)
         if abs(nz) <= side_tol * size:
             continue
@@ -60,6 +60,14 @@ def _hull_side(cx, cy, tz, upper, faces, side_tol):
 def hull_bounds(angles, points, sets, out):
     """``bounds.hull_bound`` of ``sets (M, 4)`` (edge indices) into ``out``; ``points (E, 2, 3)``
     are both ends ``(cos a, sin a, tau)`` of every edge's wrench segment (``GroupBound``)."""
+    hull_bounds_above(angles, points, sets, -np.inf, out)
+
+
+@njit
+def hull_bounds_above(angles, points, sets, level, out):
+    """``hull_bounds`` where r(H) exceeds ``level``; elsewhere only some bound at most
+    ``level`` (Q_f and the top facets are taken first, and the rest is skipped once the least
+    so far is at most ``level``: most sets of a search end there)."""
     cx = np.empty(4)
     cy = np.empty(4)
     a4 = np.empty(4)
@@ -74,11 +82,11 @@ def hull_bounds(angles, points, sets, out):
             cy[m] = points[e, 0, 1]
             t_lo[m] = points[e, 0, 2]
             t_hi[m] = points[e, 1, 2]
-        q = min(
-            _upper_bound(a4),
-            _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL),
-            _hull_side(cx, cy, t_lo, False, faces, SIDE_TOL),
-        )
+        q = _upper_bound(a4)
+        if q > level:
+            q = min(q, _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL))
+            if q > level:
+                q = min(q, _hull_side(cx, cy, t_lo, False, faces, SIDE_TOL))
         out[s] = max(q, 0.0)
 
 
@@ -173,8 +181,9 @@ def below_level_all(angles, lo, hi, level, out):
 def hull_level_bounds(angles, points, sets, level, out):
     """``hull_bounds``, and ``level`` where r(H) exceeds it but the set is proven below it;
     a set above ``level`` with a loose r(H) gets the least level the test proves
-    (``level_test.tightened``)."""
-    hull_bounds(angles, points, sets, out)
+    (``level_test.tightened``); a set whose r(H) is at most ``level`` gets some bound at most
+    ``level`` (``hull_bounds_above``)."""
+    hull_bounds_above(angles, points, sets, level, out)
     det_rows, normal_rows = np.empty((1, 4, 4)), np.empty((1, 4, 2, 4))
     normal_z, c, d, mu = np.empty((1, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
     a4, t_lo, t_hi = np.empty(4), np.empty(4), np.empty(4)
@@ -199,13 +208,29 @@ def hull_level_bounds(angles, points, sets, level, out):
 
 
 @njit
-def _node_support(points, edges, count, u0, u1, u2):
+def _node_support(segments, kept, count, u0, u1, u2):
+    """Support in ``u`` of the node's segments ``segments[kept[:count]]`` (rows ``(cos a, sin
+    a, tau_min, tau_max)``): the end at tau_max when u2 >= 0, else the one at tau_min."""
     h = -np.inf
-    for q in range(count):
-        e = edges[q]
-        for end in range(2):
-            h = max(h, u0 * points[e, end, 0] + u1 * points[e, end, 1] + u2 * points[e, end, 2])
+    end = 3 if u2 >= 0.0 else 2
+    for i in range(count):
+        q = kept[i]
+        h = max(h, u0 * segments[q, 0] + u1 * segments[q, 1] + u2 * segments[q, end])
     return h
+
+
+@njit
+def _keep_near(segments, count, kept, u0, u1, u2, radius):
+    """The segments whose support in ``u`` is within ``radius`` of the largest (into
+    ``kept``; returns how many)."""
+    h = _node_support(segments, ALL_ROWS, count, u0, u1, u2)
+    end = 3 if u2 >= 0.0 else 2
+    n = 0
+    for q in range(count):
+        if u0 * segments[q, 0] + u1 * segments[q, 1] + u2 * segments[q, end] >= h - radius:
+            kept[n] = q
+            n += 1
+    return n
 
 
 @njit
@@ -217,51 +242,59 @@ def group_bounds(table, lengths, directions, points, ranges, parent, out, out_di
     ``lengths[l]`` starts), ``points (E, 2, 3)`` both ends of every wrench segment, ``parent
     (N, 3)`` the direction of each node's parent bound.  A node whose bound is already at most
     ``prune`` (at the parent's direction, or on the grid) is not refined further.
+
+    The pattern search of a step size only looks at the segments that can give the support
+    anywhere it goes in that step (``_keep_near``): the same value, in fewer products.
     """
     n_dir = directions.shape[0]
-    edges = np.empty(4 * table.shape[1], dtype=np.int64)
+    segments = np.empty((REFINE_EDGES, 4))  # the node's edges, when it has few
+    kept = np.empty(REFINE_EDGES, dtype=np.int64)
+    support = np.empty(n_dir)
     steps = STEPS_ARRAY
     neighbours = NEIGHBOURS_ARRAY
     for p in range(ranges.shape[0]):
         # the node's edges (equal ranges once)
         count = 0
+        t2 = 0.0
         for slot in range(4):
-            if (
-                slot > 0
-                and ranges[p, slot, 0] == ranges[p, slot - 1, 0]
-                and (ranges[p, slot, 1] == ranges[p, slot - 1, 1])
-            ):
+            if _same_range(ranges, p, slot):
                 continue
             for e in range(ranges[p, slot, 0], ranges[p, slot, 1]):
-                if count < edges.size:
-                    edges[count] = e
+                if count < REFINE_EDGES:
+                    segments[count, 0] = points[e, 0, 0]
+                    segments[count, 1] = points[e, 0, 1]
+                    segments[count, 2] = points[e, 0, 2]
+                    segments[count, 3] = points[e, 1, 2]
+                    t2 = max(t2, points[e, 0, 2] ** 2, points[e, 1, 2] ** 2)
                 count += 1
         small = count <= REFINE_EDGES
         h0 = np.inf
         if small:
-            h0 = _node_support(points, edges, count, parent[p, 0], parent[p, 1], parent[p, 2])
+            h0 = _node_support(segments, ALL_ROWS, count, parent[p, 0], parent[p, 1], parent[p, 2])
             if h0 <= prune:
                 out[p] = max(h0, 0.0)
                 out_dir[p] = parent[p]
                 continue
-        levels = np.empty(4, dtype=np.int64)
+        # the grid: support in every direction, a maximum of two table rows per range
+        for k in range(n_dir):
+            support[k] = -np.inf
         for slot in range(4):
+            if _same_range(ranges, p, slot):
+                continue
             length = ranges[p, slot, 1] - ranges[p, slot, 0]
             lv = 0
             while (2 << lv) <= length:
                 lv += 1
-            levels[slot] = lv
+            row_a = table[lv, ranges[p, slot, 0]]
+            row_b = table[lv, ranges[p, slot, 1] - (1 << lv)]
+            for k in range(n_dir):
+                x = row_a[k] if row_a[k] > row_b[k] else row_b[k]
+                support[k] = x if x > support[k] else support[k]
         best = np.inf
         arg = 0
         for k in range(n_dir):
-            h = -np.inf
-            for slot in range(4):
-                lv = levels[slot]
-                a = ranges[p, slot, 0]
-                b = ranges[p, slot, 1] - (1 << lv)
-                h = max(h, table[lv, a, k], table[lv, b, k])
-            if h < best:
-                best = h
+            if support[k] < best:
+                best = support[k]
                 arg = k
                 if best <= prune:  # the node is excluded: its exact bound does not matter
                     break
@@ -271,7 +304,13 @@ def group_bounds(table, lengths, directions, points, ranges, parent, out, out_di
                 best = h0
                 u0, u1, u2 = parent[p, 0], parent[p, 1], parent[p, 2]
         if small and best > prune:
+            size = np.sqrt(1.0 + t2)  # the largest |w| of the node's wrench points
             for step in steps:
+                # the directions tried at this step size are within REACH * step of u (each
+                # move is at most sqrt(2) step): a segment whose support at u is more than
+                # twice that (times |w|) below the largest is not the largest at any of them
+                radius = (2.0 * REACH * step + KEEP_TOL) * size
+                n_kept = _keep_near(segments, count, kept, u0, u1, u2, radius)
                 for _ in range(REFINE_REPEATS):
                     # a tangent basis (t1, t2) at u: t1 = u x r / |u x r|, t2 = u x t1
                     if abs(u0) < 0.9:
@@ -293,7 +332,7 @@ def group_bounds(table, lengths, directions, points, ranges, parent, out, out_di
                         )
                         inv = 1.0 / np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
                         v0, v1, v2 = v0 * inv, v1 * inv, v2 * inv
-                        h = _node_support(points, edges, count, v0, v1, v2)
+                        h = _node_support(segments, kept, n_kept, v0, v1, v2)
                         if h < h_best:
                             h_best = h
                             w0, w1, w2 = v0, v1, v2
@@ -308,8 +347,21 @@ def group_bounds(table, lengths, directions, points, ranges, parent, out, out_di
         out_dir[p, 0], out_dir[p, 1], out_dir[p, 2] = u0, u1, u2
 
 
+@njit
+def _same_range(ranges, p, slot):
+    """Slot ``slot`` of node ``p`` repeats the previous slot's range."""
+    return (
+        slot > 0
+        and ranges[p, slot, 0] == ranges[p, slot - 1, 0]
+        and ranges[p, slot, 1] == ranges[p, slot - 1, 1]
+    )
+
+
 STEPS_ARRAY = _STEPS
 NEIGHBOURS_ARRAY = np.ascontiguousarray(NEIGHBOURS)
+ALL_ROWS = np.arange(REFINE_EDGES)
+REACH = REFINE_REPEATS * np.sqrt(2.0)  # how far (a chord, per unit step) one step size moves
+KEEP_TOL = 1e-9  # relative slack of that cut for rounding
 
 
 @njit

@@ -45,6 +45,8 @@ DIVE_SETS = 8  # sets a dive solves at its leaf
 DIVE_AFTER = 20  # rounds without a solve that start a dive
 HOLD_SETS = 8  # fewer popped sets than this wait for the children of a node above them
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
+_DIRECTIONS = sphere_directions(DIRECTIONS)
+_DIRECTIONS.flags.writeable = False
 
 
 @dataclass
@@ -118,24 +120,29 @@ def cluster_order(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndar
     """An order of the edges in which every range that halving produces is a tight cluster.
 
     Recursive bisection (a k-d tree) in ``(cos a, sin a, tau_min, tau_max)``, the space of the
-    wrench segments: each range ``[s, e)`` is split at ``s + (e - s) // 2`` along the
-    coordinate of largest spread, the same halving the search applies, so the search's
-    groups are the tree's nodes and their hulls stay small.
+    wrench segments: each range ``[s, e)`` is sorted (stably) along the coordinate of largest
+    spread and split at ``s + (e - s) // 2``, the same halving the search applies, so the
+    search's groups are the tree's nodes and their hulls stay small.  One level of the tree at
+    a time: its ranges are disjoint, so they are sorted together (by range, then key).
     """
     features = np.column_stack([np.cos(angles), np.sin(angles), lo, hi])
     order = np.arange(len(angles))
-    stack = [(0, len(angles))]
-    while stack:
-        start, stop = stack.pop()
-        if stop - start <= 1:
-            continue
-        part = order[start:stop]
-        spread = np.ptp(features[part], axis=0)
-        key = features[part, int(np.argmax(spread))]
-        order[start:stop] = part[np.argsort(key, kind="stable")]
-        mid = start + (stop - start) // 2
-        stack += [(start, mid), (mid, stop)]
-    return order
+    starts, stops = np.array([0]), np.array([len(angles)])
+    while True:
+        wide = stops - starts > 1
+        starts, stops = starts[wide], stops[wide]
+        if not starts.size:
+            return order
+        sizes = stops - starts
+        first = np.cumsum(sizes) - sizes  # where each range begins in ``pos``
+        seg = np.repeat(np.arange(starts.size), sizes)
+        pos = starts[seg] + np.arange(seg.size) - first[seg]
+        f = features[order[pos]]
+        spread = np.maximum.reduceat(f, first) - np.minimum.reduceat(f, first)
+        key = f[np.arange(seg.size), np.argmax(spread, axis=1)[seg]]
+        order[pos] = order[pos][np.lexsort((key, seg))]
+        mid = starts + sizes // 2
+        starts, stops = np.concatenate([starts, mid]), np.concatenate([mid, stops])
 
 
 class _Bounds:
@@ -143,17 +150,13 @@ class _Bounds:
 
     def __init__(self, angles, lo, hi, backend) -> None:
         self.angles, self.lo, self.hi = angles, lo, hi
-        self.groups = GroupBound(angles, lo, hi, sphere_directions(DIRECTIONS))
+        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS)
         self.compiled = backend_in_use(backend) == "compiled"
         if self.compiled:
             from formclosure import bounds_compiled
 
             self.kernels = bounds_compiled
-            table = self.groups.table
-            self.table = np.zeros((len(table),) + table[0].shape)
-            for level, t in enumerate(table):
-                self.table[level, : t.shape[0]] = t
-            self.lengths = np.array([t.shape[0] for t in table])
+            self.table, self.lengths = self.groups.table, self.groups.lengths
 
     def nodes(self, ranges: np.ndarray, parent: np.ndarray, prune: float):
         """Bounds and their directions for nodes ``ranges (N, 4, 2)``."""
@@ -169,7 +172,9 @@ class _Bounds:
     def sets(self, sets: np.ndarray, level: float) -> np.ndarray:
         """r(H) of single sets (which includes the torque-axis bound and Q_f), or ``level``
         where r(H) exceeds it but ``level_test`` proves the set below it; a set kept above
-        ``level`` with a loose r(H) gets a lower level the test proves (``tightened``)."""
+        ``level`` with a loose r(H) gets a lower level the test proves (``tightened``).
+        Where r(H) is at most ``level`` (the set is dropped), the compiled kernel stops at
+        the first bound that shows it, so only ``<= level`` is common to both."""
         if not self.compiled:
             a, lo, hi = self.angles[sets], self.lo[sets], self.hi[sets]
             out = hull_bound(a, lo, hi)
