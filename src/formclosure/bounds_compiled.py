@@ -27,7 +27,9 @@ def _upper_bound(a4):
 
 
 @njit
-def _hull_side(cx, cy, tz, upper, faces, side_tol):
+def _hull_side(cx, cy, tz, upper, faces, side_tol, level):
+    """Least distance from the origin to the upper (lower) hull facets of four points, or a
+    distance at most ``level`` as soon as a facet shows that the least one is."""
     best = np.inf
     biggest = 0.0
     for m in range(4):
@@ -53,6 +55,8 @@ def _hull_side(cx, cy, tz, upper, faces, side_tol):
             dist = -up * det
         norm = np.sqrt(nx * nx + ny * ny + nz * nz)
         best = min(best, dist / norm if norm > 0 else dist)
+        if best <= level:
+            break
     return best
 
 
@@ -66,8 +70,8 @@ def hull_bounds(angles, points, sets, out):
 @njit
 def hull_bounds_above(angles, points, sets, level, out):
     """``hull_bounds`` where r(H) exceeds ``level``; elsewhere only some bound at most
-    ``level`` (Q_f and the top facets are taken first, and the rest is skipped once the least
-    so far is at most ``level``: most sets of a search end there)."""
+    ``level`` (Q_f, then the top facets, then the bottom ones, each skipped once the least so
+    far is at most ``level``: most sets of a search end there)."""
     cx = np.empty(4)
     cy = np.empty(4)
     a4 = np.empty(4)
@@ -84,9 +88,9 @@ def hull_bounds_above(angles, points, sets, level, out):
             t_hi[m] = points[e, 1, 2]
         q = _upper_bound(a4)
         if q > level:
-            q = min(q, _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL))
+            q = min(q, _hull_side(cx, cy, t_hi, True, faces, SIDE_TOL, level))
             if q > level:
-                q = min(q, _hull_side(cx, cy, t_lo, False, faces, SIDE_TOL))
+                q = min(q, _hull_side(cx, cy, t_lo, False, faces, SIDE_TOL, level))
         out[s] = max(q, 0.0)
 
 
