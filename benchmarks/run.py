@@ -177,6 +177,22 @@ def _proof_seconds(part, margin, torque_scale, quality: float) -> float:
     return statistics.median(runs)
 
 
+def _peak_rss() -> float:
+    """This process's peak resident set size in bytes.
+
+    Linux's ``ru_maxrss`` of a spawned process starts at the RSS of the parent it was forked
+    from (the kernel keeps the larger of the old and the new memory's high-water marks across
+    exec), so it would report the benchmark's own parent; ``VmHWM`` is this process's alone.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+
+
 def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=False) -> dict:
     """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS.
 
@@ -198,7 +214,7 @@ def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=F
     extra = {}
     if proof:
         extra["proof_seconds"] = _proof_seconds(part, margin, torque_scale, r.quality)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = _peak_rss()
     return {
         "edges": len(part.edges),
         "usable_edges": len(r.table),
