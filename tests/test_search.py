@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from itertools import combinations_with_replacement
+from itertools import combinations, combinations_with_replacement
 
 import numpy as np
 import pytest
@@ -240,6 +240,32 @@ def _d_shape(n: int) -> fc.Polygon:
     start, stop = np.pi - np.arcsin(0.8), 2 * np.pi + np.arcsin(0.8)
     t = np.linspace(start, stop, n)
     return fc.Polygon(np.column_stack([np.cos(t), np.sin(t)]))
+
+
+def test_datum_sets_have_two_contacts_on_the_widest_edge():
+    rng = np.random.default_rng(4)
+    for n in (4, 5, 13):
+        lo = -rng.uniform(0.1, 1.0, n)
+        hi = rng.uniform(0.1, 1.0, n)
+        datum = int(np.argmax(hi - lo))
+        got = np.concatenate(list(search.datum_sets(lo, hi)))
+        others = [e for e in range(n) if e != datum]
+        want = [sorted([datum, datum, a, b]) for a, b in combinations(others, 2)]
+        assert got.tolist() == want
+
+
+def test_the_datum_sets_give_a_flat_on_an_arc_its_incumbent_early():
+    """On a D shape the dives follow loose hull radii into sets with one contact on the flat
+    (Q ~ 0.01) for most of the search; two contacts on the datum edge (the flat) find a
+    near-optimal grasp within the first few per cent of the bounds (87 % without)."""
+    part = _d_shape(80)
+    table = part.edge_table(0.0, "radius")
+    for backend in ("numpy", "compiled"):
+        seen = []
+        r = search.best_first(table, _solver(part, 0.0), progress=seen.append, backend=backend)
+        assert r.finished and r.upper_bound_global <= r.quality + 1e-9
+        early = next(s["bounded"] for s in seen if s["quality"] >= 0.99 * r.quality)
+        assert early <= 0.2 * r.stats.bounded, (backend, early, r.stats.bounded)
 
 
 def test_loose_hull_radii_are_tightened_and_not_solved_first():

@@ -13,7 +13,11 @@ higher levels the test proves (``level_test.tightened``). Each round pops the mo
 entries, solves the sets among them with the batched edge-optimal solver (a few sets popped
 under a node of higher bound wait for that node's children, so that one call takes both),
 then splits the nodes (halving their widest range), bounds their large children as groups and
-expands the small ones into their sets at once. The queue is a ``heapq`` list (``_HeapQueue``, the
+expands the small ones into their sets at once. Two primal heuristics give the incumbent: dives
+(follow the best child to a leaf, solve its best sets) and, once after the first dive, the
+datum sets (two contacts on the edge of widest torque range, ``datum_sets``), solved where
+their bounds are well above the incumbent: on a flat among short arc chords the dives find
+poor sets for most of the search. The queue is a ``heapq`` list (``_HeapQueue``, the
 reference) or, with the compiled backend, an array heap in numba (``_ArrayQueue``,
 ``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
@@ -44,6 +48,8 @@ ROUND_SETS = (4, 512)  # sets solved per round: the first round's, doubling up t
 DIVE_SETS = 8  # sets a dive solves at its leaf
 DIVE_AFTER = 20  # rounds without a solve that start a dive
 HOLD_SETS = 8  # fewer popped sets than this wait for the children of a node above them
+DATUM_GAIN = 1.1  # the datum sets are solved when their best bound is this far above ...
+DATUM_CHUNK = 1 << 18  # ... the incumbent (bounded in chunks of this many sets)
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
 _DIRECTIONS = sphere_directions(DIRECTIONS)
 _DIRECTIONS.flags.writeable = False
@@ -99,6 +105,29 @@ def _expand(ranges: tuple[tuple[int, int], ...]) -> np.ndarray:
     sets = np.array(rows, dtype=np.int64).reshape(-1, 4)
     distinct = 1 + (np.diff(sets, axis=1) != 0).sum(axis=1)
     return sets[distinct >= 3]
+
+
+def datum_sets(lo: np.ndarray, hi: np.ndarray):
+    """The sets with two contacts on the edge of widest torque range (the datum edge, where
+    the 3-2-1 rule of fixture design puts two locators) and one on each of two other edges,
+    in chunks of about ``DATUM_CHUNK``."""
+    n = lo.size
+    datum = int(np.argmax(hi - lo))
+    others = np.delete(np.arange(n), datum)
+    start = 0
+    while start < n - 2:  # the pairs (others[i], others[j > i]) for i from start to stop - 1
+        stop = start + 1
+        count = n - 2 - start
+        while stop < n - 2 and count + (n - 2 - stop) <= DATUM_CHUNK:
+            count += n - 2 - stop
+            stop += 1
+        first = np.repeat(np.arange(start, stop), n - 2 - np.arange(start, stop))
+        second = np.concatenate([np.arange(i + 1, n - 1) for i in range(start, stop)])
+        sets = np.empty((first.size, 4), dtype=np.int64)
+        sets[:, :2] = datum
+        sets[:, 2], sets[:, 3] = others[first], others[second]
+        yield np.sort(sets, axis=1)
+        start = stop
 
 
 def _split(ranges: tuple[tuple[int, int], ...]) -> list[tuple[tuple[int, int], ...]]:
@@ -235,6 +264,10 @@ class _HeapQueue:
     def top_is_node(self) -> bool:
         return bool(self.heap) and self.heap[0][2] == 0
 
+    def count_bounded(self, count: int) -> None:
+        """Count sets bounded outside the queue."""
+        self.stats.bounded += count
+
     def _push(self, bound: float, kind: int, item, direction) -> None:
         heapq.heappush(self.heap, (-bound, self.seq, kind, item, direction))
         self.seq += 1
@@ -366,6 +399,10 @@ class _ArrayQueue:
     def top_is_node(self) -> bool:
         return len(self) > 0 and self.heap[2][0] == 0
 
+    def count_bounded(self, count: int) -> None:
+        self.counters[self.kernels.BOUNDED] += count
+        self._sync()
+
     def pop_round(self, prune: float, max_nodes: int, max_sets: int):
         self._reserve(max_nodes * (5 * LEAF_SETS + 5) + max_nodes)
         k = self.kernels.pop_round(
@@ -426,6 +463,7 @@ def best_first(
     nodes_only = 0  # rounds in a row that solved no set
     in_flight = -np.inf
     held_sets, held_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)  # popped, not solved
+    datum_done = False
     stopped = ""
 
     def evaluate(sets: np.ndarray, ub: np.ndarray) -> None:
@@ -461,6 +499,24 @@ def best_first(
                 if len(sets):
                     evaluate(sets, ub)
                 in_flight = -np.inf
+                if not datum_done and n >= 4:
+                    # another, once: two contacts on the datum edge; where hull radii are
+                    # loose (a flat on an arc) the dives find poor sets for a long time
+                    datum_done = True
+                    level = DATUM_GAIN * incumbent + PRUNE_TOL
+                    top_sets, top_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)
+                    for chunk in datum_sets(lo, hi):
+                        if time_limit is not None and time.perf_counter() - start > time_limit:
+                            break
+                        chunk_ub = bounds.sets(chunk, level)
+                        queue.count_bounded(len(chunk))
+                        above = chunk_ub > level
+                        top_sets = np.concatenate([top_sets, chunk[above]])
+                        top_ub = np.concatenate([top_ub, chunk_ub[above]])
+                        keep = np.argsort(-top_ub, kind="stable")[:DIVE_SETS]
+                        top_sets, top_ub = top_sets[keep], top_ub[keep]
+                    if len(top_ub):
+                        evaluate(top_sets, top_ub)
                 continue
             node_first = queue.top_is_node()
             sets, ub = queue.pop_round(incumbent + PRUNE_TOL, ROUND_NODES, round_sets)
