@@ -479,6 +479,23 @@ def best_first(
             if quality[k] > incumbent:
                 incumbent, best_set, best = float(quality[k]), tuple(idx[k]), results[k]
 
+    def best_datum_sets() -> tuple[np.ndarray, np.ndarray]:
+        """The ``DIVE_SETS`` datum sets of highest bound above ``DATUM_GAIN`` x the
+        incumbent, with their bounds (none once the time limit has passed)."""
+        level = DATUM_GAIN * incumbent + PRUNE_TOL
+        top_sets, top_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)
+        for chunk in datum_sets(lo, hi):
+            if time_limit is not None and time.perf_counter() - start > time_limit:
+                break
+            chunk_ub = bounds.sets(chunk, level)
+            queue.count_bounded(len(chunk))
+            above = chunk_ub > level
+            top_sets = np.concatenate([top_sets, chunk[above]])
+            top_ub = np.concatenate([top_ub, chunk_ub[above]])
+            keep = np.argsort(-top_ub, kind="stable")[:DIVE_SETS]
+            top_sets, top_ub = top_sets[keep], top_ub[keep]
+        return top_sets, top_ub
+
     try:
         while queue is not None and (len(queue) or len(held_ub)):
             if max(queue.top(), held_ub.max(initial=-np.inf)) <= incumbent + PRUNE_TOL:
@@ -503,20 +520,9 @@ def best_first(
                     # another, once: two contacts on the datum edge; where hull radii are
                     # loose (a flat on an arc) the dives find poor sets for a long time
                     datum_done = True
-                    level = DATUM_GAIN * incumbent + PRUNE_TOL
-                    top_sets, top_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)
-                    for chunk in datum_sets(lo, hi):
-                        if time_limit is not None and time.perf_counter() - start > time_limit:
-                            break
-                        chunk_ub = bounds.sets(chunk, level)
-                        queue.count_bounded(len(chunk))
-                        above = chunk_ub > level
-                        top_sets = np.concatenate([top_sets, chunk[above]])
-                        top_ub = np.concatenate([top_ub, chunk_ub[above]])
-                        keep = np.argsort(-top_ub, kind="stable")[:DIVE_SETS]
-                        top_sets, top_ub = top_sets[keep], top_ub[keep]
-                    if len(top_ub):
-                        evaluate(top_sets, top_ub)
+                    sets, ub = best_datum_sets()
+                    if len(sets):
+                        evaluate(sets, ub)
                 continue
             node_first = queue.top_is_node()
             sets, ub = queue.pop_round(incumbent + PRUNE_TOL, ROUND_NODES, round_sets)
