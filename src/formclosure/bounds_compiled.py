@@ -212,14 +212,18 @@ def hull_level_bounds(angles, points, sets, level, out):
 
 
 @njit
+def _segment_support(segments, q, u0, u1, u2):
+    """Support in ``u`` of segment ``q`` (a row ``(cos a, sin a, tau_min, tau_max)``): its end
+    at tau_max when u2 >= 0, else the one at tau_min."""
+    return u0 * segments[q, 0] + u1 * segments[q, 1] + u2 * segments[q, 3 if u2 >= 0.0 else 2]
+
+
+@njit
 def _node_support(segments, kept, count, u0, u1, u2):
-    """Support in ``u`` of the node's segments ``segments[kept[:count]]`` (rows ``(cos a, sin
-    a, tau_min, tau_max)``): the end at tau_max when u2 >= 0, else the one at tau_min."""
+    """Support in ``u`` of the node's segments ``segments[kept[:count]]``."""
     h = -np.inf
-    end = 3 if u2 >= 0.0 else 2
     for i in range(count):
-        q = kept[i]
-        h = max(h, u0 * segments[q, 0] + u1 * segments[q, 1] + u2 * segments[q, end])
+        h = max(h, _segment_support(segments, kept[i], u0, u1, u2))
     return h
 
 
@@ -228,10 +232,9 @@ def _keep_near(segments, count, kept, u0, u1, u2, radius):
     """The segments whose support in ``u`` is within ``radius`` of the largest (into
     ``kept``; returns how many)."""
     h = _node_support(segments, ALL_ROWS, count, u0, u1, u2)
-    end = 3 if u2 >= 0.0 else 2
     n = 0
     for q in range(count):
-        if u0 * segments[q, 0] + u1 * segments[q, 1] + u2 * segments[q, end] >= h - radius:
+        if _segment_support(segments, q, u0, u1, u2) >= h - radius:
             kept[n] = q
             n += 1
     return n

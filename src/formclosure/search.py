@@ -110,24 +110,18 @@ def _expand(ranges: tuple[tuple[int, int], ...]) -> np.ndarray:
 def datum_sets(lo: np.ndarray, hi: np.ndarray):
     """The sets with two contacts on the edge of widest torque range (the datum edge, where
     the 3-2-1 rule of fixture design puts two locators) and one on each of two other edges,
-    in chunks of about ``DATUM_CHUNK``."""
+    in lexicographic order, in chunks of at most about ``DATUM_CHUNK``."""
     n = lo.size
     datum = int(np.argmax(hi - lo))
     others = np.delete(np.arange(n), datum)
-    start = 0
-    while start < n - 2:  # the pairs (others[i], others[j > i]) for i from start to stop - 1
-        stop = start + 1
-        count = n - 2 - start
-        while stop < n - 2 and count + (n - 2 - stop) <= DATUM_CHUNK:
-            count += n - 2 - stop
-            stop += 1
-        first = np.repeat(np.arange(start, stop), n - 2 - np.arange(start, stop))
-        second = np.concatenate([np.arange(i + 1, n - 1) for i in range(start, stop)])
-        sets = np.empty((first.size, 4), dtype=np.int64)
+    rows = max(1, DATUM_CHUNK // n)  # pairs (i, j > i) of ``others``, a block of i at a time
+    for start in range(0, n - 2, rows):
+        i = np.arange(start, min(start + rows, n - 2))
+        row, j = np.nonzero(np.arange(n - 1)[None, :] > i[:, None])
+        sets = np.empty((row.size, 4), dtype=np.int64)
         sets[:, :2] = datum
-        sets[:, 2], sets[:, 3] = others[first], others[second]
+        sets[:, 2], sets[:, 3] = others[i[row]], others[j]
         yield np.sort(sets, axis=1)
-        start = stop
 
 
 def _split(ranges: tuple[tuple[int, int], ...]) -> list[tuple[tuple[int, int], ...]]:
