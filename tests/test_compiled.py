@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from formclosure.certificate import certify_many, class_upper_bound
+from formclosure.class_optimum import class_optima
 from formclosure.closure_region import class_margins
 from formclosure.crosscheck import _solver
 from formclosure.edge_optimal import edge_optimal_contacts_many
@@ -53,11 +54,13 @@ def test_each_kernel_has_one_signature_so_install_compiles_them_all():
     code = """
 import numpy as np, warnings
 import formclosure as fc
-from formclosure import bounds_compiled, front_compiled, interior_point_compiled, search_compiled
+from formclosure import bounds_compiled, class_optimum_compiled, front_compiled
+from formclosure import interior_point_compiled, search_compiled
 from formclosure.edge_optimal import edge_optimal_contacts_many
 from formclosure.samples import random_edge_sets, random_polygon
 warnings.simplefilter("ignore")
-modules = (bounds_compiled, front_compiled, interior_point_compiled, search_compiled)
+modules = (bounds_compiled, class_optimum_compiled, front_compiled, interior_point_compiled,
+           search_compiled)
 def counts():
     return {(m.__name__, name): len(getattr(m, name).signatures)
             for m in modules for name in dir(m) if hasattr(getattr(m, name), "signatures")}
@@ -107,6 +110,34 @@ def test_compiled_polish_follows_the_numpy_reference():
     both = ref.certified & fast.certified
     # (the torques of an optimum need not be unique: compare the qualities)
     np.testing.assert_allclose(fast.quality[both], ref.quality[both], atol=1e-13)
+
+
+@pytest.mark.parametrize("degenerate", [False, True], ids=["random", "degenerate"])
+@pytest.mark.parametrize("cutoff", [None, 0.2])
+def test_compiled_class_optima_follow_the_numpy_reference(degenerate, cutoff):
+    """The fused kernel (start, interior point, structure, Newton, certificate), with the
+    problems its multipliers leave uncertified finished by the NumPy steps."""
+    angles, lo, hi = _with_degenerate_sets() if degenerate else (ANGLES, LO, HI)
+    ok = np.flatnonzero(upper_bounds(angles)[0] < np.pi - 1e-12)
+    margin, point = class_margins(angles[ok], lo[ok], hi[ok])
+    rows, cls = np.nonzero(margin > 1e-12)
+    sets = ok[rows]
+    args = (angles[sets], lo[sets], hi[sets], np.where(cls == 0, 1.0, -1.0), point[rows, cls])
+    cut = None if cutoff is None else np.full(sets.size, cutoff)
+    ref = class_optima(*args, backend="numpy", cutoff=cut)
+    fast = class_optima(*args, backend="compiled", cutoff=cut)
+    certified = fast.certificates.certified
+    assert certified.mean() > 0.4 and fast.retried.any()  # both ways out of the kernel occur
+    assert np.mean(ref.certificates.certified == certified) > 0.99
+    assert np.mean(ref.below_cutoff == fast.below_cutoff) > 0.99
+    both = ref.certificates.certified & certified
+    np.testing.assert_allclose(fast.quality[both], ref.quality[both], atol=1e-13)
+    assert np.all(fast.upper_bound >= fast.quality - 1e-12)
+    if cutoff is not None:
+        assert fast.below_cutoff.any()
+        below = fast.below_cutoff
+        assert np.all(fast.upper_bound[below] == cutoff) and not certified[below].any()
+        assert np.all(fast.quality[below] < cutoff)
 
 
 def _with_degenerate_sets():

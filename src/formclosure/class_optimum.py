@@ -20,9 +20,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formclosure.certificate import Certificates, certify_many, class_upper_bound
+from formclosure import interior_point as ip
+from formclosure import structure_newton
+from formclosure.certificate import (
+    BOUND_TOL,
+    FACE_TOL,
+    RESIDUAL_TOL,
+    Certificates,
+    certify_many,
+    class_upper_bound,
+)
 from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.interior_point import fixed_torques, interior_point, interior_start
+from formclosure.interior_point import (
+    InteriorPointResult,
+    backend_in_use,
+    fixed_torques,
+    interior_point,
+    interior_start,
+)
 from formclosure.structure_newton import Structure, identify, nearby_structures, polish
 
 
@@ -64,6 +79,8 @@ def class_optima(
     only a lower bound (``below_cutoff``), not certified.
     """
     faces = ClassFaces.build(face_planes(angles) if planes is None else planes, orientation)
+    if backend_in_use(backend) == "compiled":
+        return _compiled(faces, lo, hi, closure_point, backend, cutoff)
     start = interior_start(faces, lo, hi, closure_point)
     ipm = interior_point(faces, lo, hi, start, backend, cutoff)
     below = ipm.below_cutoff
@@ -146,4 +163,84 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
         bound[open_] = class_upper_bound(
             faces.take(open_), lo[open_], hi[open_], tau[open_], cert.multipliers[open_]
         )
+    return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
+
+
+def _compiled(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:
+    """``class_optima`` by ``class_optimum_compiled`` (the same steps); the problems that
+    Newton's multipliers do not certify are finished by :func:`_finish`."""
+    from formclosure import class_optimum_compiled as kernels
+
+    n = lo.shape[0]
+    lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
+    cut = np.full(n, -np.inf) if cutoff is None else np.broadcast_to(cutoff, (n,))
+    cut = np.array(cut, dtype=float)  # writable, so one kernel signature (interior_point)
+    params = (ip.MAX_ITERATIONS, ip.TOLERANCE, ip.KAPPA, ip.ARMIJO, ip.BARRIER_TOL)
+    params = tuple(float(x) for x in params + (ip.MU_FACTOR, ip.MU_MIN, ip.MAX_DAMPING, ip.DAMP0))
+    ipm = InteriorPointResult(
+        np.empty((n, 4)),
+        np.empty(n),
+        np.empty((n, 4)),
+        np.empty((n, 4)),
+        np.empty((n, 4)),
+        np.empty(n, dtype=bool),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=bool),
+    )
+    tau = np.empty((n, 4))
+    cert = Certificates(
+        np.empty(n, dtype=bool),
+        np.empty(n),
+        np.empty(n),
+        np.empty((n, 4), dtype=bool),
+        np.empty((n, 4), dtype=bool),
+        np.empty((n, 4), dtype=bool),
+        np.empty((n, 4)),
+    )
+    with np.errstate(all="ignore"):
+        kernels.class_optima_all(
+            np.ascontiguousarray(faces.rows),
+            np.ascontiguousarray(faces.nz),
+            np.ascontiguousarray(faces.btb),
+            lo,
+            hi,
+            np.ascontiguousarray(closure_point, dtype=float),
+            cut,
+            float(ip.FIXED_WIDTH),
+            float(ip.MU_START),
+            params,
+            structure_newton.STEPS,
+            (float(FACE_TOL), float(BOUND_TOL), float(RESIDUAL_TOL)),
+            ipm.tau,
+            ipm.t,
+            ipm.face_multipliers,
+            ipm.lower_multipliers,
+            ipm.upper_multipliers,
+            ipm.converged,
+            ipm.iterations,
+            ipm.below_cutoff,
+            tau,
+            cert.quality,
+            cert.residual,
+            cert.active,
+            cert.at_lower,
+            cert.at_upper,
+            cert.multipliers,
+            cert.certified,  # settled: certified, or below the cutoff
+        )
+    below = ipm.below_cutoff
+    settled = cert.certified.copy()
+    cert.certified[below] = False
+    bound = np.where(below, cut, cert.quality)
+    retried = np.zeros(n, dtype=bool)
+    open_ = np.flatnonzero(~settled)
+    if open_.size:
+        part = _finish(
+            faces.take(open_), lo[open_], hi[open_], ipm.take(open_), backend, below[open_]
+        )
+        for name in Certificates.__dataclass_fields__:
+            getattr(cert, name)[open_] = getattr(part.certificates, name)
+        tau[open_] = part.torques
+        bound[open_] = part.upper_bound
+        retried[open_] = part.retried
     return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
