@@ -353,7 +353,7 @@ class _ArrayQueue:
             bounds.lo,
             bounds.hi,
         )
-        self.counters = np.zeros(5, dtype=np.int64)
+        self.counters = np.zeros(7, dtype=np.int64)
         self.heap = self._arrays(1 << 16)
         root = np.array([[0, n]] * 4, dtype=np.int64)
         self.kernels._push(*self.heap, self.counters, np.inf, 0, root, np.array([0.0, 0.0, 1.0]))
@@ -362,22 +362,27 @@ class _ArrayQueue:
 
     @staticmethod
     def _arrays(cap: int) -> tuple:
+        """The heap (bound, insertion number, payload slot), the payload by slot (kind,
+        ranges, direction), the free slots and the popped nodes' slots."""
         return (
             np.empty(cap),
+            np.empty(cap, dtype=np.int64),
             np.empty(cap, dtype=np.int64),
             np.empty(cap, dtype=np.int8),
             np.empty((cap, 4, 2), dtype=np.int64),
             np.empty((cap, 3)),
+            np.empty(cap, dtype=np.int64),
+            np.empty(cap, dtype=np.int64),
         )
 
     def _reserve(self, entries: int) -> None:
-        """Room for ``entries`` more pushes (and the popped nodes parked at the end)."""
-        size, cap = int(self.counters[self.kernels.SIZE]), self.heap[0].shape[0]
-        if size + entries < cap:
+        """Room for ``entries`` more pushes (every slot in use may be a new one)."""
+        used, cap = int(self.counters[self.kernels.USED]), self.heap[0].shape[0]
+        if used + entries < cap:
             return
-        new = self._arrays(max(2 * cap, size + 2 * entries))
+        new = self._arrays(max(2 * cap, used + 2 * entries))
         for old, grown in zip(self.heap, new, strict=True):
-            grown[:size] = old[:size]
+            grown[:used] = old[:used]
         self.heap = new
 
     def _sync(self) -> None:
@@ -391,7 +396,7 @@ class _ArrayQueue:
         return float(self.heap[0][0]) if len(self) else -np.inf
 
     def top_is_node(self) -> bool:
-        return len(self) > 0 and self.heap[2][0] == 0
+        return len(self) > 0 and self.heap[3][self.heap[2][0]] == 0
 
     def count_bounded(self, count: int) -> None:
         self.counters[self.kernels.BOUNDED] += count

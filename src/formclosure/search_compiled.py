@@ -18,8 +18,12 @@ from formclosure.bounds_compiled import expand, group_bounds, hull_level_bounds
 from formclosure.kernel_cache import njit
 
 # counters (int64): heap size, next insertion number, nodes split, sets and nodes bounded,
-# nodes popped and waiting to be split
-SIZE, SEQ, NODES, BOUNDED, PENDING = range(5)
+# nodes popped and waiting to be split, payload slots ever used, free payload slots
+SIZE, SEQ, NODES, BOUNDED, PENDING, USED, FREE = range(7)
+
+# The heap holds (bound, insertion number, payload slot); the entries' payload (kind, ranges,
+# direction: 105 bytes) stays in its slot, so that a sift moves 24 bytes an entry.  Freed slots
+# are reused (a stack); popped nodes wait in ``pending`` (their slots) until they are split.
 
 
 @njit
@@ -28,44 +32,55 @@ def _less(key, seq, i, j):
 
 
 @njit
-def _swap(key, seq, kind, item, dirs, i, j):
+def _swap(key, seq, slot, i, j):
     key[i], key[j] = key[j], key[i]
     seq[i], seq[j] = seq[j], seq[i]
-    kind[i], kind[j] = kind[j], kind[i]
-    for a in range(4):
-        for b in range(2):
-            item[i, a, b], item[j, a, b] = item[j, a, b], item[i, a, b]
-    for a in range(3):
-        dirs[i, a], dirs[j, a] = dirs[j, a], dirs[i, a]
+    slot[i], slot[j] = slot[j], slot[i]
 
 
 @njit
-def _push(key, seq, kind, item, dirs, counters, bound, is_set, ranges, direction):
+def _free(free, counters, s):
+    free[counters[FREE]] = s
+    counters[FREE] += 1
+
+
+@njit
+def _push(
+    key, seq, slot, kind, item, dirs, free, pending, counters, bound, is_set, ranges, direction
+):
     """Queue a node (``ranges (4, 2)``) or a set (``ranges[:, 0]``) under ``bound``."""
+    if counters[FREE] > 0:
+        counters[FREE] -= 1
+        s = free[counters[FREE]]
+    else:
+        s = counters[USED]
+        counters[USED] += 1
+    kind[s] = is_set
+    for a in range(4):
+        for b in range(2):
+            item[s, a, b] = ranges[a, b]
+    for a in range(3):
+        dirs[s, a] = direction[a]
     k = counters[SIZE]
     key[k] = bound
     seq[k] = counters[SEQ]
-    kind[k] = is_set
-    for a in range(4):
-        for b in range(2):
-            item[k, a, b] = ranges[a, b]
-    for a in range(3):
-        dirs[k, a] = direction[a]
+    slot[k] = s
     counters[SIZE] += 1
     counters[SEQ] += 1
     while k > 0:
         parent = (k - 1) // 2
         if not _less(key, seq, k, parent):
             break
-        _swap(key, seq, kind, item, dirs, k, parent)
+        _swap(key, seq, slot, k, parent)
         k = parent
 
 
 @njit
-def _pop(key, seq, kind, item, dirs, counters):
-    """Move the top entry to the slot just past the heap (returned) and restore the heap."""
+def _pop(key, seq, slot, counters):
+    """Take the top entry off the heap and restore the heap; returns its payload slot."""
+    top = slot[0]
     last = counters[SIZE] - 1
-    _swap(key, seq, kind, item, dirs, 0, last)
+    _swap(key, seq, slot, 0, last)
     counters[SIZE] = last
     k = 0
     while True:
@@ -76,9 +91,9 @@ def _pop(key, seq, kind, item, dirs, counters):
             best = right
         if best == k:
             break
-        _swap(key, seq, kind, item, dirs, k, best)
+        _swap(key, seq, slot, k, best)
         k = best
-    return last
+    return top
 
 
 @njit
@@ -138,7 +153,6 @@ def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow)
     With ``follow`` the best large child is not queued but returned (index into the returned
     children, -1 if none or if there are small children), for a dive.
     """
-    key, seq, kind, item, dirs = heap
     table, lengths, directions, points, angles, lo, hi = bounds
     counters[NODES] += 1
     children = np.empty((5, 4, 2), dtype=np.int64)
@@ -170,7 +184,7 @@ def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow)
             chosen = -1
     for c in range(count):
         if large[c] and ub[c] > prune and c != chosen:
-            _push(key, seq, kind, item, dirs, counters, ub[c], 0, children[c], out_dir[c])
+            _push(*heap, counters, ub[c], 0, children[c], out_dir[c])
     return children, count, large, chosen, out_dir
 
 
@@ -194,36 +208,35 @@ def _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_
 
 @njit
 def _queue_sets(heap, counters, sets, ub, prune):
-    key, seq, kind, item, dirs = heap
     ranges = np.zeros((4, 2), dtype=np.int64)
     none = np.zeros(3)
     for s in range(sets.shape[0]):
         if ub[s] > prune:
             ranges[:, 0] = sets[s]
-            _push(key, seq, kind, item, dirs, counters, ub[s], 1, ranges, none)
+            _push(*heap, counters, ub[s], 1, ranges, none)
 
 
 @njit
 def pop_round(heap, counters, prune, max_nodes, max_sets, out_sets, out_bounds):
-    """Pop up to ``max_nodes`` nodes (kept after the heap, for :func:`split_pending`) and
+    """Pop up to ``max_nodes`` nodes (kept in ``pending``, for :func:`split_pending`) and
     ``max_sets`` sets (into the outputs; returns how many); an entry at most ``prune`` ends
     the search (the heap is emptied)."""
-    key, seq, kind, item, dirs = heap
+    key, seq, slot, kind, item, dirs, free, pending = heap
     n_sets = 0
     counters[PENDING] = 0
-    cap = key.shape[0]
     while counters[SIZE] > 0 and counters[PENDING] < max_nodes and n_sets < max_sets:
         if not key[0] > prune:
             counters[SIZE] = 0
             break
-        slot = _pop(key, seq, kind, item, dirs, counters)
-        if kind[slot] == 1:
-            out_sets[n_sets] = item[slot, :, 0]
-            out_bounds[n_sets] = key[slot]
+        bound = key[0]
+        s = _pop(key, seq, slot, counters)
+        if kind[s] == 1:
+            out_sets[n_sets] = item[s, :, 0]
+            out_bounds[n_sets] = bound
             n_sets += 1
-        else:  # keep the node at the end of the arrays until it is split
-            p = cap - 1 - counters[PENDING]
-            _swap(key, seq, kind, item, dirs, slot, p)
+            _free(free, counters, s)
+        else:  # the node's slot waits until it is split
+            pending[counters[PENDING]] = s
             counters[PENDING] += 1
     return n_sets
 
@@ -232,11 +245,11 @@ def pop_round(heap, counters, prune, max_nodes, max_sets, out_sets, out_bounds):
 def split_pending(heap, counters, bounds, prune, leaf_sets):
     """Split the nodes :func:`pop_round` popped, in the order popped, and queue what beats
     ``prune``."""
-    key, seq, kind, item, dirs = heap
-    cap = key.shape[0]
+    item, dirs, free, pending = heap[4], heap[5], heap[6], heap[7]
     for r in range(counters[PENDING]):
-        p = cap - 1 - r
-        node, direction = item[p].copy(), dirs[p].copy()
+        s = pending[r]
+        node, direction = item[s].copy(), dirs[s].copy()
+        _free(free, counters, s)
         children, count, large, _, _ = _children(
             heap, counters, bounds, node, direction, prune, leaf_sets, False
         )
@@ -250,9 +263,10 @@ def dive(heap, counters, bounds, prune, leaf_sets, dive_sets, out_sets, out_boun
     """``search._Queue.dive``: follow the best child of the top node (which must be a node)
     down to its leaves; queue every sibling and every set beyond the best ``dive_sets``,
     which go into the outputs (returns how many)."""
-    key, seq, kind, item, dirs = heap
-    slot = _pop(key, seq, kind, item, dirs, counters)
-    node, direction = item[slot].copy(), dirs[slot].copy()
+    key, seq, slot, kind, item, dirs, free, pending = heap
+    s = _pop(key, seq, slot, counters)
+    node, direction = item[s].copy(), dirs[s].copy()
+    _free(free, counters, s)
     while True:
         children, count, large, chosen, out_dir = _children(
             heap, counters, bounds, node, direction, prune, leaf_sets, True
@@ -274,5 +288,5 @@ def dive(heap, counters, bounds, prune, leaf_sets, dive_sets, out_sets, out_boun
             n_out += 1
         else:
             ranges[:, 0] = sets[r]
-            _push(key, seq, kind, item, dirs, counters, ub[r], 1, ranges, none)
+            _push(*heap, counters, ub[r], 1, ranges, none)
     return n_out
