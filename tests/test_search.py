@@ -11,7 +11,7 @@ from scipy.spatial import ConvexHull
 
 import formclosure as fc
 from formclosure import bounds_compiled, search
-from formclosure.bounds import hull_bound, sphere_directions, torque_axis_bound
+from formclosure.bounds import GroupBound, hull_bound, sphere_directions, torque_axis_bound
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge_optimal import edge_optimal_contacts_many
 from formclosure.level_test import TIGHTEN_GAP
@@ -90,6 +90,7 @@ def test_cluster_order_is_a_kd_tree_of_the_halving(n):
     hi = lo + rng.uniform(0, 1, n)
     order = search.cluster_order(a, lo, hi)
     assert sorted(order) == list(range(n))
+    np.testing.assert_array_equal(search.cluster_order(a, lo, hi, compiled=True), order)
     features = np.column_stack([np.cos(a), np.sin(a), lo, hi])[order]
     stack = [(0, n)]
     while stack:
@@ -100,6 +101,18 @@ def test_cluster_order_is_a_kd_tree_of_the_halving(n):
         coord = int(np.argmax(np.ptp(features[start:stop], axis=0)))
         assert features[start:mid, coord].max() <= features[mid:stop, coord].min()
         stack += [(start, mid), (mid, stop)]
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 64, 301])
+def test_compiled_support_table_equals_numpy(n):
+    """The group bound's table of range maxima, built in one compiled pass: the same values."""
+    rng = np.random.default_rng(n)
+    a = rng.uniform(0, 2 * np.pi, n)
+    lo = rng.uniform(-1, 0, n)
+    hi = lo + np.where(rng.uniform(size=n) < 0.2, 0.0, rng.uniform(0, 1, n))
+    ref = GroupBound(a, lo, hi, search._DIRECTIONS)
+    fast = GroupBound(a, lo, hi, search._DIRECTIONS, compiled=True)
+    np.testing.assert_array_equal(fast.table, ref.table)
 
 
 def test_compiled_group_bounds_follow_numpy_on_nodes_of_many_edges():

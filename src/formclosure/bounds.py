@@ -92,24 +92,29 @@ class GroupBound:
     table of range maxima answers "max over the edges of a range" in two look-ups.
     """
 
-    def __init__(self, angles, lo, hi, directions: np.ndarray) -> None:
+    def __init__(self, angles, lo, hi, directions: np.ndarray, compiled: bool = False) -> None:
         u = directions
         n = len(angles)
         levels = max(n, 1).bit_length()  # level l holds maxima over 2**l edges
         # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
         table = np.zeros((levels, n, u.shape[0]))
-        planar = np.multiply(np.cos(angles)[:, None], u[None, :, 0], out=table[0])
-        planar += np.sin(angles)[:, None] * u[None, :, 1]
-        planar += np.maximum(hi[:, None] * u[None, :, 2], lo[:, None] * u[None, :, 2])
-        width = 1
-        for level in range(1, levels):
-            valid = n - width + 1  # starts of level - 1
-            np.maximum(
-                table[level - 1, : valid - width],
-                table[level - 1, width:valid],
-                out=table[level, : valid - width],
-            )
-            width *= 2
+        if compiled:  # the same values, in one pass (bounds_compiled.support_table)
+            from formclosure.bounds_compiled import support_table
+
+            support_table(np.cos(angles), np.sin(angles), lo, hi, u, table)
+        else:
+            planar = np.multiply(np.cos(angles)[:, None], u[None, :, 0], out=table[0])
+            planar += np.sin(angles)[:, None] * u[None, :, 1]
+            planar += np.maximum(hi[:, None] * u[None, :, 2], lo[:, None] * u[None, :, 2])
+            width = 1
+            for level in range(1, levels):
+                valid = n - width + 1  # starts of level - 1
+                np.maximum(
+                    table[level - 1, : valid - width],
+                    table[level - 1, width:valid],
+                    out=table[level, : valid - width],
+                )
+                width *= 2
         self.table = table
         self.lengths = n - (1 << np.arange(levels)) + 1
         self.directions = directions

@@ -212,6 +212,27 @@ def hull_level_bounds(angles, points, sets, level, out):
 
 
 @njit
+def support_table(cos_a, sin_a, lo, hi, u, table):
+    """``GroupBound``'s sparse table of range maxima (``table (L, E, K)``, zeros beyond each
+    level's valid starts) in place: the same operations in the same order, one pass a level."""
+    n, k_dir = cos_a.shape[0], u.shape[0]
+    for e in range(n):
+        for k in range(k_dir):
+            top, bottom = hi[e] * u[k, 2], lo[e] * u[k, 2]
+            x = cos_a[e] * u[k, 0]
+            x += sin_a[e] * u[k, 1]
+            x += top if top > bottom or top != top else bottom
+            table[0, e, k] = x
+    width = 1
+    for level in range(1, table.shape[0]):
+        for e in range(n - 2 * width + 1):
+            a, b = table[level - 1, e], table[level - 1, e + width]
+            for k in range(k_dir):
+                table[level, e, k] = a[k] if a[k] > b[k] or a[k] != a[k] else b[k]
+        width *= 2
+
+
+@njit
 def _segment_support(segments, q, u0, u1, u2):
     """Support in ``u`` of segment ``q`` (a row ``(cos a, sin a, tau_min, tau_max)``): its end
     at tau_max when u2 >= 0, else the one at tau_min."""

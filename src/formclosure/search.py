@@ -139,7 +139,9 @@ def _split(ranges: tuple[tuple[int, int], ...]) -> list[tuple[tuple[int, int], .
     return children
 
 
-def cluster_order(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def cluster_order(
+    angles: np.ndarray, lo: np.ndarray, hi: np.ndarray, compiled: bool = False
+) -> np.ndarray:
     """An order of the edges in which every range that halving produces is a tight cluster.
 
     Recursive bisection (a k-d tree) in ``(cos a, sin a, tau_min, tau_max)``, the space of the
@@ -150,6 +152,11 @@ def cluster_order(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndar
     """
     features = np.column_stack([np.cos(angles), np.sin(angles), lo, hi])
     order = np.arange(len(angles))
+    if compiled:  # the same order (search_compiled.cluster_order)
+        from formclosure.search_compiled import cluster_order as kernel
+
+        kernel(features, order)
+        return order
     starts, stops = np.array([0]), np.array([len(angles)])
     while True:
         wide = stops - starts > 1
@@ -173,8 +180,8 @@ class _Bounds:
 
     def __init__(self, angles, lo, hi, backend) -> None:
         self.angles, self.lo, self.hi = angles, lo, hi
-        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS)
         self.compiled = backend_in_use(backend) == "compiled"
+        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS, self.compiled)
         if self.compiled:
             from formclosure import bounds_compiled
 
@@ -354,7 +361,7 @@ class _ArrayQueue:
             bounds.hi,
         )
         self.counters = np.zeros(7, dtype=np.int64)
-        self.heap = self._arrays(1 << 16)
+        self.heap = self._arrays(1 << 12)  # grows by doubling
         root = np.array([[0, n]] * 4, dtype=np.int64)
         self.kernels._push(*self.heap, self.counters, np.inf, 0, root, np.array([0.0, 0.0, 1.0]))
         self.out_sets = np.empty((ROUND_SETS[1] + DIVE_SETS, 4), dtype=np.int64)
@@ -447,7 +454,8 @@ def best_first(
     optimum given, the search is the proof alone (the benchmark times it so).
     """
     n = len(table)
-    order = cluster_order(table.angles, table.tau_min, table.tau_max)
+    compiled = backend_in_use(backend) == "compiled"
+    order = cluster_order(table.angles, table.tau_min, table.tau_max, compiled)
     angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
     stats = SearchStats()
     incumbent, best_set, best = max(float(known), 0.0), None, None

@@ -97,6 +97,41 @@ def _pop(key, seq, slot, counters):
 
 
 @njit
+def cluster_order(features, order):
+    """``search.cluster_order`` of the rows of ``features (E, 4)`` into ``order`` (which holds
+    ``0 .. E-1``): each range of the halving sorted stably along its coordinate of largest
+    spread (the first on ties), then split; the same order as the NumPy function."""
+    n = features.shape[0]
+    stack = np.empty((2 * n + 2, 2), dtype=np.int64)
+    stack[0, 0], stack[0, 1] = 0, n
+    top = 1
+    key = np.empty(n)
+    while top > 0:
+        top -= 1
+        start, stop = stack[top, 0], stack[top, 1]
+        if stop - start <= 1:
+            continue
+        coord, widest = 0, -np.inf
+        for c in range(4):
+            low, high = np.inf, -np.inf
+            for i in range(start, stop):
+                x = features[order[i], c]
+                low, high = min(low, x), max(high, x)
+            if high - low > widest:
+                coord, widest = c, high - low
+        for i in range(start, stop):
+            key[i - start] = features[order[i], coord]
+        perm = np.argsort(key[: stop - start], kind="mergesort")
+        moved = order[start:stop].copy()
+        for i in range(stop - start):
+            order[start + i] = moved[perm[i]]
+        mid = start + (stop - start) // 2
+        stack[top, 0], stack[top, 1] = start, mid
+        stack[top + 1, 0], stack[top + 1, 1] = mid, stop
+        top += 2
+
+
+@njit
 def _comb(n, r):
     out = 1
     for i in range(r):
