@@ -12,6 +12,10 @@ Where the certificate fails (a bound or face that is active with a zero multipli
 interior-point run that had not finished), the structures read from nearby distances are solved
 and certified too, all failing problems together; the certified best is kept.  Problems that
 are still not certified are reported as such: the caller hands them to the enumeration.
+
+With the compiled backend, stages 1-3 (the certificate from Newton's multipliers) run in one
+kernel for all problems (``class_optimum_compiled``); the few problems it leaves uncertified
+take the NumPy path from their interior-point iterate on (:func:`_finish`).
 """
 
 from __future__ import annotations
@@ -80,7 +84,7 @@ def class_optima(
     """
     faces = ClassFaces.build(face_planes(angles) if planes is None else planes, orientation)
     if backend_in_use(backend) == "compiled":
-        return _compiled(faces, lo, hi, closure_point, backend, cutoff)
+        return _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff)
     start = interior_start(faces, lo, hi, closure_point)
     ipm = interior_point(faces, lo, hi, start, backend, cutoff)
     below = ipm.below_cutoff
@@ -166,7 +170,7 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
     return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
 
 
-def _compiled(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:
+def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:
     """``class_optima`` by ``class_optimum_compiled`` (the same steps); the problems that
     Newton's multipliers do not certify are finished by :func:`_finish`."""
     from formclosure import class_optimum_compiled as kernels
