@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from formclosure import class_optimum
 from formclosure.certificate import certify_many, class_upper_bound
 from formclosure.class_optimum import class_optima
 from formclosure.closure_region import class_margins
@@ -114,9 +115,16 @@ def test_compiled_polish_follows_the_numpy_reference():
 
 @pytest.mark.parametrize("degenerate", [False, True], ids=["random", "degenerate"])
 @pytest.mark.parametrize("cutoff", [None, 0.2])
-def test_compiled_class_optima_follow_the_numpy_reference(degenerate, cutoff):
+def test_compiled_class_optima_follow_the_numpy_reference(degenerate, cutoff, monkeypatch):
     """The fused kernel (start, interior point, structure, Newton, certificate), with the
-    problems its multipliers leave uncertified finished by the NumPy steps."""
+    problems its multipliers leave uncertified finished by the NumPy steps (a few)."""
+    finished = []
+    numpy_finish = class_optimum._finish
+
+    def counted(faces, lo, *args):
+        finished.append(lo.shape[0])
+        return numpy_finish(faces, lo, *args)
+
     angles, lo, hi = _with_degenerate_sets() if degenerate else (ANGLES, LO, HI)
     ok = np.flatnonzero(upper_bounds(angles)[0] < np.pi - 1e-12)
     margin, point = class_margins(angles[ok], lo[ok], hi[ok])
@@ -125,7 +133,9 @@ def test_compiled_class_optima_follow_the_numpy_reference(degenerate, cutoff):
     args = (angles[sets], lo[sets], hi[sets], np.where(cls == 0, 1.0, -1.0), point[rows, cls])
     cut = None if cutoff is None else np.full(sets.size, cutoff)
     ref = class_optima(*args, backend="numpy", cutoff=cut)
+    monkeypatch.setattr(class_optimum, "_finish", counted)
     fast = class_optima(*args, backend="compiled", cutoff=cut)
+    assert 0 < sum(finished) < 0.05 * sets.size  # the kernel settles the others itself
     certified = fast.certificates.certified
     assert certified.mean() > 0.4 and fast.retried.any()  # both ways out of the kernel occur
     assert np.mean(ref.certificates.certified == certified) > 0.99
