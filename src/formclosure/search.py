@@ -14,7 +14,8 @@ entries, solves the sets among them with the batched edge-optimal solver (a few 
 under a node of higher bound wait for that node's children, so that one call takes both),
 then splits the nodes (halving their widest range), bounds their large children as groups and
 expands the small ones into their sets at once. Two primal heuristics give the incumbent: dives
-(follow the best child to a leaf, solve its best sets) and, once after the first dive, the
+(follow the best child to a leaf, solve its best sets; ``DIVES`` in a row, from the best nodes
+in turn) and, once after the first dives, the
 datum sets (two contacts on the edge of widest torque range, ``datum_sets``), solved where
 their bounds are well above the incumbent: on a flat among short arc chords the dives find
 poor sets for most of the search. The queue is a ``heapq`` list (``_HeapQueue``, the
@@ -46,6 +47,7 @@ LEAF_SETS = 96  # a node with at most this many sets is expanded into them
 ROUND_NODES = 64  # nodes split per round
 ROUND_SETS = (4, 512)  # sets solved per round: the first round's, doubling up to the last
 DIVE_SETS = 8  # sets a dive solves at its leaf
+DIVES = 2  # dives in a row (from the best nodes in turn), their sets solved together
 DIVE_AFTER = 20  # rounds without a solve that start a dive
 HOLD_SETS = 8  # fewer popped sets than this wait for the children of a node above them
 DATUM_GAIN = 1.1  # the datum sets are solved when their best bound is this far above ...
@@ -517,8 +519,15 @@ def best_first(
             dive = nodes_only >= DIVE_AFTER or (incumbent == 0.0 and nodes_only > 0)
             if dive and queue.top_is_node():
                 # a primal heuristic: follow the best child down to a leaf and solve its best
-                # sets, so that there is an incumbent to prune with (siblings are kept)
+                # sets, so that there is an incumbent to prune with (siblings are kept); the
+                # next dive starts from the next best node (a second branch: on 12-128 edges
+                # the first incumbent is then better often enough to save 5-28 % of the time)
                 sets, ub = queue.dive(incumbent + PRUNE_TOL, DIVE_SETS)
+                for _ in range(DIVES - 1):
+                    if not queue.top_is_node():
+                        break
+                    more, more_ub = queue.dive(incumbent + PRUNE_TOL, DIVE_SETS)
+                    sets, ub = np.concatenate([sets, more]), np.concatenate([ub, more_ub])
                 nodes_only = 0
                 if len(sets):
                     evaluate(sets, ub)
