@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.interior_point_compiled import newton_all, solve_all
+from formclosure.interior_point_compiled import _faces, _min_distance_minus, newton_all, solve_all
 from formclosure.kernel_cache import njit
 
 START_FRACTIONS = np.array([0.02, 0.1, 0.25, 0.5, 0.75])  # interior_start's moves
@@ -33,29 +33,21 @@ def _div(a, b):
 
 
 @njit
-def _distance(rows, nz, tau, f):
-    """``ClassFaces.distances``: D_f at ``tau``."""
-    a = 0.0
-    n0 = 0.0
-    n1 = 0.0
-    for m in range(4):
-        a += rows[f, m] * tau[m]
-        n0 += rows[4 + 2 * f, m] * tau[m]
-        n1 += rows[5 + 2 * f, m] * tau[m]
-    rho2 = n0 * n0 + n1 * n1 + nz[f] * nz[f]
-    return a / np.sqrt(rho2) if rho2 > 0.0 else -np.inf
+def _least(d):
+    """``min_l d_l`` of four values (NaN when one is NaN, as ``ndarray.min``)."""
+    q = np.inf
+    for f in range(4):
+        if d[f] != d[f]:
+            return np.nan
+        q = min(q, d[f])
+    return q
 
 
 @njit
-def _least_distance(rows, nz, tau):
-    """``min_l D_l`` at ``tau`` (NaN when a distance is NaN, as ``ndarray.min``)."""
-    q = np.inf
-    for f in range(4):
-        d = _distance(rows, nz, tau, f)
-        if d != d:
-            return np.nan
-        q = min(q, d)
-    return q
+def _least_distance(rows, nz, tau, d):
+    """``min_l D_l`` at ``tau`` (the distances into ``d``)."""
+    _min_distance_minus(rows, nz, tau, 0.0, d)
+    return _least(d)
 
 
 @njit
@@ -77,12 +69,13 @@ def _start(rows, nz, lo, hi, point, out):
                 limit = min(limit, value)
     scale = limit if limit != limit else min(limit, 1.0)
     trial = np.empty(4)
+    d = np.empty(4)
     best_q = -np.inf
     for k in range(START_FRACTIONS.size):
         fraction = scale * START_FRACTIONS[k]
         for m in range(4):
             trial[m] = point[m] + fraction * (mid[m] - point[m])
-        q = _least_distance(rows, nz, trial)
+        q = _least_distance(rows, nz, trial, d)
         if q != q:
             q = -np.inf
         if k == 0 or q > best_q:
@@ -96,27 +89,11 @@ def _certificate(rows, nz, lo, hi, tau, mu, tols, active, at_lo, at_hi, guess):
     returns (residual, quality, certified); fills the masks and the normalised multipliers."""
     face_tol, bound_tol, residual_tol = tols
     d = np.empty(4)
-    grad = np.zeros((4, 4))
-    q = np.inf
-    for f in range(4):
-        a = 0.0
-        n0 = 0.0
-        n1 = 0.0
-        for m in range(4):
-            a += rows[f, m] * tau[m]
-            n0 += rows[4 + 2 * f, m] * tau[m]
-            n1 += rows[5 + 2 * f, m] * tau[m]
-        rho = np.sqrt(n0 * n0 + n1 * n1 + nz[f] * nz[f])
-        inv = 1.0 / rho if rho > 0.0 else 0.0
-        d[f] = a * inv if rho > 0.0 else -np.inf
-        df = d[f] if rho > 0.0 else 0.0
-        for m in range(4):
-            v = (rows[4 + 2 * f, m] * n0 + rows[5 + 2 * f, m] * n1) * inv
-            grad[f, m] = (rows[f, m] - df * v) * inv
-        if d[f] != d[f] or q != q:
-            q = np.nan
-        else:
-            q = min(q, d[f])
+    grad = np.empty((4, 4))
+    v = np.empty((4, 4))
+    inv = np.empty(4)
+    _faces(rows, nz, tau, d, grad, v, inv)
+    q = _least(d)
     threshold = q + face_tol * max(1.0, abs(q))
     scale = 1.0
     total = 0.0
@@ -200,14 +177,7 @@ def class_optima_all(
                 1.0 + abs(lo[p, m]) + abs(hi[p, m])
             )
             ipm_tau[p, m] = start[m] if free[p, m] else lo[p, m]
-        q = np.inf
-        for f in range(4):
-            d[f] = _distance(rows[p], nz[p], ipm_tau[p], f)
-            if d[f] != d[f] or q != q:
-                q = np.nan
-            else:
-                q = min(q, d[f])
-        ipm_t[p] = 0.5 * q
+        ipm_t[p] = 0.5 * _least_distance(rows[p], nz[p], ipm_tau[p], d)
         inv_sum = 0.0
         for f in range(4):
             inv_sum += _div(1.0, d[f] - ipm_t[p])
@@ -256,10 +226,11 @@ def class_optima_all(
     clipped = np.empty(4)
     for r in range(k):
         p = live[r]
+        _min_distance_minus(rows[p], nz[p], ipm_tau[p], ipm_t[p], d)  # the slacks c
         z_sum = 0.0
         for f in range(4):
             z_sum += max(ipm_z[p, f], 0.0)
-            act[r, f] = ipm_z[p, f] > _distance(rows[p], nz[p], ipm_tau[p], f) - ipm_t[p]
+            act[r, f] = ipm_z[p, f] > d[f]
         for f in range(4):
             mu0[r, f] = max(ipm_z[p, f], 0.0) / max(z_sum, 1e-300)
         for m in range(4):
@@ -281,7 +252,7 @@ def class_optima_all(
             clipped[m] = min(max(ipm_tau[p, m], lo[p, m]), hi[p, m])
             x[r, 4 + m] = mu0[r, m]
         x[r, 8] = ipm_t[p]
-        start_q[r] = _least_distance(rows[p], nz[p], clipped)
+        start_q[r] = _least_distance(rows[p], nz[p], clipped, d)
     newton_all(rows[live], nz[live], btb[live], x, act, fixed, bound, steps)
     new_tau = np.empty(4)
     guess = np.empty(4)
@@ -289,7 +260,7 @@ def class_optima_all(
         p = live[r]
         for m in range(4):
             new_tau[m] = min(max(x[r, m], lo[p, m]), hi[p, m])
-        new_q = _least_distance(rows[p], nz[p], new_tau)
+        new_q = _least_distance(rows[p], nz[p], new_tau, d)
         if new_q != new_q:
             new_q = -np.inf
         better = new_q >= start_q[r] - 1e-14 * (1.0 + abs(start_q[r]))
@@ -329,7 +300,7 @@ def class_optima_all(
             at_lo[p, f] = False
             at_hi[p, f] = False
             tau[p, f] = ipm_tau[p, f]
-        q = _least_distance(rows[p], nz[p], ipm_tau[p])
+        q = _least_distance(rows[p], nz[p], ipm_tau[p], d)
         quality[p] = q if q != q else max(q, 0.0)
         residual[p] = np.inf
         settled[p] = True
