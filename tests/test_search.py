@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from itertools import combinations, combinations_with_replacement
+from itertools import combinations, combinations_with_replacement, product
 
 import numpy as np
 import pytest
@@ -78,6 +78,52 @@ def test_group_bounds_are_above_every_set_they_cover(seed):
         q = edge_optimal_contacts_many(a[sets], lo[sets], hi[sets], sets).quality
         assert numpy_bound[k] >= q.max() - 1e-12, (r, numpy_bound[k], q.max())
         assert numpy_bound[k] >= hull_bound(a[sets], lo[sets], hi[sets]).max() - 1e-12
+
+
+def _random_nodes(rng, n: int, count: int, widest: int) -> list:
+    """Nodes of ``n`` edges: four ranges (repeats when slots share one) of at most ``widest``."""
+    nodes = []
+    while len(nodes) < count:
+        cuts = np.sort(rng.choice(np.arange(1, n), 3, replace=False))
+        bounds = [int(rng.integers(max(0, cuts[0] - widest), cuts[0])), *cuts]
+        bounds.append(int(rng.integers(cuts[2] + 1, min(n, cuts[2] + widest) + 1)))
+        node = [(bounds[s], bounds[s + 1]) for s in sorted(rng.choice(4, 4))]
+        if max(e - s for s, e in node) <= widest:
+            nodes.append(node)
+    return nodes
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_cover_test_excludes_only_nodes_below_the_level(seed):
+    """A node the cover test excludes has no set with r(H) (so Q) above the level; on nodes of
+    at most three edges a group (where it never gives up) it is exact against a brute force over
+    every choice of one edge per group; the compiled test gives the same answers."""
+    table = small_table(seed, n=40)
+    order = search.cluster_order(table.angles, table.tau_min, table.tau_max)
+    a, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
+    numpy_side, compiled_side = (search._Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
+    rng = np.random.default_rng(seed)
+    nodes = _random_nodes(rng, 40, 120, 3) + _random_nodes(rng, 40, 80, 12)
+    ranges = np.array(nodes)
+    support = numpy_side.groups.table[0]  # (E, K): each edge's support in each grid direction
+    for level in (0.2, 0.4, 0.6):
+        cut = numpy_side.excluded(ranges, level)
+        assert np.array_equal(compiled_side.excluded(ranges, level), cut)
+        assert 0 < cut.sum() < len(nodes), level
+        for k, node in enumerate(nodes):
+            sets = node_sets(node)
+            r_h = hull_bound(a[sets], lo[sets], hi[sets]).max() if len(sets) else 0.0
+            if cut[k]:
+                assert r_h <= level + 1e-12, (node, level, r_h)
+            if max(e - s for s, e in node) <= 3:  # exact
+                covers = any(
+                    np.all(np.any(support[list(choice)] > level, axis=0))
+                    for choice in product(*(range(s, e) for s, e in node))
+                )
+                assert cut[k] == (not covers), (node, level)
+    # what a single direction cannot see: nodes the group bound keeps, the cover test drops
+    bound, _ = numpy_side.nodes(ranges, np.tile([0.0, 0.0, 1.0], (len(nodes), 1)), -np.inf)
+    assert np.any(numpy_side.excluded(ranges, 0.4) & (bound > 0.4))
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 64, 301])
@@ -219,10 +265,12 @@ def test_best_first_equals_the_paper_rule(k):
     assert best.status == "optimal" and best.gap <= 1e-9
     assert best.upper_bound_global >= best.quality
     assert best.stats["solved"] <= paper.stats["solved"] + 16
-    numpy_run = search.best_first(
-        part.edge_table(margin, "radius"), _solver(part, margin), backend="numpy"
-    )
+    table = part.edge_table(margin, "radius")
+    numpy_run = search.best_first(table, _solver(part, margin), backend="numpy")
     assert numpy_run.quality == pytest.approx(best.quality, abs=1e-12)
+    compiled_run = search.best_first(table, _solver(part, margin), backend="compiled")
+    if k < 5:  # the same steps (a regular polygon's equal bounds may differ in the last bit)
+        assert compiled_run.stats == numpy_run.stats
     again = fc.optimal_grasp(part, margin, "radius")
     assert again.edges == best.edges  # deterministic
 

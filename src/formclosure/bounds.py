@@ -17,6 +17,14 @@ gives a bound: ``(0, 0, +-1)`` the torque-axis bound, horizontal ones Q_f (eq. 6
   groups of few edges the best grid direction is then refined by a pattern search on the
   sphere (any direction gives a valid bound; the refined one is within a few per cent of the
   hull's exact radius, the grid's within about 20 %).
+- :meth:`GroupBound.excluded` is the cover test, tighter than any single direction: a set takes
+  one edge from each group, so its support in direction ``u_k`` is the largest of its four
+  edges' supports there, and its Q is at most ``level`` when one of the grid directions has
+  all four at most ``level``.  Every set of the node is below ``level`` unless one edge per
+  group covers the whole grid (each direction has an edge whose support exceeds ``level``);
+  the test decides that exactly, over the edges' bit sets of covered directions.  The hull
+  of a node's segments is a few tens of per cent wider than the hull of any of its sets (the
+  sets' hulls are thin in different directions), which no single direction can see.
 """
 
 from __future__ import annotations
@@ -32,6 +40,8 @@ REFINE_EDGES = 32  # groups with at most this many edges get the refined directi
 REFINE_STEPS = (0.08, 0.04, 0.02, 0.01, 0.005, 0.0025)  # pattern-search step sizes (radians)
 REFINE_REPEATS = 2  # moves tried per step size
 NEIGHBOURS = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)], float)
+COVER_EDGES = 64  # nodes with at most this many edges get the cover test (``excluded``) ...
+COVER_STEPS = 256  # ... which gives up (the node is not excluded) after about this many steps
 
 
 def torque_axis_bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -167,6 +177,29 @@ class GroupBound:
             direction[small] = np.where(better[:, None], u, direction[small])
         return np.maximum(value, 0.0), direction
 
+    def cover_masks(self, level: float) -> list[int]:
+        """Per edge, the grid directions where its support exceeds ``level`` (bit k: ``u_k``)."""
+        if getattr(self, "_mask_level", None) != level:
+            bits = np.packbits(self.table[0] > level, axis=1, bitorder="little")
+            self._masks = [int.from_bytes(row.tobytes(), "little") for row in bits]
+            self._mask_level = level
+        return self._masks
+
+    def excluded(self, ranges: np.ndarray, level: float) -> np.ndarray:
+        """The cover test of nodes ``ranges (N, 4, 2)``: True where no choice of one edge per
+        slot covers every grid direction, so every set of the node has a direction in which
+        all its supports are at most ``level`` (its Q is at most ``level``).  Nodes of more
+        than ``COVER_EDGES`` edges are not tested, and a test that needs more than about
+        ``COVER_STEPS`` steps gives up (False: a valid answer, only a weaker one)."""
+        masks = self.cover_masks(level)
+        full = (1 << self.directions.shape[0]) - 1
+        sizes = _distinct_sizes(ranges)
+        out = np.zeros(ranges.shape[0], dtype=bool)
+        for p in np.flatnonzero(sizes <= COVER_EDGES):
+            slots = [_undominated(masks[start:stop]) for start, stop in ranges[p]]
+            out[p] = not _covers(slots, full)
+        return out
+
     def support(self, ranges: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Support of each node's segments in its direction ``u (N, 3)`` (nodes of few edges)."""
         edges = _node_edges(ranges)
@@ -202,6 +235,61 @@ class GroupBound:
                 best = np.where(better, hk, best)
                 u = np.where(better[:, None], trial[np.arange(n), k], u)
         return best, u
+
+
+def _undominated(masks: list[int]) -> list[int]:
+    """The distinct masks not contained in another (a choice of a contained one covers no
+    more), in order of first appearance."""
+    kept: list[int] = []
+    for m in masks:
+        if any(m | k == k for k in kept):
+            continue
+        kept = [k for k in kept if k | m != m]
+        kept.append(m)
+    return kept
+
+
+def _covers(slots: list[list[int]], full: int) -> bool:
+    """Does one mask from each slot cover ``full``?  Depth-first over the slots in order of
+    size, a branch cut where the slots after it together cannot cover what is left; after
+    ``COVER_STEPS`` masks tried it gives up and answers yes (the node stays)."""
+    lists = [slots[i] for i in sorted(range(4), key=lambda i: len(slots[i]))]
+    rest = [0] * 5
+    for i in range(3, -1, -1):
+        rest[i] = rest[i + 1]
+        for m in lists[i]:
+            rest[i] |= m
+    if full & ~rest[0]:
+        return False  # a grid direction no edge of the node covers
+    steps = 0
+    for a in lists[0]:
+        steps += 1
+        need_a = full & ~a
+        if not need_a:
+            return True
+        if need_a & ~rest[1]:
+            continue
+        for b in lists[1]:
+            steps += 1
+            need_b = need_a & ~b
+            if not need_b:
+                return True
+            if need_b & ~rest[2]:
+                continue
+            for c in lists[2]:
+                steps += 1
+                need_c = need_b & ~c
+                if not need_c:
+                    return True
+                if need_c & ~rest[3]:
+                    continue
+                if steps > COVER_STEPS:
+                    return True
+                for d in lists[3]:
+                    steps += 1
+                    if not need_c & ~d:
+                        return True
+    return False
 
 
 def _tangents(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

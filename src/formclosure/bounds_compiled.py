@@ -1,5 +1,6 @@
-"""The search's bounds compiled with numba: ``bounds.hull_bound``, ``GroupBound.bound`` and the
-expansion of small nodes into their edge sets, one item at a time.
+"""The search's bounds compiled with numba: ``bounds.hull_bound``, ``GroupBound.bound``, the
+cover test ``GroupBound.excluded`` and the expansion of small nodes into their edge sets, one
+item at a time.
 
 Same quantities, tolerances and pattern search as the NumPy functions, which stay the reference
 (``tests/test_search.py`` compares them).  The face planes are those of ``face_plane`` (the
@@ -10,7 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.bounds import NEIGHBOURS, REFINE_EDGES, REFINE_REPEATS, REFINE_STEPS, SIDE_TOL
+from formclosure.bounds import (
+    COVER_EDGES,
+    COVER_STEPS,
+    NEIGHBOURS,
+    REFINE_EDGES,
+    REFINE_REPEATS,
+    REFINE_STEPS,
+    SIDE_TOL,
+)
 from formclosure.face_affine import FACES
 from formclosure.front_compiled import _face_planes, _q_f, sorted_angles
 from formclosure.kernel_cache import njit
@@ -428,3 +437,160 @@ def expand(ranges, out, points, parent, prune):
                             out[n, 0], out[n, 1], out[n, 2], out[n, 3] = i0, i1, i2, i3
                             n += 1
     return n
+
+
+@njit
+def cover_masks(table, level, masks):
+    """``GroupBound.cover_masks`` into ``masks (E, W)`` (uint64 words): bit k of edge e is set
+    where its support in grid direction k (``table[0, e, k]``) exceeds ``level``."""
+    for e in range(masks.shape[0]):
+        for w in range(masks.shape[1]):
+            masks[e, w] = 0
+        row = table[0, e]
+        for k in range(row.shape[0]):
+            if row[k] > level:
+                masks[e, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
+
+
+@njit
+def full_mask(directions, words):
+    """Every grid direction's bit set (``words`` uint64 words)."""
+    full = np.zeros(words, dtype=np.uint64)
+    for k in range(directions):
+        full[k >> 6] |= np.uint64(1) << np.uint64(k & 63)
+    return full
+
+
+@njit
+def _slot_masks(masks, start, stop, buf, s):
+    """``bounds._undominated`` of the masks of edges ``start .. stop - 1`` into ``buf[s]``
+    (the same masks in the same order); returns how many."""
+    words = masks.shape[1]
+    count = 0
+    for e in range(start, stop):
+        contained = False
+        for j in range(count):
+            contained = True
+            for w in range(words):
+                if masks[e, w] & ~buf[s, j, w] != 0:
+                    contained = False
+                    break
+            if contained:
+                break
+        if contained:
+            continue
+        kept = 0  # drop the kept masks contained in this one, in order
+        for j in range(count):
+            inside = True
+            for w in range(words):
+                if buf[s, j, w] & ~masks[e, w] != 0:
+                    inside = False
+                    break
+            if not inside:
+                if kept != j:
+                    for w in range(words):
+                        buf[s, kept, w] = buf[s, j, w]
+                kept += 1
+        for w in range(words):
+            buf[s, kept, w] = masks[e, w]
+        count = kept + 1
+    return count
+
+
+@njit
+def _advance(need, depth, buf, row, j, rest):
+    """``need[depth + 1] = need[depth] & ~buf[row, j]``: 0 if nothing is left to cover, 1 if
+    the slots after this one together cannot cover what is left (``rest[depth + 1]``), 2
+    otherwise."""
+    left = False
+    cut = False
+    for w in range(need.shape[1]):
+        x = need[depth, w] & ~buf[row, j, w]
+        need[depth + 1, w] = x
+        if x != 0:
+            left = True
+            if x & ~rest[depth + 1, w] != 0:
+                cut = True
+    if not left:
+        return 0
+    return 1 if cut else 2
+
+
+@njit
+def _excluded(masks, full, r, buf, rest, need, scratch):
+    """``GroupBound.excluded`` of one node ``r (4, 2)`` (the same steps as ``bounds._covers``)."""
+    size = 0
+    for slot in range(4):
+        if slot == 0 or r[slot, 0] != r[slot - 1, 0] or r[slot, 1] != r[slot - 1, 1]:
+            size += r[slot, 1] - r[slot, 0]
+    if size > COVER_EDGES:
+        return False
+    counts, source, o, c = scratch[0], scratch[1], scratch[2], scratch[3]
+    for slot in range(4):
+        if slot > 0 and r[slot, 0] == r[slot - 1, 0] and r[slot, 1] == r[slot - 1, 1]:
+            source[slot], counts[slot] = source[slot - 1], counts[slot - 1]
+        else:
+            source[slot] = slot
+            counts[slot] = _slot_masks(masks, r[slot, 0], r[slot, 1], buf, slot)
+    # the slots by count (a stable insertion sort): o[i] the buffer row of the i-th, c[i] its count
+    for i in range(4):
+        j = i
+        while j > 0 and c[j - 1] > counts[i]:
+            o[j], c[j] = o[j - 1], c[j - 1]
+            j -= 1
+        o[j], c[j] = source[i], counts[i]
+    words = full.shape[0]
+    for w in range(words):
+        rest[4, w] = 0
+    for i in range(3, -1, -1):
+        for w in range(words):
+            x = rest[i + 1, w]
+            for j in range(c[i]):
+                x |= buf[o[i], j, w]
+            rest[i, w] = x
+    for w in range(words):
+        need[0, w] = full[w]
+        if full[w] & ~rest[0, w] != 0:
+            return True  # a grid direction no edge of the node covers
+    steps = 0
+    for a in range(c[0]):
+        steps += 1
+        state = _advance(need, 0, buf, o[0], a, rest)
+        if state == 0:
+            return False
+        if state == 1:
+            continue
+        for b in range(c[1]):
+            steps += 1
+            state = _advance(need, 1, buf, o[1], b, rest)
+            if state == 0:
+                return False
+            if state == 1:
+                continue
+            for k in range(c[2]):
+                steps += 1
+                state = _advance(need, 2, buf, o[2], k, rest)
+                if state == 0:
+                    return False
+                if state == 1:
+                    continue
+                if steps > COVER_STEPS:
+                    return False  # given up: not excluded
+                for d in range(c[3]):
+                    steps += 1
+                    if _advance(need, 3, buf, o[3], d, rest) == 0:
+                        return False
+    return True
+
+
+@njit
+def excluded(masks, full, ranges, out):
+    """``GroupBound.excluded`` of nodes ``ranges (N, 4, 2)`` into ``out`` (``masks`` from
+    ``cover_masks`` at the level)."""
+    words = full.shape[0]
+    buf = np.empty((4, COVER_EDGES, words), dtype=np.uint64)
+    rest = np.empty((5, words), dtype=np.uint64)
+    need = np.empty((5, words), dtype=np.uint64)
+    scratch = np.empty((4, 4), dtype=np.int64)
+    for p in range(ranges.shape[0]):
+        out[p] = _excluded(masks, full, ranges[p], buf, rest, need, scratch)

@@ -13,11 +13,14 @@ higher levels the test proves (``level_test.tightened``). Each round pops the mo
 entries, solves the sets among them with the batched edge-optimal solver (a few sets popped
 under a node of higher bound wait for that node's children, so that one call takes both),
 then splits the nodes (halving their widest range), bounds their large children as groups and
-expands the small ones into their sets at once. Two primal heuristics give the incumbent: dives
-(follow the best child to a leaf, solve its best sets; ``DIVES`` in a row, from the best nodes
-in turn) and, once after the first dives, the
-datum sets (two contacts on the edge of widest torque range, ``datum_sets``), solved where
-their bounds are well above the incumbent: on a flat among short arc chords the dives find
+expands the small ones into their sets at once; a child of at most ``COVER_EDGES`` edges that
+its group bound keeps (or a small one, before it is expanded) goes through the cover test
+(``GroupBound.excluded``: can one edge per group keep every grid direction's support above the
+incumbent?), which halves what is bounded at 32-128 edges.  Two primal heuristics give the
+incumbent: dives (follow the best child to a leaf, solve its best sets; ``DIVES`` in a row,
+from the best nodes in turn) and, once after the first dives, the datum sets (two contacts on
+the edge of widest torque range, ``datum_sets``), solved where their bounds are well above
+the incumbent: on a flat among short arc chords the dives find
 poor sets for most of the search. The queue is a ``heapq`` list (``_HeapQueue``, the
 reference) or, with the compiled backend, an array heap in numba (``_ArrayQueue``,
 ``search_compiled``); both take the same steps in the same order.
@@ -37,7 +40,13 @@ from math import comb
 
 import numpy as np
 
-from formclosure.bounds import GroupBound, hull_bound, sphere_directions
+from formclosure.bounds import (
+    COVER_EDGES,
+    GroupBound,
+    _distinct_sizes,
+    hull_bound,
+    sphere_directions,
+)
 from formclosure.edge_table import EdgeTable
 from formclosure.interior_point import backend_in_use
 from formclosure.level_test import below_level, tightened
@@ -189,6 +198,10 @@ class _Bounds:
 
             self.kernels = bounds_compiled
             self.table, self.lengths = self.groups.table, self.groups.lengths
+            k = self.groups.directions.shape[0]
+            self.masks = np.zeros((len(angles), (k + 63) // 64), dtype=np.uint64)
+            self.mask_level = np.array([np.nan])  # the level of ``masks``
+            self.full = bounds_compiled.full_mask(k, self.masks.shape[1])
 
     def nodes(self, ranges: np.ndarray, parent: np.ndarray, prune: float):
         """Bounds and their directions for nodes ``ranges (N, 4, 2)``."""
@@ -228,6 +241,23 @@ class _Bounds:
         out = np.empty(sets.shape[0], dtype=bool)
         self.kernels.below_level_all(a, lo, hi, np.full(sets.shape[0], level), out)
         return out
+
+    def excluded(self, ranges: np.ndarray, level: float) -> np.ndarray:
+        """The cover test (``GroupBound.excluded``) of nodes ``ranges (N, 4, 2)`` at ``level``."""
+        if not self.compiled:
+            return self.groups.excluded(ranges, level)
+        out = np.empty(ranges.shape[0], dtype=bool)
+        masks, full = self.cover_masks(level)
+        self.kernels.excluded(masks, full, np.ascontiguousarray(ranges, dtype=np.int64), out)
+        return out
+
+    def cover_masks(self, level: float) -> tuple[np.ndarray, np.ndarray]:
+        """The edges' masks of covered grid directions at ``level`` (kept until it changes),
+        and the mask of all directions (compiled)."""
+        if self.mask_level[0] != level:
+            self.kernels.cover_masks(self.table, level, self.masks)
+            self.mask_level[0] = level
+        return self.masks, self.full
 
     def expand(self, nodes: list, parent: np.ndarray, prune: float) -> np.ndarray:
         """The sets of small nodes whose support in their node's direction exceeds ``prune``."""
@@ -304,6 +334,10 @@ class _HeapQueue:
             parents = np.array([direction] * len(large))
             ub, dirs = self.bounds.nodes(np.array(large, dtype=np.int64), parents, prune)
             self.stats.bounded += len(large)
+            above = np.flatnonzero(ub > prune)
+            if above.size:  # the cover test, where the hull's bound does not exclude them
+                cut = self.bounds.excluded(np.array(large, dtype=np.int64)[above], prune)
+                ub[above[cut]] = prune
             best = int(np.argmax(ub))
             for k in np.flatnonzero(ub > prune):
                 if follow and not small and k == best:
@@ -314,6 +348,11 @@ class _HeapQueue:
 
     def _leaf_sets(self, small, direction, prune: float):
         """The sets of small children whose bound exceeds ``prune``, with their bounds."""
+        if small:  # the cover test
+            ranges = np.array(small, dtype=np.int64)
+            self.stats.bounded += int((_distinct_sizes(ranges) <= COVER_EDGES).sum())
+            cut = self.bounds.excluded(ranges, prune)
+            small = [c for c, out in zip(small, cut, strict=True) if not out]
         if not small:
             return np.empty((0, 4), dtype=np.int64), np.empty(0)
         sets = self.bounds.expand(small, np.array([direction] * len(small)), prune)
@@ -361,6 +400,9 @@ class _ArrayQueue:
             bounds.angles,
             bounds.lo,
             bounds.hi,
+            bounds.masks,
+            bounds.mask_level,
+            bounds.full,
         )
         self.counters = np.zeros(7, dtype=np.int64)
         self.heap = self._arrays(1 << 12)  # grows by doubling

@@ -3,8 +3,9 @@
 The same steps as ``search._Queue`` (which, with the NumPy bounds, stays the reference:
 ``tests/test_search.py`` runs both): a round pops the most promising entries, hands back the
 sets among them for solving, and then splits the nodes it popped (halving the widest range),
-bounds the large children as groups (``bounds_compiled.group_bounds``) and expands the small
-ones into their sets, bounded by r(H) and the level test (``hull_level_bounds``); entries
+bounds the large children as groups (``bounds_compiled.group_bounds``, then the cover test
+``bounds_compiled.excluded``) and expands the small ones that pass the cover test into their
+sets, bounded by r(H) and the level test (``hull_level_bounds``); entries
 whose bound does not exceed the incumbent are not queued.  A dive follows the best child of
 the top node down to its leaves.  The heap orders entries by (bound, insertion number), as
 ``heapq`` does the Python queue's tuples, so both take the same path.
@@ -14,7 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.bounds_compiled import expand, group_bounds, hull_level_bounds
+from formclosure.bounds_compiled import (
+    COVER_EDGES,
+    cover_masks,
+    excluded,
+    expand,
+    group_bounds,
+    hull_level_bounds,
+)
 from formclosure.kernel_cache import njit
 
 # counters (int64): heap size, next insertion number, nodes split, sets and nodes bounded,
@@ -182,13 +190,34 @@ def split(ranges, children):
 
 
 @njit
+def _masks_at(bounds, level):
+    """The edges' cover masks at ``level`` (``bounds_compiled.cover_masks``), recomputed
+    only when the level changed."""
+    table, masks, mask_level = bounds[0], bounds[7], bounds[8]
+    if mask_level[0] != level:
+        cover_masks(table, level, masks)
+        mask_level[0] = level
+    return masks
+
+
+@njit
+def _distinct_edges(ranges):
+    """Edges in the union of a node's ranges (equal ranges once)."""
+    size = 0
+    for k in range(4):
+        if k == 0 or ranges[k, 0] != ranges[k - 1, 0] or ranges[k, 1] != ranges[k - 1, 1]:
+            size += ranges[k, 1] - ranges[k, 0]
+    return size
+
+
+@njit
 def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow):
     """Split ``node``: queue its small children's sets and its large children above ``prune``.
 
     With ``follow`` the best large child is not queued but returned (index into the returned
     children, -1 if none or if there are small children), for a dive.
     """
-    table, lengths, directions, points, angles, lo, hi = bounds
+    table, lengths, directions, points, angles, lo, hi, masks, mask_level, full = bounds
     counters[NODES] += 1
     children = np.empty((5, 4, 2), dtype=np.int64)
     count = split(node, children)
@@ -207,6 +236,13 @@ def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow)
         b_ub, b_dir = np.empty(big.size), np.empty((big.size, 3))
         group_bounds(table, lengths, directions, points, children[big], parent, b_ub, b_dir, prune)
         counters[BOUNDED] += big.size
+        above = np.flatnonzero(b_ub > prune)
+        if above.size:  # the cover test, where the hull's bound does not exclude them
+            cut = np.empty(above.size, dtype=np.bool_)
+            excluded(_masks_at(bounds, prune), full, children[big[above]], cut)
+            for r in range(above.size):
+                if cut[r]:
+                    b_ub[above[r]] = prune
         for r in range(big.size):
             ub[big[r]], out_dir[big[r]] = b_ub[r], b_dir[r]
     chosen = -1
@@ -226,8 +262,14 @@ def _children(heap, counters, bounds, node, direction, prune, leaf_sets, follow)
 @njit
 def _leaf_sets(counters, bounds, children, count, large, direction, prune, leaf_sets):
     """The sets of the small children whose bound exceeds ``prune``, with their bounds."""
-    table, lengths, directions, points, angles, lo, hi = bounds
+    table, lengths, directions, points, angles, lo, hi, masks, mask_level, full = bounds
     small = np.flatnonzero(~large[:count])
+    if small.size:  # the cover test
+        cut = np.empty(small.size, dtype=np.bool_)
+        excluded(_masks_at(bounds, prune), full, children[small], cut)
+        for r in range(small.size):
+            counters[BOUNDED] += _distinct_edges(children[small[r]]) <= COVER_EDGES
+        small = small[~cut]
     if small.size == 0:
         return np.empty((0, 4), dtype=np.int64), np.empty(0)
     parent = np.empty((small.size, 3))
