@@ -75,3 +75,30 @@ def test_margin_makes_short_edges_unusable():
         p.edge_table(margin=-1)
     with pytest.raises(fc.InvalidPolygon, match="torque_scale"):
         p.edge_table(torque_scale="big")
+
+
+def test_contact_points_have_the_torque_asked_for_within_the_margins():
+    """A contact point lies on its edge, its force (the inward normal) has the given torque
+    about the centre of mass, and it is clipped to the usable part of the edge."""
+    part = fc.Polygon([(0, 0), (4, 0), (4, 1), (1, 1), (1, 3), (0, 3)])
+    table = part.edge_table(0.2, 1.0)
+    for k, label in enumerate(table.labels):
+        lo, hi = table.tau_min[k], table.tau_max[k]
+        torques = [lo, 0.5 * (lo + hi), hi, hi + 1.0, lo - 1.0]
+        points = part.contact_points([label] * 5, torques, 0.2, 1.0)
+        np.testing.assert_array_equal(points[1], part.contact_point(label, torques[1], 0.2, 1.0))
+        edge = part.edges[part.labels.index(label)]
+        a = table.angles[k]
+        for p, t in zip(points, torques, strict=True):
+            r = p - part.center
+            tau = r[0] * math.sin(a) - r[1] * math.cos(a)  # (p - c) x (cos a, sin a)
+            assert tau == pytest.approx(min(max(t, lo), hi), abs=1e-12)
+            along = np.dot(p - edge.start, edge.end - edge.start) / np.sum(
+                (edge.end - edge.start) ** 2
+            )
+            assert -1e-12 <= along <= 1 + 1e-12
+            u, v = edge.end - edge.start, p - edge.start
+            gap = u[0] * v[1] - u[1] * v[0]  # off the edge's line
+            assert gap == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(fc.InvalidPolygon, match="no edge 'E9'"):
+        part.contact_points(["E1", "E9"], [0.0, 0.0])

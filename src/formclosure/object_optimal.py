@@ -93,17 +93,19 @@ class ObjectOptimalResult:
 def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
     """The four contacts of a grasp (``edges`` index ``table``), with their points, sources and
     outline positions when ``part`` has an outline."""
+    labels = [table.labels[e] for e in edges]
+    if isinstance(part, Polygon):
+        points = part.contact_points(labels, torques, margin, torque_scale)
     contacts = []
-    for e, t in zip(edges, torques, strict=True):
-        label = table.labels[e]
+    for m, (e, t) in enumerate(zip(edges, torques, strict=True)):
         point, number, source, position = None, int(e), None, None
         if isinstance(part, Polygon):
-            p = part.contact_point(label, float(t), margin, torque_scale)
+            p = points[m]
             point = (float(p[0]), float(p[1]))
-            number = part.number(label)
-            source, position = part.locate(label, p)
+            number = part.number(labels[m])
+            source, position = part.locate(labels[m], p)
         contacts.append(
-            Contact(number, label, float(table.angles[e]), float(t), point, source, position)
+            Contact(number, labels[m], float(table.angles[e]), float(t), point, source, position)
         )
     return tuple(contacts)
 

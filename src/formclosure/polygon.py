@@ -275,15 +275,12 @@ class Polygon:
 
     def number(self, label: str) -> int:
         """The 0-based number of edge ``label`` in the input numbering (``E3+E4`` -> 2)."""
-        try:
-            return self.numbers[self.labels.index(label)]
-        except ValueError:
-            raise InvalidPolygon(f"the part has no edge {label!r}") from None
+        return self.numbers[self._edge_index(label)]
 
     def locate(self, label: str, point) -> tuple[str | None, float]:
         """Where ``point`` (on edge ``label``) is: its source in the file (None for outlines
         given as vertices) and its distance along the outline from the first vertex."""
-        k = self.labels.index(label)
+        k = self._edge_index(label)
         p = np.asarray(point, dtype=float)
         before = float(self._frame.before[k])
         along = float(np.linalg.norm(p - self.vertices[k]))
@@ -412,17 +409,34 @@ class Polygon:
         self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"
     ) -> np.ndarray:
         """The point of edge ``label`` whose contact force has the given (scaled) torque."""
+        return self.contact_points([label], [torque], margin, torque_scale)[0]
+
+    def contact_points(
+        self, labels, torques, margin: float = 0.0, torque_scale: float | str = "radius"
+    ) -> np.ndarray:
+        """``contact_point`` of several contacts at once: ``(N, 2)``."""
         lam = self.torque_scale(torque_scale)
+        k = np.array([self._edge_index(label) for label in labels], dtype=np.int64)
+        f = self._frame
+        start, normal, d = f.start[k], f.inward[k], f.direction[k]
+        slope = d[:, 0] * normal[:, 1] - d[:, 1] * normal[:, 0]  # d tau / d s = +-1
+        at_start = np.where(self.corners[k], float(margin), 0.0)
+        at_end = np.where(self.corners[(k + 1) % len(self.corners)], float(margin), 0.0)
+        angle = np.arctan2(normal[:, 1], normal[:, 0])
+        t0 = faces_kernels.contact_torque(start, self.center, angle)
+        s = (np.asarray(torques, dtype=float) / lam - t0) / slope
+        s = np.clip(s, at_start, f.length[k] - at_end)
+        return start + s[:, None] * d
+
+    @cached_property
+    def _label_index(self) -> dict[str, int]:
+        return {label: k for k, label in enumerate(self.labels)}
+
+    def _edge_index(self, label: str) -> int:
         try:
-            k = self.labels.index(label)
-        except ValueError:
+            return self._label_index[label]
+        except (KeyError, TypeError):
             raise InvalidPolygon(f"the part has no edge {label!r}") from None
-        e, d = self._edges[k], self._frame.direction[k]
-        slope = d[0] * e.normal[1] - d[1] * e.normal[0]  # d tau / d s = +-1
-        s = (torque / lam - self.torque(e.start, e.normal)) / slope
-        at_start, at_end = self._margins(float(margin))
-        s = float(np.clip(s, at_start[k], self._frame.length[k] - at_end[k]))
-        return e.start + s * d
 
 
 def _chord_break(before: EdgeSource | None, after: EdgeSource | None) -> bool:

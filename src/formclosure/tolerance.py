@@ -121,12 +121,7 @@ def box_worst_case(angles, box: np.ndarray) -> tuple[float, np.ndarray]:
 def _points(part, g: _Grasp, torques) -> np.ndarray | None:
     if not isinstance(part, Polygon):
         return None
-    return np.array(
-        [
-            part.contact_point(lab, float(t), g.margin, g.torque_scale)
-            for lab, t in zip(g.labels, torques, strict=True)
-        ]
-    )
+    return part.contact_points(g.labels, torques, g.margin, g.torque_scale)
 
 
 def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
