@@ -135,6 +135,8 @@ class GroupBound:
             ],
             axis=1,
         )  # (E, 2, 3): both ends of each wrench segment
+        self._masks: list[int] = []  # ``cover_masks`` at ``_mask_level``
+        self._mask_level: float | None = None
 
     def range_max(self, start: np.ndarray, stop: np.ndarray) -> np.ndarray:
         """``(N, K)``: max support over the edges ``start .. stop - 1`` of each range."""
@@ -162,7 +164,7 @@ class GroupBound:
         best = np.argmin(support, axis=1)
         value = support[np.arange(n), best]
         direction = self.directions[best]
-        sizes = _distinct_sizes(ranges)
+        sizes = distinct_sizes(ranges)
         small = np.flatnonzero(sizes <= REFINE_EDGES)
         if small.size and parent is not None:
             h0 = self.support(ranges[small], parent[small])
@@ -179,7 +181,7 @@ class GroupBound:
 
     def cover_masks(self, level: float) -> list[int]:
         """Per edge, the grid directions where its support exceeds ``level`` (bit k: ``u_k``)."""
-        if getattr(self, "_mask_level", None) != level:
+        if self._mask_level != level:
             bits = np.packbits(self.table[0] > level, axis=1, bitorder="little")
             self._masks = [int.from_bytes(row.tobytes(), "little") for row in bits]
             self._mask_level = level
@@ -193,7 +195,7 @@ class GroupBound:
         ``COVER_STEPS`` steps gives up (False: a valid answer, only a weaker one)."""
         masks = self.cover_masks(level)
         full = (1 << self.directions.shape[0]) - 1
-        sizes = _distinct_sizes(ranges)
+        sizes = distinct_sizes(ranges)
         out = np.zeros(ranges.shape[0], dtype=bool)
         for p in np.flatnonzero(sizes <= COVER_EDGES):
             slots = [_undominated(masks[start:stop]) for start, stop in ranges[p]]
@@ -300,7 +302,7 @@ def _tangents(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(u, t1)
 
 
-def _distinct_sizes(ranges: np.ndarray) -> np.ndarray:
+def distinct_sizes(ranges: np.ndarray) -> np.ndarray:
     """Edges in the union of each node's ranges (equal ranges counted once)."""
     size = ranges[..., 1] - ranges[..., 0]  # (N, 4)
     repeat = np.zeros(size.shape, dtype=bool)
@@ -310,7 +312,7 @@ def _distinct_sizes(ranges: np.ndarray) -> np.ndarray:
 
 def _node_edges(ranges: np.ndarray) -> np.ndarray:
     """``(N, M)`` the edges of each node's ranges (equal ranges once), padded with -1."""
-    sizes = _distinct_sizes(ranges)
+    sizes = distinct_sizes(ranges)
     width = int(sizes.max()) if sizes.size else 0
     out = np.full((ranges.shape[0], width), -1, dtype=np.int64)
     size = ranges[..., 1] - ranges[..., 0]

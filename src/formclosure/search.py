@@ -43,7 +43,7 @@ import numpy as np
 from formclosure.bounds import (
     COVER_EDGES,
     GroupBound,
-    _distinct_sizes,
+    distinct_sizes,
     hull_bound,
     sphere_directions,
 )
@@ -350,7 +350,7 @@ class _HeapQueue:
         """The sets of small children whose bound exceeds ``prune``, with their bounds."""
         if small:  # the cover test
             ranges = np.array(small, dtype=np.int64)
-            self.stats.bounded += int((_distinct_sizes(ranges) <= COVER_EDGES).sum())
+            self.stats.bounded += int((distinct_sizes(ranges) <= COVER_EDGES).sum())
             cut = self.bounds.excluded(ranges, prune)
             small = [c for c, out in zip(small, cut, strict=True) if not out]
         if not small:
