@@ -263,34 +263,26 @@ def _covers(slots: list[list[int]], full: int) -> bool:
             rest[i] |= m
     if full & ~rest[0]:
         return False  # a grid direction no edge of the node covers
-    steps = 0
-    for a in lists[0]:
-        steps += 1
-        need_a = full & ~a
-        if not need_a:
-            return True
-        if need_a & ~rest[1]:
+    pick, need = [0] * 4, [full, 0, 0, 0]  # the mask tried at each depth, what is left
+    steps, depth = 0, 0
+    while depth >= 0:
+        if pick[depth] == len(lists[depth]):  # this depth is done: back up
+            depth -= 1
+            if depth >= 0:
+                pick[depth] += 1
             continue
-        for b in lists[1]:
-            steps += 1
-            need_b = need_a & ~b
-            if not need_b:
-                return True
-            if need_b & ~rest[2]:
-                continue
-            for c in lists[2]:
-                steps += 1
-                need_c = need_b & ~c
-                if not need_c:
-                    return True
-                if need_c & ~rest[3]:
-                    continue
-                if steps > COVER_STEPS:
-                    return True
-                for d in lists[3]:
-                    steps += 1
-                    if not need_c & ~d:
-                        return True
+        steps += 1
+        left = need[depth] & ~lists[depth][pick[depth]]
+        if not left:
+            return True
+        if left & ~rest[depth + 1]:  # (rest[4] = 0: a depth-3 mask must finish the cover)
+            pick[depth] += 1
+            continue
+        if depth == 2 and steps > COVER_STEPS:
+            return True
+        need[depth + 1] = left
+        depth += 1
+        pick[depth] = 0
     return False
 
 

@@ -552,6 +552,8 @@ def _excluded(masks, full, r, buf, rest, need, scratch):
         need[0, w] = full[w]
         if full[w] & ~rest[0, w] != 0:
             return True  # a grid direction no edge of the node covers
+    # the four depths written out: one loop over a depth index (``bounds._covers``) took the
+    # whole search 5-11 % longer at 32-128 edges
     steps = 0
     for a in range(c[0]):
         steps += 1
