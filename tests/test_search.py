@@ -266,11 +266,16 @@ def test_best_first_equals_the_paper_rule(k):
     assert best.upper_bound_global >= best.quality
     assert best.stats["solved"] <= paper.stats["solved"] + 16
     table = part.edge_table(margin, "radius")
-    numpy_run = search.best_first(table, _solver(part, margin), backend="numpy")
-    assert numpy_run.quality == pytest.approx(best.quality, abs=1e-12)
-    compiled_run = search.best_first(table, _solver(part, margin), backend="compiled")
-    if k < 5:  # the same steps (a regular polygon's equal bounds may differ in the last bit)
-        assert compiled_run.stats == numpy_run.stats
+    for bands in (False, True):  # the branch and bound, and the band search (the default here)
+        numpy_run = search.best_first(table, _solver(part, margin), backend="numpy", bands=bands)
+        assert numpy_run.quality == pytest.approx(best.quality, abs=1e-12)
+        assert numpy_run.upper_bound_global <= numpy_run.quality + 1e-9
+        compiled_run = search.best_first(
+            table, _solver(part, margin), backend="compiled", bands=bands
+        )
+        assert compiled_run.upper_bound_global <= compiled_run.quality + 1e-9
+        if k < 5:  # the same steps (a regular polygon's equal bounds may differ in the last bit)
+            assert compiled_run.stats == numpy_run.stats
     again = fc.optimal_grasp(part, margin, "radius")
     assert again.edges == best.edges  # deterministic
 
@@ -281,18 +286,19 @@ def _solver(part, margin):
     return make(part.edge_table(margin, "radius"), "analytic")
 
 
+@pytest.mark.parametrize("bands", [False, True])
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
-def test_a_known_quality_starts_the_search_as_its_incumbent(backend):
+def test_a_known_quality_starts_the_search_as_its_incumbent(backend, bands):
     part = fc.Polygon(random_polygon(np.random.default_rng(2), 20, convex=False, scale=1.0))
     table, solve = part.edge_table(0.01, "radius"), _solver(part, 0.01)
-    full = search.best_first(table, solve, backend=backend)
-    # the optimum handed in: nothing beats it, the proof stands, far fewer sets are solved
-    proof = search.best_first(table, solve, backend=backend, known=full.quality)
+    full = search.best_first(table, solve, backend=backend, bands=bands)
+    # the optimum handed in: nothing beats it, the proof stands, fewer sets are solved
+    proof = search.best_first(table, solve, backend=backend, known=full.quality, bands=bands)
     assert proof.best_set is None and proof.finished and proof.quality == full.quality
     assert proof.upper_bound_global <= full.quality + 1e-9
     assert proof.stats.solved < full.stats.solved
     # a quality just below it: the search still finds the optimal set
-    below = search.best_first(table, solve, backend=backend, known=full.quality - 1e-3)
+    below = search.best_first(table, solve, backend=backend, known=full.quality - 1e-3, bands=bands)
     assert below.best_set == full.best_set and below.quality == full.quality
 
 
@@ -348,7 +354,10 @@ def test_loose_hull_radii_are_tightened_and_not_solved_first():
     assert r.quality == pytest.approx(q_ip, abs=1e-8)
     small = _d_shape(40)
     table = small.edge_table(0.0, "radius")
-    runs = [search.best_first(table, _solver(small, 0.0), backend=b) for b in ("numpy", "compiled")]
+    runs = [
+        search.best_first(table, _solver(small, 0.0), backend=b, bands=False)
+        for b in ("numpy", "compiled")
+    ]
     assert runs[0].stats == runs[1].stats and runs[0].best_set == runs[1].best_set
 
 
@@ -388,22 +397,29 @@ def test_a_few_popped_sets_wait_for_the_children_of_a_node_above_them():
         calls.append(len(sets))
         return _solver(part, 0.005)(sets, cutoff)
 
-    r = search.best_first(table, solve)
+    r = search.best_first(table, solve, bands=False)
     assert r.finished and r.upper_bound_global <= r.quality + 1e-9
     assert len(calls) <= 4 and sum(calls) == r.stats.solved
     paper = fc.optimal_grasp(part, 0.005, "radius", search="paper")
     assert r.quality == pytest.approx(paper.quality, abs=1e-9)
 
 
+@pytest.mark.parametrize("bands", [False, True])
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
-def test_an_interrupt_mid_round_keeps_the_proof(backend):
+def test_an_interrupt_mid_round_keeps_the_proof(backend, bands):
     """Ctrl-C while the popped sets are being solved: what the round took off the queue stays
     in the certified bound, which must not fall below the true optimum."""
     rng = np.random.default_rng(11)
     part = fc.Polygon(random_polygon(rng, 40, convex=False, scale=1.0))
     table = part.edge_table(0.005, "radius")
-    full = search.best_first(table, _solver(part, 0.005), backend=backend)
-    for stop_at in (1, 2, 3):
+    counted = []
+
+    def count(sets, cutoff=None):
+        counted.append(len(sets))
+        return _solver(part, 0.005)(sets, cutoff)
+
+    full = search.best_first(table, count, backend=backend, bands=bands)
+    for stop_at in range(1, min(len(counted), 3) + 1):
         calls = []
 
         def solve(sets, cutoff=None, stop_at=stop_at, calls=calls):
@@ -412,7 +428,7 @@ def test_an_interrupt_mid_round_keeps_the_proof(backend):
                 raise KeyboardInterrupt
             return _solver(part, 0.005)(sets, cutoff)
 
-        r = search.best_first(table, solve, backend=backend)
+        r = search.best_first(table, solve, backend=backend, bands=bands)
         assert not r.finished and r.stopped == "interrupted"
         assert r.upper_bound_global >= full.quality - 1e-12
         assert r.quality <= full.quality + 1e-12

@@ -102,10 +102,13 @@ class GroupBound:
     table of range maxima answers "max over the edges of a range" in two look-ups.
     """
 
-    def __init__(self, angles, lo, hi, directions: np.ndarray, compiled: bool = False) -> None:
+    def __init__(
+        self, angles, lo, hi, directions: np.ndarray, compiled: bool = False, ranges: bool = True
+    ) -> None:
         u = directions
         n = len(angles)
-        levels = max(n, 1).bit_length()  # level l holds maxima over 2**l edges
+        # level l holds maxima over 2**l edges (``ranges=False``: the edges' own, level 0)
+        levels = max(n, 1).bit_length() if ranges else 1
         # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
         table = np.zeros((levels, n, u.shape[0]))
         if compiled:  # the same values, in one pass (bounds_compiled.support_table)

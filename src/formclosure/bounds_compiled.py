@@ -596,3 +596,138 @@ def excluded(masks, full, ranges, out):
     scratch = np.empty((4, 4), dtype=np.int64)
     for p in range(ranges.shape[0]):
         out[p] = _excluded(masks, full, ranges[p], buf, rest, need, scratch)
+
+
+@njit
+def _emit(chosen, c, allowed, na, need, double, out, total):
+    """``bands._completions``: the sets of edges ``chosen[:c]`` and every ``need`` of
+    ``allowed[:na]`` (with ``double``, each of the three edges doubled in turn), sorted rows
+    into ``out`` while it has room; returns the new count."""
+    if need > na:
+        return total
+    idx = np.empty(3, dtype=np.int64)
+    row, t = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
+    for i in range(need):
+        idx[i] = i
+    while True:
+        for i in range(c):
+            t[i] = chosen[i]
+        for i in range(need):
+            t[c + i] = allowed[idx[i]]
+        for m in range(3 if double else 1):
+            size = c + need
+            for i in range(size):
+                row[i] = t[i]
+            if double:
+                row[3] = t[m]
+            for i in range(1, 4):  # insertion sort of the row
+                x, j = row[i], i
+                while j > 0 and row[j - 1] > x:
+                    row[j] = row[j - 1]
+                    j -= 1
+                row[j] = x
+            if total < out.shape[0]:
+                out[total] = row
+            total += 1
+        i = need - 1  # the next combination
+        while i >= 0 and idx[i] == na - need + i:
+            i -= 1
+        if i < 0:
+            return total
+        idx[i] += 1
+        for j in range(i + 1, need):
+            idx[j] = idx[j - 1] + 1
+
+
+@njit
+def covering_sets(support, level, limit, out, counters):
+    """``bands.covering_sets`` from the edges' supports ``support (E, K)`` (E <= 64): the
+    sets written to ``out`` (sorted rows, as many as fit, in the reference's order);
+    ``counters`` gets how many there are (stopping once more than ``limit``) and the nodes
+    the depth-first search visited."""
+    n, k_dir = support.shape
+    words = (k_dir + 63) >> 6
+    one = np.uint64(1)
+    masks = np.zeros((n, words), dtype=np.uint64)
+    by_dir = np.zeros(k_dir, dtype=np.uint64)  # bit e: edge e covers the direction
+    count = np.zeros(k_dir, dtype=np.int64)
+    for e in range(n):
+        bit, row = one << np.uint64(e), support[e]
+        for k in range(k_dir):
+            if row[k] > level:
+                masks[e, k >> 6] |= one << np.uint64(k & 63)
+                by_dir[k] |= bit
+                count[k] += 1
+    start = np.zeros(n + 2, dtype=np.int64)  # the rarest directions first (a stable counting sort)
+    for k in range(k_dir):
+        start[count[k] + 1] += 1
+    for c in range(1, n + 2):
+        start[c] += start[c - 1]
+    order = np.empty(k_dir, dtype=np.int64)
+    for k in range(k_dir):
+        order[start[count[k]]] = k
+        start[count[k]] += 1
+    full = full_mask(k_dir, words)
+    covered = np.zeros((5, words), dtype=np.uint64)
+    chosen, excl = np.zeros(5, dtype=np.uint64), np.zeros(5, dtype=np.uint64)
+    tried, cand = np.zeros(5, dtype=np.uint64), np.zeros(5, dtype=np.uint64)
+    picks = np.empty(4, dtype=np.int64)
+    pos = np.zeros(5, dtype=np.int64)
+    allowed = np.empty(n, dtype=np.int64)
+    total, nodes, depth, enter = 0, 0, 0, True
+    while depth >= 0:
+        if enter:
+            if total > limit:
+                break
+            enter = False
+            nodes += 1
+            cand[depth], tried[depth], pos[depth] = 0, 0, 0
+            done = True
+            for w in range(words):
+                if covered[depth, w] != full[w]:
+                    done = False
+                    break
+            if done:
+                na = 0
+                for e in range(n):
+                    if not ((excl[depth] | chosen[depth]) >> np.uint64(e)) & one:
+                        allowed[na] = e
+                        na += 1
+                total = _emit(picks, depth, allowed, na, 4 - depth, False, out, total)
+                total = _emit(picks, depth, allowed, na, 3 - depth, True, out, total)
+            else:
+                for t in range(k_dir):
+                    k = order[t]
+                    if not (covered[depth, k >> 6] >> np.uint64(k & 63)) & one:
+                        cand[depth] = by_dir[k] & ~excl[depth] & ~chosen[depth]
+                        break
+                if depth == 3:  # the last pick: the candidates that finish the cover
+                    for e in range(n):
+                        if not (cand[depth] >> np.uint64(e)) & one:
+                            continue
+                        finished = True
+                        for w in range(words):
+                            if covered[depth, w] | masks[e, w] != full[w]:
+                                finished = False
+                                break
+                        if finished:
+                            picks[3] = e
+                            total = _emit(picks, 4, allowed, 0, 0, False, out, total)
+                    cand[depth] = 0
+        while pos[depth] < n and not (cand[depth] >> np.uint64(pos[depth])) & one:
+            pos[depth] += 1
+        if pos[depth] == n:
+            depth -= 1
+            continue
+        e = pos[depth]
+        pos[depth] += 1
+        bit = one << np.uint64(e)
+        picks[depth] = e
+        chosen[depth + 1] = chosen[depth] | bit
+        excl[depth + 1] = excl[depth] | tried[depth]  # the candidates tried before it
+        tried[depth] |= bit
+        for w in range(words):
+            covered[depth + 1, w] = covered[depth, w] | masks[e, w]
+        depth += 1
+        enter = True
+    counters[0], counters[1] = total, nodes

@@ -446,15 +446,23 @@ pinv_rcond = 1e-12  # structure_newton.PINV_RCOND
 def warm() -> None:
     """Compile (and cache on disk) every kernel by solving small parts: ``make install``.
 
-    The random 12-edge part makes the search dive and split groups (the square-ish one does
-    not), so that no kernel compiles in the middle of a user's first solve.
+    The random 12-edge part goes through the band search, and through the branch and bound
+    (which dives and splits groups there; the square-ish part does not), so that no kernel
+    compiles in the middle of a user's first solve.
     """
     import formclosure as fc
+    from formclosure import search
+    from formclosure.object_optimal import _solver
     from formclosure.samples import random_polygon
 
     fc.optimal_grasp(fc.Polygon([(0, 0), (3, 0), (3, 1), (1, 2), (0, 1)]), 0.1)
     part = fc.Polygon(random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0))
     fc.optimal_grasp(part, 0.005)
+    table = part.edge_table(0.005, "radius")
+    search.best_first(table, _solver(table, "analytic"), bands=False)
+    # the level test of popped sets at a risen incumbent, which neither search needs there
+    bounds = search._Bounds(table.angles, table.tau_min, table.tau_max, "compiled", False)
+    bounds.below(np.array([[0, 1, 2, 3]]), 0.1)
 
 
 if __name__ == "__main__":

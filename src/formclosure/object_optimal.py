@@ -2,9 +2,10 @@
 
 Two searches over the same candidate sets (four edges, or three with two contacts on one):
 
-- ``search="best-first"`` (default): branch and bound over groups of edges with hull bounds
-  (``search``, ``bounds``); it never lists all sets and ends with a proof, the largest bound of
-  anything not solved (``upper_bound_global``).
+- ``search="best-first"`` (default): the band search on parts of at most 64 edges
+  (``bands``), branch and bound over groups of edges with hull bounds beyond or where a band
+  is too large (``search``, ``bounds``); it never lists all sets and ends with a proof, the
+  largest bound of anything not solved (``upper_bound_global``).
 - ``search="paper"``: Algorithm 1 as published, kept for reproduction.
 
 Algorithm 1: all sets of four edges and of three edges with two contacts on one of them are

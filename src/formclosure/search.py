@@ -1,5 +1,9 @@
 """Best-first branch and bound over the edge sets of a part (the whole-part search).
 
+Parts of at most ``BAND_EDGES`` edges start with the band search (``bands``: every set that
+can beat a level listed at once by the cover test, solved in order of bound), which proves
+most of them alone; a band too large hands over to the branch and bound below.
+
 The candidate sets are those of Algorithm 1: four edges, or three edges with two contacts on
 one of them. With the edges in a cluster order (``cluster_order``), a *node* is four index
 ranges (one per contact, in non-decreasing order, any two equal or disjoint) and stands for
@@ -40,6 +44,7 @@ from math import comb
 
 import numpy as np
 
+from formclosure.bands import BAND_EDGES, BandSearch
 from formclosure.bounds import (
     COVER_EDGES,
     GroupBound,
@@ -189,10 +194,11 @@ def cluster_order(
 class _Bounds:
     """The bounds of nodes and sets in the search's edge order, NumPy or compiled."""
 
-    def __init__(self, angles, lo, hi, backend) -> None:
+    def __init__(self, angles, lo, hi, backend, ranges: bool = True) -> None:
         self.angles, self.lo, self.hi = angles, lo, hi
         self.compiled = backend_in_use(backend) == "compiled"
-        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS, self.compiled)
+        # (``ranges=False``: single sets and the band search only, no nodes)
+        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS, self.compiled, ranges)
         if self.compiled:
             from formclosure import bounds_compiled
 
@@ -405,6 +411,8 @@ class _ArrayQueue:
             bounds.full,
         )
         self.counters = np.zeros(7, dtype=np.int64)
+        self.counters[search_compiled.NODES] = stats.nodes  # (the band search's, if any)
+        self.counters[search_compiled.BOUNDED] = stats.bounded
         self.heap = self._arrays(1 << 12)  # grows by doubling
         root = np.array([[0, n]] * 4, dtype=np.int64)
         self.kernels._push(*self.heap, self.counters, np.inf, 0, root, np.array([0.0, 0.0, 1.0]))
@@ -480,6 +488,32 @@ class _ArrayQueue:
         return self.out_sets[:k].copy(), self.out_bounds[:k].copy()
 
 
+def _bands(bounds: _Bounds, evaluate, incumbent, proven, expired, stats: SearchStats, progress):
+    """Run the band search (its counts go to ``stats``): ``(upper, stopped)`` when it ends the
+    search (``stopped`` empty: proved), None when it hands over to the branch and bound.
+    ``proven()``: the incumbent and the bounds solved sets leave open, the largest."""
+    search = BandSearch(bounds, evaluate, incumbent, PRUNE_TOL)
+    if progress is not None:
+        search.report = lambda: progress(
+            {
+                "quality": incumbent(),
+                "upper_bound": max(search.upper, proven()),
+                "solved": stats.solved,
+                "bounded": stats.bounded + search.bounded,
+            }
+        )
+    try:
+        outcome = search.run(expired)
+    except KeyboardInterrupt:
+        outcome = "interrupted"
+    stats.bounded += search.bounded
+    stats.nodes += search.nodes
+    stats.rounds += search.bands
+    if outcome == "handed over":
+        return None
+    return search.upper, "" if outcome == "proved" else outcome
+
+
 def best_first(
     table: EdgeTable,
     solve: Callable[[np.ndarray], tuple[np.ndarray, list]],
@@ -487,6 +521,7 @@ def best_first(
     progress: Callable[[dict], None] | None = None,
     backend: str | None = None,
     known: float = 0.0,
+    bands: bool | None = None,
 ) -> SearchResult:
     """The best edge set of ``table`` by best-first branch and bound.
 
@@ -496,6 +531,8 @@ def best_first(
     ``known``: a quality some set is known to reach (the search starts with it as the
     incumbent; when no set beats it the result has no set and ``quality = known``): with the
     optimum given, the search is the proof alone (the benchmark times it so).
+    ``bands``: start with the band search (``bands.BandSearch``; default: on parts of at most
+    ``BAND_EDGES`` edges); the branch and bound takes over from it when a band is too large.
     """
     n = len(table)
     compiled = backend_in_use(backend) == "compiled"
@@ -505,9 +542,6 @@ def best_first(
     incumbent, best_set, best = max(float(known), 0.0), None, None
     open_bound = 0.0  # the largest bound of solved sets that are not proven optimal
     queue: _HeapQueue | _ArrayQueue | None = None
-    if n >= 3:
-        bounds = _Bounds(angles, lo, hi, backend)
-        queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, n, stats)
     start = time.perf_counter()
     finished = True
     round_sets = ROUND_SETS[0]
@@ -536,7 +570,7 @@ def best_first(
         level = DATUM_GAIN * incumbent + PRUNE_TOL
         top_sets, top_ub = np.empty((0, 4), dtype=np.int64), np.empty(0)
         for chunk in datum_sets(lo, hi):
-            if time_limit is not None and time.perf_counter() - start > time_limit:
+            if expired():
                 break
             chunk_ub = bounds.sets(chunk, level)
             queue.count_bounded(len(chunk))
@@ -547,11 +581,32 @@ def best_first(
             top_sets, top_ub = top_sets[keep], top_ub[keep]
         return top_sets, top_ub
 
+    def expired() -> bool:
+        return time_limit is not None and time.perf_counter() - start > time_limit
+
+    if n >= 3:
+        if bands if bands is not None else n <= BAND_EDGES:
+            outcome = _bands(
+                _Bounds(angles, lo, hi, backend, ranges=False),
+                evaluate,
+                lambda: incumbent,
+                lambda: max(incumbent, open_bound),
+                expired,
+                stats,
+                progress,
+            )
+            if outcome is not None:
+                upper, stopped = outcome
+                upper = max(upper, incumbent, open_bound)
+                return SearchResult(best_set, best, incumbent, upper, not stopped, stats, stopped)
+        bounds = _Bounds(angles, lo, hi, backend)
+        queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, n, stats)
+
     try:
         while queue is not None and (len(queue) or len(held_ub)):
             if max(queue.top(), held_ub.max(initial=-np.inf)) <= incumbent + PRUNE_TOL:
                 break
-            if time_limit is not None and time.perf_counter() - start > time_limit:
+            if expired():
                 finished = False
                 break
             stats.rounds += 1
