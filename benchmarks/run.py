@@ -158,7 +158,7 @@ def paper_section(repeats: int) -> dict:
 
 
 REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
-REPEATS = 5
+REPEATS = 11
 
 
 def _proof_seconds(part, margin, torque_scale, quality: float) -> float:
@@ -234,6 +234,11 @@ def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=F
 def _in_fresh_process(*args) -> dict:
     with multiprocessing.get_context("spawn").Pool(1) as pool:
         return pool.apply(_search_run, args)
+
+
+def _seconds(s: float) -> str:
+    """Three decimals, or three significant digits below 0.1 s (a search of a millisecond)."""
+    return f"{s:.3f}" if s >= 0.1 else f"{s:.3g}"
 
 
 def polygons_section(sizes, paper_sizes, budget: float) -> dict:
@@ -388,8 +393,9 @@ def markdown(rep: dict) -> str:
     for r in by_size + files:
         name = Path(r["file"]).name + " " if "file" in r else ""
         lines.append(
-            f"| {name}{r['edges']} | {r['search']} | {r['seconds']:.3f} | {r['peak_mib']:.0f} | "
-            f"{r['edge_sets']} | {r.get('bounded', '-')} | {r['solved']} | {r['quality']:.6f} "
+            f"| {name}{r['edges']} | {r['search']} | {_seconds(r['seconds'])} | "
+            f"{r['peak_mib']:.0f} | {r['edge_sets']} | {r.get('bounded', '-')} | {r['solved']} | "
+            f"{r['quality']:.6f} "
             f"| {r['gap']:.1e} | {r['status']} |"
         )
     lines += [""]

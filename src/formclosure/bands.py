@@ -107,38 +107,49 @@ class BandSearch:
         self.upper = float(support.max(axis=0).min()) if len(support) else 0.0
         self.bounded = self.nodes = self.bands = 0
         self.solved: set[tuple[int, ...]] = set()
-        self._counters = np.zeros(2, dtype=np.int64)
-        self._out = np.empty((256, 4), dtype=np.int64)
+        self._counters = np.zeros(3, dtype=np.int64)
+        self._out, self._ub = np.empty((256, 4), dtype=np.int64), np.empty(256)
 
     def band(self, level: float) -> tuple[np.ndarray, np.ndarray] | None:
         """The band's sets bounded above ``level``, with their bounds (highest first, ties in
-        row order), or None when it holds more than ``BAND_SETS`` sets."""
+        listing order), or None when it holds more than ``BAND_SETS`` sets."""
         self.bands += 1
         if self.bounds.compiled:
-            from formclosure.bounds_compiled import covering_sets as kernel
+            from formclosure.bounds_compiled import band_sets
 
             while True:
-                kernel(self.support, level, BAND_SETS, self._out, self._counters)
+                band_sets(
+                    self.support,
+                    self.bounds.angles,
+                    self.bounds.groups.points,
+                    level,
+                    BAND_SETS,
+                    self._out,
+                    self._ub,
+                    self._counters,
+                )
                 total = int(self._counters[0])
                 if total <= len(self._out) or total > BAND_SETS:
                     break
-                self._out = np.empty((total, 4), dtype=np.int64)
-            sets, nodes = self._out[: min(total, len(self._out))], int(self._counters[1])
+                self._out, self._ub = np.empty((total, 4), dtype=np.int64), np.empty(total)
+            self.nodes += int(self._counters[1])
+            kept = int(self._counters[2])
+            sets, ub = self._out[:kept], self._ub[:kept]
         else:
             groups = self.bounds.groups
             sets, nodes = covering_sets(
                 groups.cover_masks(level), (1 << groups.directions.shape[0]) - 1
             )
             total = len(sets)
-        self.nodes += nodes
+            self.nodes += nodes
+            if total <= BAND_SETS:
+                ub = self.bounds.sets(sets, level) if total else np.empty(0)
+                sets, ub = sets[ub > level], ub[ub > level]
         if total > BAND_SETS:
             return None
-        sets = sets[np.lexsort(sets.T[::-1])]
-        ub = self.bounds.sets(sets, level) if len(sets) else np.empty(0)
-        self.bounded += len(sets)
-        keep = np.flatnonzero(ub > level)
-        keep = keep[np.argsort(-ub[keep], kind="stable")]
-        return sets[keep], ub[keep]
+        self.bounded += total
+        rank = np.argsort(-ub, kind="stable")
+        return sets[rank], ub[rank]
 
     def solve(self, sets: np.ndarray, ub: np.ndarray, level: float) -> None:
         """Solve the band's sets not solved before, ``SOLVE_SETS`` at a time; those whose

@@ -731,3 +731,23 @@ def covering_sets(support, level, limit, out, counters):
         depth += 1
         enter = True
     counters[0], counters[1] = total, nodes
+
+
+@njit
+def band_sets(support, angles, points, level, limit, out, ub, counters):
+    """``covering_sets`` at ``level`` and their bounds (``hull_level_bounds``): the sets
+    bounded above ``level`` first in ``out`` and ``ub`` (in listing order); ``counters``: how
+    many sets the band has, the nodes visited, how many are above ``level``."""
+    covering_sets(support, level, limit, out, counters)
+    total = counters[0]
+    counters[2] = 0
+    if total > limit or total > out.shape[0]:
+        return
+    hull_level_bounds(angles, points, out[:total], level, ub)
+    kept = 0
+    for i in range(total):
+        if ub[i] > level:
+            out[kept] = out[i]
+            ub[kept] = ub[i]
+            kept += 1
+    counters[2] = kept

@@ -536,8 +536,8 @@ def best_first(
     """
     n = len(table)
     compiled = backend_in_use(backend) == "compiled"
-    order = cluster_order(table.angles, table.tau_min, table.tau_max, compiled)
-    angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
+    order = np.arange(n)  # the band search takes the edges in the table's order
+    angles, lo, hi = table.angles, table.tau_min, table.tau_max
     stats = SearchStats()
     incumbent, best_set, best = max(float(known), 0.0), None, None
     open_bound = 0.0  # the largest bound of solved sets that are not proven optimal
@@ -584,21 +584,23 @@ def best_first(
     def expired() -> bool:
         return time_limit is not None and time.perf_counter() - start > time_limit
 
-    if n >= 3:
-        if bands if bands is not None else n <= BAND_EDGES:
-            outcome = _bands(
-                _Bounds(angles, lo, hi, backend, ranges=False),
-                evaluate,
-                lambda: incumbent,
-                lambda: max(incumbent, open_bound),
-                expired,
-                stats,
-                progress,
-            )
-            if outcome is not None:
-                upper, stopped = outcome
-                upper = max(upper, incumbent, open_bound)
-                return SearchResult(best_set, best, incumbent, upper, not stopped, stats, stopped)
+    if n >= 3 and (bands if bands is not None else n <= BAND_EDGES):
+        outcome = _bands(
+            _Bounds(angles, lo, hi, backend, ranges=False),
+            evaluate,
+            lambda: incumbent,
+            lambda: max(incumbent, open_bound),
+            expired,
+            stats,
+            progress,
+        )
+        if outcome is not None:
+            upper, stopped = outcome
+            upper = max(upper, incumbent, open_bound)
+            return SearchResult(best_set, best, incumbent, upper, not stopped, stats, stopped)
+    if n >= 3:  # the branch and bound: its groups are ranges of the cluster order
+        order = cluster_order(table.angles, table.tau_min, table.tau_max, compiled)
+        angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
         bounds = _Bounds(angles, lo, hi, backend)
         queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, n, stats)
 
