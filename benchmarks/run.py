@@ -159,6 +159,7 @@ def paper_section(repeats: int) -> dict:
 
 REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
 REPEATS = 11
+PROCESSES = 3  # fresh processes per search where the two searches are compared
 
 
 def _proof_seconds(part, margin, torque_scale, quality: float) -> float:
@@ -241,15 +242,31 @@ def _seconds(s: float) -> str:
     return f"{s:.3f}" if s >= 0.1 else f"{s:.3g}"
 
 
+def _median_process(runs: list[dict]) -> dict:
+    """The run of median time among runs in separate processes, with every process's time."""
+    chosen = sorted(runs, key=lambda r: r["seconds"])[len(runs) // 2]
+    return {**chosen, "processes": len(runs), "seconds_each": [r["seconds"] for r in runs]}
+
+
 def polygons_section(sizes, paper_sizes, budget: float) -> dict:
-    """Whole-part searches on seeded random star polygons, each in a fresh process."""
+    """Whole-part searches on seeded random star polygons, each in a fresh process; where
+    the two searches are compared, each runs in ``PROCESSES`` fresh processes (alternating)
+    and the median process counts: one process's speed can differ from the next by up to 2x
+    on this machine (the same search, 1.0 and 2.1 ms)."""
     rng = np.random.default_rng(5)
     rows = []
     for n in sizes:
         v = random_polygon(rng, n, convex=False, scale=1.0).tolist()
-        rows.append(_in_fresh_process(v, 0.005, "best-first", budget, "radius", n in paper_sizes))
-        if n in paper_sizes:
-            rows.append(_in_fresh_process(v, 0.005, "paper", budget))
+        if n not in paper_sizes:
+            rows.append(_in_fresh_process(v, 0.005, "best-first", budget, "radius", False))
+            continue
+        runs: dict[str, list[dict]] = {"best-first": [], "paper": []}
+        for _ in range(PROCESSES):
+            runs["best-first"].append(
+                _in_fresh_process(v, 0.005, "best-first", budget, "radius", True)
+            )
+            runs["paper"].append(_in_fresh_process(v, 0.005, "paper", budget))
+        rows += [_median_process(runs["best-first"]), _median_process(runs["paper"])]
     ratios, proof = {}, {}
     for n in paper_sizes:
         pair = {r["search"]: r for r in rows if r["edges"] == n}
@@ -382,7 +399,9 @@ def markdown(rep: dict) -> str:
         "",
         "Seeded random star polygons, margin 0.005, torque scale 'radius'; each size in a fresh "
         f"process (peak RSS is that process's), time limit {g['budget_s']:.0f} s; a search "
-        f"under {REPEAT_BELOW_S} s is the median of {REPEATS} runs.",
+        f"under {REPEAT_BELOW_S} s is the median of {REPEATS} runs; where Algorithm 1 is "
+        f"listed, each search ran in {PROCESSES} fresh processes in turn and the process of "
+        "median time is shown (a process's speed can differ from the next one's by 2x here).",
         "",
         "| edges | search | seconds | peak RSS MiB | edge sets | bounded | solved | Q | gap "
         "| status |",

@@ -75,8 +75,8 @@ _DIRECTIONS.flags.writeable = False
 class SearchStats:
     bounded: int = 0  # nodes and sets whose bound was computed
     solved: int = 0  # sets passed to the edge-optimal solver
-    nodes: int = 0  # nodes split
-    rounds: int = 0
+    nodes: int = 0  # nodes split, and nodes the band search's listing visited
+    rounds: int = 0  # rounds, and bands listed
 
 
 @dataclass(frozen=True)
