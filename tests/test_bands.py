@@ -162,3 +162,15 @@ def test_the_band_search_handles_parts_without_closure_and_few_edges():
     paper = fc.optimal_grasp(tri, 0.0, "radius", search="paper")
     assert r.quality == paper.quality
     assert r.status == paper.status
+
+
+def test_the_band_search_refuses_parts_beyond_its_word_of_edges():
+    """Forced on a part of more than 64 edges (the compiled listing's one 64-bit word), it
+    says so; by default such a part goes to the branch and bound alone."""
+    part = _part(80)
+    table = part.edge_table(0.005, "radius")
+    solve = make_solver(table, "analytic")
+    with pytest.raises(ValueError, match="at most 64 edges, the table has 80"):
+        search.best_first(table, solve, bands=True)
+    r = search.best_first(table, solve)
+    assert r.finished and r.stats.rounds > 0 and r.upper_bound_global <= r.quality + 1e-9

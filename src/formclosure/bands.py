@@ -25,7 +25,8 @@ from itertools import combinations
 
 import numpy as np
 
-BAND_EDGES = 64  # parts with at most this many edges start with the band search (<= 64)
+MAX_EDGES = 64  # the compiled listing keeps a node's edges in one 64-bit word
+BAND_EDGES = 64  # parts with at most this many edges start with the band search (<= MAX_EDGES)
 BAND_STEP = 0.8  # each band is this fraction of the one above while none has a set above it
 BAND_SETS = 1 << 13  # a band of more sets than this goes to the branch and bound
 SOLVE_SETS = 8  # sets per solver call, highest bounds first

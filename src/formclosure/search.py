@@ -44,7 +44,7 @@ from math import comb
 
 import numpy as np
 
-from formclosure.bands import BAND_EDGES, BandSearch
+from formclosure.bands import BAND_EDGES, MAX_EDGES, BandSearch
 from formclosure.bounds import (
     COVER_EDGES,
     GroupBound,
@@ -532,9 +532,12 @@ def best_first(
     incumbent; when no set beats it the result has no set and ``quality = known``): with the
     optimum given, the search is the proof alone (the benchmark times it so).
     ``bands``: start with the band search (``bands.BandSearch``; default: on parts of at most
-    ``BAND_EDGES`` edges); the branch and bound takes over from it when a band is too large.
+    ``BAND_EDGES`` edges, ``True`` takes up to ``MAX_EDGES``); the branch and bound takes over
+    from it when a band is too large.
     """
     n = len(table)
+    if bands and n > MAX_EDGES:
+        raise ValueError(f"the band search takes at most {MAX_EDGES} edges, the table has {n}")
     compiled = backend_in_use(backend) == "compiled"
     order = np.arange(n)  # the band search takes the edges in the table's order
     angles, lo, hi = table.angles, table.tau_min, table.tau_max
