@@ -152,16 +152,18 @@ def test_the_band_search_stops_at_its_time_limit_with_a_certified_bound(backend)
 
 
 @pytest.mark.filterwarnings("ignore::formclosure.GeometryWarning")
-def test_the_band_search_handles_parts_without_closure_and_few_edges():
-    """A triangle has no form-closure grasp with four frictionless contacts: the band search
-    finds no set, hands over, and the branch and bound proves that none exists."""
+def test_the_band_search_proves_a_triangle_with_two_contacts_on_one_edge():
+    """Three edges: the only candidate sets double one edge; the band search alone proves
+    Algorithm 1's optimum."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", fc.GeometryWarning)
         tri = fc.Polygon([(0, 0), (1, 0), (0, 1)])
-    r = fc.optimal_grasp(tri, 0.0, "radius")
+    table = tri.edge_table(0.0, "radius")
+    r = search.best_first(table, make_solver(table, "analytic"), bands=True)
+    assert r.finished and r.stats.nodes > 0 and len(set(r.best_set)) == 3
     paper = fc.optimal_grasp(tri, 0.0, "radius", search="paper")
-    assert r.quality == paper.quality
-    assert r.status == paper.status
+    assert paper.quality > 0.0 and r.quality == pytest.approx(paper.quality, abs=1e-12)
+    assert r.upper_bound_global <= r.quality + 1e-9
 
 
 def test_the_band_search_refuses_parts_beyond_its_word_of_edges():
