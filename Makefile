@@ -11,7 +11,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[derive,dev,plot,io,fast,batch]"
+	$(PY) -m pip install -q -e ".[derive,dev,plot,fast,batch]"
 	$(PY) -m formclosure.interior_point_compiled  # compile and cache the numba kernels
 	touch $(STAMP)
 

@@ -1,54 +1,189 @@
-"""A normal, non-editable install ships the generated kernels and never imports sympy."""
+"""The package as a user installs it: a wheel built from the source tree, installed with its
+dependencies into a brand-new venv (nothing editable, the source tree not on ``sys.path``, the
+working directory outside it), then the API, ``python -m formclosure`` and ``formclosure solve
+--json`` on every example file; without extras, the features that need one say so in one line."""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.packaging
 ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = sorted(p for p in (ROOT / "examples").iterdir() if p.suffix in (".json", ".dxf", ".svg"))
 
 PROBE = """
 import json, sys
-import formclosure
+import formclosure as fc
 from formclosure.generated.numpy import faces
-t = formclosure.EdgeTable([0.0, 4.9574, 5.9160, 3.7002, 2.7744, 4.1123, 1.5708, 0.7854],
-    [-0.5979, 0.0179, -2.1544, 0.8559, 0.2943, -2.4130, -0.5539, -0.6937],
-    [0.3021, 1.1548, -0.8615, 1.6993, 1.5872, -0.2108, 2.1461, 0.3376])
-r = formclosure.edge_optimal(t, ["E6", "E1", "E7", "E4"])
-print(json.dumps({"q": r.quality, "faces": faces.__file__, "pkg": formclosure.__file__,
-                  "sympy": "sympy" in sys.modules, "jinja2": "jinja2" in sys.modules}))
+from formclosure.interior_point import backend_in_use
+from formclosure.readers import read_part
+part, notes = read_part("paper_object.json")
+grasp = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0)
+paper = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0, search="paper")
+try:
+    fc.solve_many(["paper_object.json"], workers=2)
+    extra = None
+except fc.MissingExtra as exc:
+    extra = str(exc)
+print(json.dumps({
+    "pkg": fc.__file__, "faces": faces.__file__, "typed": __import__("pathlib").Path(
+        fc.__file__).with_name("py.typed").is_file(),
+    "q": grasp.quality, "status": grasp.status, "paper_q": paper.quality,
+    "evaluated": paper.stats["evaluated"], "backend": backend_in_use(),
+    "derivation": any(m.split(".")[0] in ("sympy", "jinja2", "derivation") for m in sys.modules),
+    "batch_extra": extra,
+}))
 """
 
 
-def test_non_editable_install_finds_kernels_without_sympy(tmp_path):
-    target = tmp_path / "site"
-    subprocess.run(
+def _env() -> dict:
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env["PATH"] = os.pathsep.join(
+        p for p in env.get("PATH", "").split(os.pathsep) if not p.startswith(str(ROOT))
+    )
+    return env
+
+
+def _run(args, cwd, check=True, timeout=600) -> subprocess.CompletedProcess:
+    done = subprocess.run(
+        [str(a) for a in args],
+        cwd=cwd,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    if check and done.returncode != 0:
+        raise AssertionError(f"{args}: exit {done.returncode}\n{done.stdout}\n{done.stderr}")
+    return done
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A new venv holding the wheel and its base dependencies, and a folder outside the
+    source tree with copies of the example files."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", tmp / "dist", ROOT], tmp)
+    (wheel,) = (tmp / "dist").glob("formclosure-*.whl")
+    venv = tmp / "venv"
+    _run([sys.executable, "-m", "venv", venv], tmp)
+    python = venv / "bin" / "python"
+    _run([python, "-m", "pip", "install", "-q", wheel], tmp)
+    work = tmp / "work"
+    work.mkdir()
+    for p in EXAMPLES:
+        shutil.copy(p, work / p.name)
+    return {"python": python, "bin": venv / "bin", "work": work, "wheel": wheel}
+
+
+def test_the_wheel_holds_every_package_of_the_source_tree(installed):
+    names = zipfile.ZipFile(installed["wheel"]).namelist()
+    packages = {str(Path(n).parent) for n in names if n.endswith("__init__.py")}
+    want = {
+        "formclosure/" + str(p.parent.relative_to(ROOT / "src" / "formclosure"))
+        for p in (ROOT / "src" / "formclosure").rglob("__init__.py")
+    }
+    want = {w.rstrip("/.") for w in want}
+    want |= {
+        "formclosure/generated/" + str(p.parent.relative_to(ROOT / "generated"))
+        for p in (ROOT / "generated").rglob("__init__.py")
+    }
+    want = {w.rstrip("/.") for w in want}
+    assert want <= packages, sorted(want - packages)
+    assert "formclosure/py.typed" in names
+
+
+def test_the_api_in_a_new_venv(installed):
+    done = _run([installed["python"], "-I", "-c", PROBE], installed["work"])
+    info = json.loads(done.stdout.strip().splitlines()[-1])
+    site = str(installed["python"].parent.parent)
+    assert info["pkg"].startswith(site) and info["faces"].startswith(site), info
+    assert info["typed"], "py.typed is not installed"
+    assert not info["derivation"], "the runtime imported the derivation tools"
+    assert info["backend"] == "numpy"  # no numba without the 'fast' extra
+    assert abs(info["paper_q"] - 0.4040015) < 1e-6 and info["evaluated"] == 26
+    assert info["status"] == "optimal" and info["q"] >= info["paper_q"] - 1e-12
+    assert "'batch' extra" in info["batch_extra"] and "formclosure[batch]" in info["batch_extra"]
+
+
+@pytest.mark.parametrize("example", [p.name for p in EXAMPLES])
+def test_solve_json_on_every_example_file(installed, example):
+    # the NumPy backend takes 20-60 s to prove the 200-edge DXF parts optimal: a time limit
+    # still gives a certified answer
+    done = _run(
+        [installed["bin"] / "formclosure", "solve", example, "--json", "--time-limit", "5"],
+        installed["work"],
+    )
+    doc = json.loads(done.stdout)
+    assert doc["schema"] == "formclosure.solve/1" and doc["form_closure"], doc
+    assert doc["status"] in ("optimal", "time limit"), doc["status"]
+    assert doc["upper_bound_global"] >= doc["quality"] > 0
+
+
+def test_python_dash_m_formclosure(installed):
+    done = _run(
+        [installed["python"], "-m", "formclosure", "table", "paper_object.json"], installed["work"]
+    )
+    assert "E8" in done.stdout
+
+
+def _one_line_error(done, extra: str):
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert f"'{extra}' extra" in lines[0] and f"formclosure[{extra}]" in lines[0], lines[0]
+    assert "Traceback" not in done.stderr
+
+
+def test_without_extras_the_features_that_need_one_say_which(installed, tmp_path):
+    work, fc = installed["work"], installed["bin"] / "formclosure"
+    _one_line_error(
+        _run([fc, "solve", "paper_object.json", "--plot", "x.png"], work, False), "plot"
+    )
+    assert not (work / "x.png").exists()
+    curve = [
+        fc,
+        "tolerance",
+        "paper_object.json",
+        "--max",
+        "0.1",
+        "--steps",
+        "2",
+        "--plot",
+        "c.png",
+    ]
+    _one_line_error(_run(curve, work, False), "plot")
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    shutil.copy(work / "paper_object.json", parts)
+    _one_line_error(_run([fc, "batch", parts, "--out", tmp_path / "r.csv"], work, False), "batch")
+    env = ["env", "FORMCLOSURE_BACKEND=compiled"]
+    _one_line_error(_run(env + [fc, "solve", "paper_object.json"], work, False), "fast")
+
+
+def test_an_extra_installed_gives_its_feature(installed):
+    wheel = installed["wheel"]
+    _run(
         [
-            sys.executable,
+            installed["python"],
             "-m",
             "pip",
             "install",
             "-q",
-            "--no-deps",
-            "--no-build-isolation",
-            "--target",
-            str(target),
-            str(ROOT),
+            f"formclosure[plot] @ {wheel.as_uri()}",
         ],
-        check=True,
-        capture_output=True,
+        installed["work"],
     )
-    out = subprocess.run(
-        [sys.executable, "-I", "-c", f"import sys; sys.path.insert(0, {str(target)!r})\n" + PROBE],
-        check=True,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
+    done = _run(
+        [installed["bin"] / "formclosure", "solve", "paper_object.json", "--plot", "g.png"],
+        installed["work"],
     )
-    info = json.loads(out.stdout.strip().splitlines()[-1])
-    assert info["faces"].startswith(str(target)), info
-    assert info["pkg"].startswith(str(target)), info
-    assert not info["sympy"] and not info["jinja2"], "the runtime imported the derivation tools"
-    assert abs(info["q"] - 0.4040017) < 1e-6
+    assert (installed["work"] / "g.png").stat().st_size > 10_000, done.stdout

@@ -21,6 +21,7 @@ from formclosure.errors import (
     InvalidPolygon,
     InvalidTolerance,
     LimitExceeded,
+    MissingExtra,
     PartFileError,
 )
 from formclosure.force_space import force_space
@@ -49,6 +50,7 @@ __all__ = [
     "InvalidPolygon",
     "InvalidTolerance",
     "LimitExceeded",
+    "MissingExtra",
     "PartFileError",
     "edge_optimal",
     "edge_optimal_many",

@@ -33,6 +33,7 @@ from formclosure.document import (
     solve_file,
 )
 from formclosure.errors import BatchError, FormClosureError
+from formclosure.extras import require
 
 PART_SUFFIXES = (".json", ".csv", ".dxf", ".svg", ".wkt", ".geojson")
 OUT_SUFFIXES = (".parquet", ".csv", ".jsonl")
@@ -348,13 +349,7 @@ def _json_safe(row: dict) -> dict:
 
 
 def _require_pyarrow() -> None:
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        raise BatchError(
-            "Parquet output needs pyarrow: pip install 'formclosure[batch]', or use --out "
-            "results.csv / results.jsonl"
-        ) from None
+    require("pyarrow", "batch", "Parquet output", "use --out results.csv / results.jsonl")
 
 
 def to_table(rows: Sequence[dict]):
@@ -479,12 +474,9 @@ def _latest(rows: list[dict]) -> list[dict]:
 
 
 def _run_distributed(todo, digests, opts, client, workers, record) -> None:
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise BatchError(
-            "running on Dask needs the batch extra: pip install 'formclosure[batch]'"
-        ) from None
+    require("distributed", "batch", "a batch on Dask workers")
+    from distributed import Client, LocalCluster, as_completed
+
     own = []
     try:
         if client is None:
@@ -552,12 +544,9 @@ def _main_thread() -> bool:
 
 def connect(address: str, timeout: float = 10.0):
     """A client of the Dask scheduler at ``address`` (a clear error when it is not there)."""
-    try:
-        from distributed import Client
-    except ImportError:
-        raise BatchError(
-            "--scheduler needs the batch extra: pip install 'formclosure[batch]'"
-        ) from None
+    require("distributed", "batch", "--scheduler")
+    from distributed import Client
+
     try:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:

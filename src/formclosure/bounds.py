@@ -292,9 +292,19 @@ def _covers(slots: list[list[int]], full: int) -> bool:
 def _tangents(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """An orthonormal tangent basis at each unit direction ``u (N, 3)``."""
     ref = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    t1 = np.cross(u, ref)
+    t1 = _cross(u, ref)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return t1, np.cross(u, t1)
+    return t1, _cross(u, t1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of ``(N, 3)`` rows, the same operations without its axis handling (which
+    took a third of the NumPy search's time)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def distinct_sizes(ranges: np.ndarray) -> np.ndarray:

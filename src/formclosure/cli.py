@@ -26,7 +26,8 @@ from formclosure.document import (
 )
 from formclosure.edge_optimal import edge_optimal
 from formclosure.edge_table import EdgeTable
-from formclosure.errors import FormClosureError
+from formclosure.errors import FormClosureError, MissingExtra
+from formclosure.extras import require
 from formclosure.object_optimal import (
     ObjectOptimalResult,
     default_torque_scale,
@@ -628,18 +629,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = None
     try:
         args = build_parser().parse_args(argv)
+        if getattr(args, "plot", None):  # before any work: the name, and the extra it needs
+            from formclosure.plot import FORMATS
+
+            if not args.plot.lower().endswith(FORMATS):
+                raise UsageError(
+                    f"formclosure: --plot {args.plot}: use a .png, .svg or .pdf file name"
+                )
+            require("matplotlib", "plot", "--plot")
         if args.command == "tolerance":
             return _tolerance(args)
         if args.command == "batch":
             return _batch(args)
         if args.command == "solve":
-            if args.plot:
-                from formclosure.plot import FORMATS
-
-                if not args.plot.lower().endswith(FORMATS):
-                    raise UsageError(
-                        f"formclosure: --plot {args.plot}: use a .png, .svg or .pdf file name"
-                    )
             return _solve(args)
         return _table(args)
     except UsageError as exc:
@@ -647,7 +649,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except FormClosureError as exc:
         part = getattr(args, "part", None)
-        message = str(exc) if part is None else file_error(part, str(exc))
+        about_the_file = part is not None and not isinstance(exc, MissingExtra)
+        message = file_error(part, str(exc)) if about_the_file else str(exc)
         print(f"formclosure: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of our output went away (| head): stop quietly

@@ -31,3 +31,7 @@ class InvalidTolerance(FormClosureError):
 
 class BatchError(FormClosureError):
     """A batch cannot start: no part files, an unknown results format, a bad option."""
+
+
+class MissingExtra(FormClosureError):
+    """A feature needs an optional dependency (an extra) that is not installed."""

@@ -17,6 +17,7 @@ Problems that have converged leave the batch.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from dataclasses import dataclass
 from functools import cache
@@ -24,6 +25,7 @@ from functools import cache
 import numpy as np
 
 from formclosure.certificate import below_level
+from formclosure.extras import require
 from formclosure.face_affine import ClassFaces
 
 MAX_ITERATIONS = 80
@@ -175,11 +177,12 @@ BACKENDS = ("auto", "numpy", "compiled")
 
 @cache
 def _compiled():
-    """The numba kernel (``interior_point_compiled``), or None when numba is not installed."""
-    try:
-        from formclosure import interior_point_compiled
-    except ImportError:
+    """The numba kernel (``interior_point_compiled``), or None when numba is not installed
+    (an import error of the kernels themselves is raised, not taken for a missing numba)."""
+    if importlib.util.find_spec("numba") is None:
         return None
+    from formclosure import interior_point_compiled
+
     return interior_point_compiled
 
 
@@ -196,7 +199,7 @@ def backend_in_use(backend: str | None = None) -> str:
         return "numpy"
     if _compiled() is None:
         if backend == "compiled":
-            raise RuntimeError("the compiled backend needs numba: pip install 'formclosure[fast]'")
+            require("numba", "fast", "the compiled backend (FORMCLOSURE_BACKEND=compiled)")
         return "numpy"
     return "compiled"
 

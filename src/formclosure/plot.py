@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formclosure.extras import require
 from formclosure.object_optimal import ObjectOptimalResult
 from formclosure.polygon import GeometryWarning, Polygon
 
@@ -29,8 +30,7 @@ def plot_grasp(
     ``regions`` (``tolerance.ContactRegions``): each contact's region drawn as a thick segment
     on its edge; ``worst_case``: the worst-case ball drawn beside the nominal one.
     """
-    import matplotlib
-
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
@@ -168,8 +168,7 @@ def plot_grasp(
 
 def plot_tolerance_curve(curves: dict, path: str | Path, label: str = "") -> Path:
     """Worst-case Q against tolerance r for each fixture in ``curves`` (name -> (r, Q))."""
-    import matplotlib
-
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -108,7 +108,7 @@ def _newton_steps(faces: ClassFaces, x: np.ndarray, structure: Structure, bound)
         finite = np.all(np.isfinite(res), axis=1) & np.all(np.isfinite(jac), axis=(1, 2))
         res = np.where(finite[:, None], res, 0.0)
         jac = np.where(finite[:, None, None], jac, np.eye(9))
-        if np.abs(res).max() <= 1e-15:
+        if np.abs(res).max(initial=0.0) <= 1e-15:  # an empty batch too
             break
         singular = np.linalg.det(jac) == 0.0
         step = np.zeros_like(res)
