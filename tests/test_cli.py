@@ -176,7 +176,8 @@ def test_errors_are_one_line_exit_2(tmp_path, name, args, words):
         json.dumps({"edges": [{"angle": a, "torque": [-1, 1]} for a in (0.0, 0.5, 1.0)]})
     )
     (tmp_path / "open.svg").write_text(
-        '<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L 1 0 L 1 1"/></svg>'
+        '<svg xmlns="http://www.w3.org/2000/svg">'
+        '<path d="M 0 0 L 1 0 L 1 1" fill="none" stroke="black"/></svg>'  # a stroked line
     )
     done = run(*args, cwd=tmp_path)
     assert done.returncode == 2, (done.stdout, done.stderr)

@@ -143,7 +143,8 @@ def build_parser() -> Parser:
         default=None,
         metavar="T",
         help="DXF: largest gap between curve ends that still joins them into one outline "
-        "(default 1e-6 of the drawing's extent)",
+        "(default 1e-6 of the drawing's extent); SVG: points this close are merged (default "
+        "1.5 units of the coordinates' last digit, at most 2e-3 of the extent)",
     )
     reading.add_argument(
         "--chord-tolerance",

@@ -53,7 +53,8 @@ def read_part(
         layer: DXF: only entities on this layer.
         path_id: SVG: the element with this id instead of the largest visible outline.
         join_tolerance: DXF: largest gap between curve ends that still joins them (default
-            1e-6 of the drawing's extent).
+            1e-6 of the drawing's extent); SVG: points this close are merged (default 1.5
+            units of the coordinates' last written digit, at most 2e-3 of the extent).
     """
     path = Path(path)
     fmt = FORMATS.get(path.suffix.lower())
@@ -94,7 +95,7 @@ def read_part(
     if fmt == "svg":
         from formclosure.readers.svg import read_svg
 
-        return read_svg(path, text, chord_tolerance, path_id)
+        return read_svg(path, text, chord_tolerance, path_id, join_tolerance)
     from formclosure.readers.shapes import read_wkt
 
     return read_wkt(path, text, chord_tolerance)

@@ -1,11 +1,14 @@
-"""SVG part files, as drawing programs write them.
+"""SVG part files, as drawing programs and icon sets write them.
 
 Parsed safely (defusedxml's rules: a standard DOCTYPE is fine; entity declarations, external
 entities and XInclude are refused; nothing is ever fetched).  svgelements applies the
 transforms and styles; what is not drawn is skipped (``display:none``, ``visibility:hidden``,
-opacity 0, neither fill nor stroke).  Every closed subpath of every visible shape is an
-outline; the largest is the part unless ``path_id`` names an element.  A page background is
-not a part: a rectangle covering the page, or a white rectangle without a stroke (as
+opacity 0, neither fill nor stroke).  The part is a **filled region** as the drawing renders
+it (``fill``): a filled shape's subpaths, closed as the fill closes them (``z`` or not), with
+vertices within the snap tolerance merged, under its fill rule, made valid; a shape drawn only
+by its stroke gives its closed subpaths.  The largest polygon of every visible shape is the
+part (its holes noted), unless ``path_id`` names an element.  A page background is not a
+part: a rectangle without holes covering the page, or a white one without a stroke (as
 matplotlib draws the figure and the axes), is skipped and noted.  Curves are flattened to the
 chord tolerance; each edge remembers its element and segment.
 """
@@ -14,12 +17,17 @@ from __future__ import annotations
 
 import io
 import math
+import re
+from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
 
+from formclosure.errors import FormClosureError
 from formclosure.polygon import MAX_VERTICES, EdgeSource
 from formclosure.readers.common import MAX_ENTITIES, Outline, fail, polygon
+from formclosure.readers.fill import filled_region, region_outline, snap_ring
 
 XINCLUDE = "http://www.w3.org/2001/XInclude"
 
@@ -66,13 +74,7 @@ def _visible(el) -> bool:
             return False
     except (TypeError, ValueError):
         pass
-    fill = el.fill is not None and getattr(el.fill, "value", None) is not None
-    stroke = el.stroke is not None and getattr(el.stroke, "value", None) is not None
-    if fill and getattr(el.fill, "opacity", 1.0) == 0.0:
-        fill = False
-    if stroke and getattr(el.stroke, "opacity", 1.0) == 0.0:
-        stroke = False
-    return fill or stroke
+    return _painted(el.fill) or _painted(el.stroke)
 
 
 def _white(paint) -> bool:
@@ -80,34 +82,66 @@ def _white(paint) -> bool:
     return value is not None and (int(value) & 0xFFFFFF00) == 0xFFFFFF00
 
 
-def _rectangle(outline: Outline) -> bool:
-    """An axis-aligned rectangle (its area fills its bounding box)."""
-    v = np.asarray(outline.vertices)
-    box = float(np.prod(np.ptp(v, axis=0)))
-    return box > 0.0 and outline.area() >= 0.999 * box
+def _painted(paint) -> bool:
+    return (
+        paint is not None
+        and getattr(paint, "value", None) is not None
+        and (getattr(paint, "opacity", 1.0) != 0.0)
+    )
 
 
-def _background(el, outline: Outline, page: float) -> bool:
-    """A page background: a rectangle covering the page, or a white one without a stroke."""
-    if not _rectangle(outline):
+def _background(el, poly, page: float) -> bool:
+    """A page background: a rectangle without holes covering the page, or a white one
+    without a stroke (matplotlib's figure and axes patches)."""
+    if len(poly.interiors) or poly.area < 0.999 * poly.envelope.area:
         return False
-    unstroked = el.stroke is None or getattr(el.stroke, "value", None) is None
-    return (page > 0.0 and outline.area() >= 0.98 * page) or (_white(el.fill) and unstroked)
+    return (page > 0.0 and poly.area >= 0.98 * page) or (
+        _white(el.fill) and not _painted(el.stroke)
+    )
 
 
-def _subpaths(el, name: str, chord_tolerance: float) -> list[Outline]:
-    """The closed subpaths of a shape as outlines (y up), curves flattened."""
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+GEOMETRY = ("d", "points", "x", "y", "width", "height", "rx", "ry", "cx", "cy", "r")
+SNAP_UNITS = 1.5  # merge points this many units of the last written digit apart
+SNAP_MAX = 2e-3  # ... but never more than this fraction of the drawing's extent
+
+
+def coordinate_unit(el) -> float:
+    """The unit of the last digit the shape's coordinates are written with, in page units
+    (``10**-decimals`` scaled by the shape's transform)."""
+    decimals = 0
+    for key in GEOMETRY:
+        for token in NUMBER.findall(str(el.values.get(key) or "")):
+            exponent = Decimal(token).as_tuple().exponent
+            if isinstance(exponent, int):
+                decimals = max(decimals, -exponent)
+    scale = math.sqrt(abs(float(el.transform.determinant)))
+    return 10.0 ** -min(decimals, 15) * scale
+
+
+def default_snap(el, extent: float) -> float:
+    """Points this close are one (SVG's ``--join-tolerance`` default): one and a half units of
+    the coordinates' last digit (a designer's rounding leaves 0.001 gaps at 3 decimals),
+    between 1e-9 and ``SNAP_MAX`` of the drawing's extent."""
+    return min(max(SNAP_UNITS * coordinate_unit(el), 1e-9 * extent), SNAP_MAX * extent)
+
+
+def _subpaths(el, name: str, chord_tolerance: float) -> list[tuple[Outline, bool]]:
+    """Every subpath of a shape as an outline (y up, curves flattened) and whether it ends in
+    ``z``; the edge from an open subpath's end back to its start is the fill's."""
     import svgelements as se
 
+    path = se.Path(el)
+    path.reify()  # the shape's transform (groups, viewBox) applied to its points
+    subpaths = list(path.as_subpaths())
     out = []
-    for sub in se.Path(el).as_subpaths():
+    for number, sub in enumerate(subpaths, start=1):
         segs = [s for s in sub if not isinstance(s, se.Move)]
         closed = bool(segs) and isinstance(segs[-1], se.Close)
-        if not closed:
-            continue
         kinds = [type(s).__name__.lower() for s in segs]
         counted: dict[str, int] = {}
         totals = {k: kinds.count(k) for k in set(kinds)}
+        where = f"{name}, subpath {number}" if len(subpaths) > 1 else name
         outline = Outline(name=name)
         start = None
         for seg, kind in zip(segs, kinds, strict=True):
@@ -119,70 +153,182 @@ def _subpaths(el, name: str, chord_tolerance: float) -> list[Outline]:
             counted[kind] = counted.get(kind, 0) + 1
             what = f"{kind} {counted[kind]} of {totals[kind]}"
             if isinstance(seg, se.Line | se.Close):
-                outline.sources[-1] = EdgeSource(f"{name}, {what}")
+                outline.sources[-1] = EdgeSource(f"{where}, {what}")
                 outline.add((seg.end.x, -seg.end.y), None)
                 continue
             n = max(2, int(math.ceil(math.sqrt(seg.length() / (8.0 * chord_tolerance)) + 1)))
             n = min(n, MAX_VERTICES)
             for j, t in enumerate(np.linspace(0.0, 1.0, n + 1)[1:]):
-                outline.sources[-1] = EdgeSource(name, what, j / n, (j + 1) / n)
+                outline.sources[-1] = EdgeSource(where, what, j / n, (j + 1) / n)
                 q = seg.point(t)
                 outline.add((q.x, -q.y), None)
             if len(outline.vertices) > MAX_VERTICES:
                 raise ValueError(f"{name} has over {MAX_VERTICES} vertices")
-        if len(outline.vertices) > 1 and np.allclose(outline.vertices[-1], outline.vertices[0]):
-            outline.vertices.pop()
-            outline.sources.pop()
-        if len(outline.vertices) >= 3:
-            out.append(outline)
+        if outline.vertices:
+            outline.sources[-1] = EdgeSource(f"{where}, closing line (the fill's)")
+            out.append((outline, closed))
     return out
 
 
-def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None):
+@dataclass
+class _Shape:
+    """A visible shape's subpaths, before they are snapped and filled."""
+
+    el: object
+    name: str
+    subpaths: list[tuple[Outline, bool]]
+    filled: bool
+
+
+@dataclass
+class Region:
+    """What a visible shape fills: its pieces (shapely polygons, each with the rings it was
+    built from) and what was decided on the way."""
+
+    name: str
+    pieces: list[tuple[object, list[Outline]]]
+    filled_from: str = ""  # "filled region (evenodd) of 3 subpaths"
+    merged: str = ""  # "2 points merged, 1 at the start (up to 0.001 apart; snap 0.0015)"
+
+    @property
+    def geometry(self):
+        import shapely
+
+        return shapely.union_all([poly for poly, _ in self.pieces])
+
+
+def _region(shape: _Shape, snap: float) -> Region:
+    """The shape's subpaths snapped and closed, and the region they fill: under the shape's
+    fill rule when it is filled; each closed subpath alone when it is only stroked."""
+    import shapely
+
+    rings, merged, largest, at_start = [], 0, 0.0, 0
+    for outline, closed in shape.subpaths:
+        done = snap_ring(outline, snap)
+        merged, largest = merged + done.merged, max(largest, done.largest)
+        at_start += done.at_start
+        # a stroke draws an open subpath as a line: only the fill closes it
+        ends_at_start = closed or done.at_start or outline.vertices[0] == outline.vertices[-1]
+        if len(done.outline.vertices) >= 3 and (shape.filled or ends_at_start):
+            rings.append(done.outline)
+    rule = str(shape.el.values.get("fill-rule") or "nonzero").strip()
+    if shape.filled:
+        groups = [rings] if rings else []
+    else:  # each closed stroke is an outline of its own
+        groups = [[r] for r in rings]
+    pieces = []
+    for used in groups:
+        region = filled_region(used, rule if shape.filled else "nonzero")
+        pieces += [(poly, used) for poly in shapely.get_parts(region)]
+    filled_from = merges = ""
+    if shape.filled and len(shape.subpaths) > 1:
+        filled_from = f"filled region ({rule}) of {len(shape.subpaths)} subpaths"
+    if merged:
+        first = f", {at_start} at the start" if at_start else ""
+        merges = (
+            f"{merged} point{'s' * (merged > 1)} merged{first} (up to {largest:.3g} apart; "
+            f"snap {snap:.3g})"
+        )
+    return Region(shape.name, pieces, filled_from, merges)
+
+
+def _enclosed(poly) -> float:
+    """The area a polygon's outline encloses, its holes included (what ranks the pieces, as
+    the DXF reader ranks loops)."""
+    import shapely
+
+    return float(shapely.Polygon(poly.exterior).area)
+
+
+def _shapes(path: Path, text: str, chord_tolerance: float, path_id):
+    """The visible shapes (with ``path_id``: that element only), the number not drawn, the
+    page's area and the drawing's extent."""
     import svgelements as se
 
     check_xml(path, text)
+    svg = se.SVG.parse(io.StringIO(text), reify=False)
+    page = float(svg.width or 0.0) * float(svg.height or 0.0)
+    found, hidden, count = [], 0, 0
+    for el in svg.elements():
+        if not isinstance(el, se.Shape):
+            continue
+        count += 1
+        ident = el.id
+        if path_id is not None and ident != path_id:
+            continue
+        name = f"{type(el).__name__.lower()} {ident!r}" if ident else f"shape {count}"
+        if not _visible(el):
+            hidden += 1
+            continue
+        subpaths = _subpaths(el, name, chord_tolerance)
+        if subpaths:
+            found.append(_Shape(el, name, subpaths, _painted(el.fill)))
+    points = [v for s in found for o, _ in s.subpaths for v in o.vertices]
+    extent = float(np.ptp(np.asarray(points), axis=0).max()) if points else 0.0
+    return found, hidden, page, extent
+
+
+def _guarded(path: Path, work):
+    """``work()``, its failures as the reader's one-line error."""
     try:
-        svg = se.SVG.parse(io.StringIO(text))
-        page = float(svg.width or 0.0) * float(svg.height or 0.0)
-        outlines, hidden, shapes, backgrounds = [], 0, 0, 0
-        for el in svg.elements():
-            if not isinstance(el, se.Shape):
-                continue
-            shapes += 1
-            ident = el.id
-            if path_id is not None and ident != path_id:
-                continue
-            name = f"{type(el).__name__.lower()} {ident!r}" if ident else f"shape {shapes}"
-            if not _visible(el):
-                hidden += 1
-                continue
-            for outline in _subpaths(el, name, chord_tolerance):
-                if path_id is None and _background(el, outline, page):
-                    backgrounds += 1
-                else:
-                    outlines.append(outline)
+        return work()
+    except FormClosureError:
+        raise
     except RecursionError:
         raise fail(path, "the SVG nests too deeply") from None
-    except Exception as exc:  # svgelements raises many kinds on odd documents
+    except Exception as exc:  # svgelements and GEOS raise many kinds on odd documents
         raise fail(path, f"not a readable SVG file ({_reason(exc)})") from None
-    if not outlines:
-        if path_id is not None:
-            raise fail(path, f"no visible closed outline with id {path_id!r}")
-        skipped = f"; {hidden} not drawn" if hidden else ""
-        skipped += (
-            f"; {backgrounds} page background{'s' * (backgrounds > 1)}" if backgrounds else ""
-        )
-        raise fail(path, f"no visible closed outline{skipped}")
-    outlines.sort(key=lambda o: -o.area())
-    best = outlines[0]
-    part = polygon(path, best.vertices, sources=best.sources)
-    if len(outlines) > 1:
-        note = f"{best.name}: the largest of {len(outlines)} visible closed outlines"
-    else:
-        note = f"{best.name}: the only visible closed outline"
-    if hidden:
-        note += f"; {hidden} shape{'s' if hidden > 1 else ''} not drawn skipped"
-    if backgrounds:
-        note += f"; {backgrounds} page background{'s' if backgrounds > 1 else ''} skipped"
-    return part, [note]
+
+
+def regions(path, chord_tolerance: float = 1e-3, snap: float | None = None) -> list[Region]:
+    """The region every visible shape of an SVG file fills (page backgrounds included), as
+    the reader sees them before it chooses the part."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+
+    def work():
+        found, _, _, extent = _shapes(path, text, chord_tolerance, None)
+        return [_region(s, snap if snap is not None else default_snap(s.el, extent)) for s in found]
+
+    return _guarded(path, work)
+
+
+def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None, snap=None):
+    def work():
+        found, hidden, page, extent = _shapes(path, text, chord_tolerance, path_id)
+        candidates, backgrounds = [], 0
+        for shape in found:
+            region = _region(shape, snap if snap is not None else default_snap(shape.el, extent))
+            for poly, rings in region.pieces:
+                if path_id is None and _background(shape.el, poly, page):
+                    backgrounds += 1
+                else:
+                    candidates.append((_enclosed(poly), poly, rings, region))
+        if not candidates:
+            if path_id is not None:
+                raise fail(path, f"no visible closed outline with id {path_id!r}")
+            skipped = f"; {hidden} not drawn" if hidden else ""
+            skipped += (
+                f"; {backgrounds} page background{'s' * (backgrounds > 1)}" if backgrounds else ""
+            )
+            raise fail(path, f"no visible closed outline{skipped}")
+        candidates.sort(key=lambda c: -c[0])
+        _, poly, rings, region = candidates[0]
+        outline = region_outline(poly, rings, region.name)
+        part = polygon(path, outline.vertices, sources=outline.sources)
+        if len(candidates) > 1:
+            note = f"{region.name}: the largest of {len(candidates)} visible closed outlines"
+        else:
+            note = f"{region.name}: the only visible closed outline"
+        holes = len(poly.interiors)
+        holes = f"{holes} hole{'s' * (holes > 1)} ignored" if holes else ""
+        details = [d for d in (region.filled_from, holes, region.merged) if d]
+        for detail in details:
+            note += f"; {detail}"
+        if hidden:
+            note += f"; {hidden} shape{'s' if hidden > 1 else ''} not drawn skipped"
+        if backgrounds:
+            note += f"; {backgrounds} page background{'s' if backgrounds > 1 else ''} skipped"
+        return part, [note]
+
+    return _guarded(path, work)
