@@ -293,6 +293,55 @@ def file_section(name: str, budget: float) -> dict:
     }
 
 
+def constraints_section(runs: int = 9) -> dict:
+    """Fixture constraints against the free search on the bench parts, in this process (the
+    kernels warm), the four runs interleaved ``runs`` times (medians): a keep-out zone that
+    covers nothing (the constraints' own cost: the piece table and its bookkeeping), a clamp
+    zone over a corner of the part's box (a tenth of its width and height: edges cut into
+    pieces), and one fixed contact at the free optimum's first point."""
+    from formclosure.readers import read_part
+
+    rng = np.random.default_rng(25)
+    paper = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+    parts = [("paper object", fc.Polygon(paper), 0.05)]
+    for n in (32, 64, 256):
+        parts.append((f"{n}-edge star", fc.Polygon(random_polygon(rng, n, False, 1.0)), 0.005))
+    parts.append(("bracket.dxf", read_part(ROOT / "examples" / "bracket.dxf")[0], 0.0))
+    rows = []
+    for name, part, margin in parts:
+        lo, hi = part.vertices.min(axis=0), part.vertices.max(axis=0)
+        w = 0.1 * (hi - lo)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", fc.GeometryWarning)
+            point = fc.optimal_grasp(part, margin).contacts[0].point
+            cases = {
+                "free": {},
+                "zone covering nothing": {"keep_out": [(*(hi + 10.0), *(hi + 11.0))]},
+                "clamp zone": {"keep_out": [(*(lo - w), *(lo + w))]},
+                "one fixed contact": {"fixed": [point]},
+            }
+            times: dict[str, list[float]] = {case: [] for case in cases}
+            results = {}
+            for _ in range(runs if len(part.edges) < 200 else 3):
+                for case, kw in cases.items():
+                    t = time.perf_counter()
+                    results[case] = fc.optimal_grasp(part, margin, **kw)
+                    times[case].append(time.perf_counter() - t)
+        free_s = float(np.median(times["free"]))
+        row = {"part": name, "edges": len(part.edges), "free_s": free_s}
+        for case in cases:
+            r, sec = results[case], float(np.median(times[case]))
+            row[case] = {
+                "seconds": sec,
+                "ratio": sec / free_s,
+                "quality": r.quality,
+                "status": r.status,
+                "pieces": len(r.table),
+            }
+        rows.append(row)
+    return {"rows": rows, "runs": runs}
+
+
 def batch_section(parts: int) -> dict:
     """``formclosure batch`` on generated parts with 1 and 2 local workers, against a shell
     loop of ``formclosure solve --json`` over the same files (each pays start and import)."""
@@ -431,6 +480,29 @@ def markdown(rep: dict) -> str:
         "an arc, where hull radii are loose)",
         "",
     ]
+    c = rep.get("constraints")
+    if c:
+        lines += [
+            "## Fixture constraints (median of warm runs in one process; ratio to the free search)",
+            "",
+            "| part | free search s | zone covering nothing | clamp zone (pieces) | one fixed "
+            "contact |",
+            "|---|---|---|---|---|",
+        ]
+        for r in c["rows"]:
+            z, k, f = r["zone covering nothing"], r["clamp zone"], r["one fixed contact"]
+            lines.append(
+                f"| {r['part']} ({r['edges']} edges) | {_seconds(r['free_s'])} | "
+                f"{z['ratio']:.2f}x | {k['ratio']:.2f}x ({k['pieces']}) | {f['ratio']:.2f}x |"
+            )
+        worst = max(r["zone covering nothing"]["ratio"] for r in c["rows"])
+        lines += [
+            "",
+            f"- target: constraints cost at most 10 % over the free search; a zone covering "
+            f"nothing (the constraints' own cost) is at most {worst:.2f}x here; a clamp zone "
+            "and a fixed contact change the problem (more rows; a search over three contacts)",
+            "",
+        ]
     b = rep.get("batch")
     if b:
         lines += [
@@ -474,6 +546,7 @@ def main() -> None:
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
+        "constraints": constraints_section(),
         "batch": batch_section(args.parts),
     }
     OUT.mkdir(parents=True, exist_ok=True)

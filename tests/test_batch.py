@@ -154,8 +154,18 @@ def test_kill_midway_and_rerun_completes_without_redoing(library, tmp_path):
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_the_rows(library, tmp_path):
+    # parts that take about a second each keep the batch running well after its first rows
+    # (the 30 of the library alone can all finish between two looks at the journal when the
+    # machine is busy)
+    slow = tmp_path / "slow"
+    slow.mkdir()
+    rng = np.random.default_rng(3)
+    for k in range(6):
+        v = random_polygon(rng, 300, convex=False, scale=1.0).tolist()
+        (slow / f"star{k}.json").write_text(json.dumps({"vertices": v}))
+    total = 30 + 6
     out = tmp_path / "results.parquet"
-    proc = run_batch(library, "--out", out, "--workers", "2")
+    proc = run_batch(library, slow, "--out", out, "--workers", "2")
     journal = tmp_path / "results.parquet.journal.jsonl"
     deadline = time.monotonic() + 180
     while len(written_jsonl(journal)) < 3 and proc.poll() is None and time.monotonic() < deadline:
@@ -165,11 +175,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_rows(library, tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted after" in err and stdout == ""
     kept = written(out)
-    assert 3 <= len(kept) < 30 and not journal.exists()  # the Parquet file holds them
-    proc = run_batch(library, "--out", out, "--workers", "2", "--quiet")
+    assert 3 <= len(kept) < total and not journal.exists()  # the Parquet file holds them
+    proc = run_batch(library, slow, "--out", out, "--workers", "2", "--quiet")
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1 and f"({len(kept)} already in" in err
-    assert len(written(out)) == 30
+    assert len(written(out)) == total
 
 
 def written_jsonl(path: Path) -> list[str]:

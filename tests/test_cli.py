@@ -50,11 +50,12 @@ def check_schema(doc):
         "edge_numbers",
         "contacts",
         "stats",
+        "constraints",
         "crosscheck",
         "tolerance",
         "regions",
     }
-    assert doc["tolerance"] is None and doc["regions"] is None
+    assert doc["tolerance"] is None and doc["regions"] is None and doc["constraints"] is None
     assert isinstance(doc["quality"], float) and isinstance(doc["form_closure"], bool)
     assert len(doc["contacts"]) == 4 and len(doc["edges"]) == 4
     for c in doc["contacts"]:
@@ -66,7 +67,9 @@ def check_schema(doc):
             "torque",
             "source",
             "outline_position",
+            "fixed",
         }
+        assert c["fixed"] is False
         assert abs(np.hypot(*c["normal"]) - 1) < 1e-12
     assert doc["stats"]["search"] in ("best-first", "edges")
     assert {"edge_sets", "solved"} <= set(doc["stats"])

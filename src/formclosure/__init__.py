@@ -16,6 +16,7 @@ from formclosure.edge_table import EdgeTable
 from formclosure.errors import (
     BatchError,
     FormClosureError,
+    InvalidConstraint,
     InvalidEdgeSet,
     InvalidEdgeTable,
     InvalidPolygon,
@@ -45,6 +46,7 @@ __all__ = [
     "EdgeTable",
     "BatchError",
     "FormClosureError",
+    "InvalidConstraint",
     "InvalidEdgeSet",
     "InvalidEdgeTable",
     "InvalidPolygon",

@@ -47,6 +47,7 @@ CONTACT_COLUMNS = (
     ("ny", "float64"),
     ("torque", "float64"),
     ("source", "string"),
+    ("fixed", "bool"),  # placed by the designer (--fix)
 )
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("file", "string"),
@@ -201,6 +202,7 @@ def _fill(row: dict, path: str, solved, options: SolveOptions) -> None:
                 f"c{k}_ny": c["normal"][1],
                 f"c{k}_torque": c["torque"],
                 f"c{k}_source": c["source"],
+                f"c{k}_fixed": c["fixed"],
             }
         )
     for name in ("search", "edge_sets", "solved", "bounded", "nodes", "evaluated"):
@@ -372,7 +374,7 @@ def to_table(rows: Sequence[dict]):
 
 def _option_text(value) -> str | None:
     """An option as its row stores it: numbers as floats' text, so that 1 and 1.0 agree."""
-    if value is None:
+    if value is None or value == ():
         return None
     if isinstance(value, int | float) and not isinstance(value, bool):
         return repr(float(value))

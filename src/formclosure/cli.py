@@ -95,6 +95,32 @@ def _count(text: str) -> int:
     return value
 
 
+def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != count or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return values
+
+
+def _box(text: str) -> tuple[float, ...]:
+    return _numbers(text, 4, "four numbers XMIN,YMIN,XMAX,YMAX")
+
+
+def _point(text: str) -> tuple[float, ...]:
+    return _numbers(text, 2, "a point X,Y")
+
+
+def _edge_list(text: str) -> tuple[str | int, ...]:
+    edges = tuple(int(e) if e.strip().isdigit() else e.strip() for e in text.split(","))
+    if not all(edges):
+        raise argparse.ArgumentTypeError(f"expected edge labels such as E1,E4, got {text!r}")
+    return edges
+
+
 def _seconds(text: str) -> float:
     value = _number(text, "a number of seconds")
     if not (value > 0 and np.isfinite(value)):
@@ -190,6 +216,44 @@ def build_parser() -> Parser:
         help="with --tolerance: a box of placements is clipped where it meets the end of the "
         "usable edge (default; what the worst case of a given grasp measures), or kept whole "
         "inside it (the margin as a hard limit)",
+    )
+    fixture = whole.add_argument_group("fixture constraints")
+    fixture.add_argument(
+        "--keep-out",
+        type=_box,
+        action="append",
+        default=[],
+        metavar="XMIN,YMIN,XMAX,YMAX",
+        help="a zone no contact may lie strictly inside (its boundary is allowed; repeatable)",
+    )
+    fixture.add_argument(
+        "--keep-out-layer",
+        metavar="NAME",
+        help="DXF: the closed shapes on this layer are keep-out zones (never the part)",
+    )
+    fixture.add_argument(
+        "--keep-out-id",
+        dest="keep_out_ids",
+        action="append",
+        default=[],
+        metavar="ID",
+        help="SVG: the element with this id is a keep-out zone, never the part (repeatable)",
+    )
+    fixture.add_argument(
+        "--allowed-edges",
+        type=_edge_list,
+        metavar="E1,E4,...",
+        help="the only edges contacts may use (labels, or 0-based edge numbers)",
+    )
+    fixture.add_argument(
+        "--fix",
+        dest="fixed",
+        type=_point,
+        action="append",
+        default=[],
+        metavar="X,Y",
+        help="a contact already placed at this point of the outline; the search places the "
+        "others (repeatable, up to four)",
     )
     solve = sub.add_parser(
         "solve",
@@ -346,10 +410,22 @@ def _print_table(doc: dict) -> None:
             pt = "-" if c["point"] is None else f"({c['point'][0]:.5f}, {c['point'][1]:.5f})"
             nm = f"({c['normal'][0]:.4f}, {c['normal'][1]:.4f})"
             at = "-" if c["outline_position"] is None else f"{c['outline_position']:.5g}"
+            edge = c["edge"] + (" *" if c["fixed"] else "")
             print(
-                f"{c['edge']:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}  {at:>10}  "
-                f"{c['source'] or '-'}"
+                f"{edge:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}  {at:>10}  {c['source'] or '-'}"
             )
+        if any(c["fixed"] for c in doc["contacts"]):
+            print("* fixed contact (--fix)")
+    if doc.get("constraints"):
+        k = doc["constraints"]
+        what = []
+        if k["keep_out"]:
+            what.append("keep-out zones")
+        if k["allowed_edges"]:
+            what.append("allowed edges " + ", ".join(k["allowed_edges"]))
+        if k["fixed"]:
+            what.append(f"{len(k['fixed'])} fixed contact{'s' * (len(k['fixed']) > 1)}")
+        print(f"\nconstraints      {'; '.join(what)}")
     s = doc["stats"]
     print()
     if s["search"] == "paper":
@@ -403,6 +479,11 @@ def _options(args) -> SolveOptions:
         time_limit=getattr(args, "time_limit", None),
         tolerance=getattr(args, "tolerance", None),
         boxes=getattr(args, "boxes", "clipped"),
+        keep_out=tuple(getattr(args, "keep_out", ())),
+        keep_out_layer=getattr(args, "keep_out_layer", None),
+        keep_out_ids=tuple(getattr(args, "keep_out_ids", ())),
+        allowed_edges=getattr(args, "allowed_edges", None),
+        fixed=tuple(getattr(args, "fixed", ())),
     )
 
 
@@ -412,6 +493,11 @@ def _solve_edges(args) -> PartSolution:
         warnings.simplefilter("always", GeometryWarning)
         if args.tolerance is not None:
             raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
+        if _options(args).constrained:
+            raise UsageError(
+                "formclosure: keep-out zones, --allowed-edges and --fix constrain the "
+                "whole-part search; drop --edges"
+            )
         part, notes = _read(args)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
@@ -626,10 +712,25 @@ def _table(args) -> int:
     return 0
 
 
+NUMBER_LISTS = ("--keep-out", "--fix")  # options whose values may start with a minus sign
+
+
+def _joined(argv: Sequence[str]) -> list[str]:
+    """``--keep-out -1,0,2,3`` as ``--keep-out=-1,0,2,3`` (argparse would take the value for
+    an option)."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in NUMBER_LISTS and arg[:1] == "-" and arg[1:2] in "0123456789.":
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = None
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_joined(sys.argv[1:] if argv is None else argv))
         if getattr(args, "plot", None):  # before any work: the name, and the extra it needs
             from formclosure.plot import FORMATS
 

@@ -19,7 +19,7 @@ from formclosure.object_optimal import (
     optimal_grasp,
 )
 from formclosure.polygon import GeometryWarning, Polygon
-from formclosure.readers import read_part
+from formclosure.readers import read_keep_out, read_part
 from formclosure.robust import BOXES
 from formclosure.tolerance import check_length
 
@@ -66,6 +66,11 @@ class SolveOptions:
     time_limit: float | None = None
     tolerance: float | None = None
     boxes: str = "clipped"
+    keep_out: tuple[tuple[float, float, float, float], ...] = ()  # boxes
+    keep_out_layer: str | None = None  # DXF: the closed shapes on this layer are zones
+    keep_out_ids: tuple[str, ...] = ()  # SVG: these elements are zones
+    allowed_edges: tuple[str | int, ...] | None = None
+    fixed: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         def number(name, value, low, strict, optional=True):
@@ -90,6 +95,24 @@ class SolveOptions:
         ):
             if value not in allowed:
                 raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
+        for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
+            object.__setattr__(self, name, _tuples(getattr(self, name)))
+        if self.allowed_edges is not None:
+            object.__setattr__(self, "allowed_edges", tuple(self.allowed_edges))
+
+    @property
+    def constrained(self) -> bool:
+        return bool(
+            self.keep_out
+            or self.keep_out_layer
+            or self.keep_out_ids
+            or self.allowed_edges is not None
+            or self.fixed
+        )
+
+
+def _tuples(value) -> tuple:
+    return tuple(tuple(v) if isinstance(v, list | tuple) else v for v in (value or ()))
 
 
 @dataclass(frozen=True)
@@ -113,7 +136,32 @@ def read(path, options: SolveOptions):
         layer=options.layer,
         path_id=options.path_id,
         join_tolerance=options.join_tolerance,
+        keep_out_layer=options.keep_out_layer,
+        keep_out_ids=options.keep_out_ids,
     )
+
+
+def constraints_of(path, options: SolveOptions) -> tuple[dict, list[str]]:
+    """``optimal_grasp``'s keep-out, allowed-edge and fixed-contact arguments from the
+    options (zones drawn in the file read from it), and the notes saying what was read."""
+    if not options.constrained:
+        return {}, []
+    zones, notes = list(options.keep_out), []
+    if options.keep_out_layer is not None or options.keep_out_ids:
+        drawn, note = read_keep_out(
+            path,
+            options.keep_out_layer,
+            options.keep_out_ids,
+            options.chord_tolerance,
+            options.join_tolerance,
+        )
+        zones.append(drawn)
+        notes.append(note)
+    return {
+        "keep_out": zones or None,
+        "allowed_edges": options.allowed_edges,
+        "fixed": list(options.fixed) or None,
+    }, notes
 
 
 def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
@@ -122,6 +170,8 @@ def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
         warnings.simplefilter("always", GeometryWarning)
         start = time.perf_counter()
         part, notes = read(path, options)
+        limits, zone_notes = constraints_of(path, options)
+        notes += zone_notes
         read_seconds = time.perf_counter() - start
         scale = default_torque_scale(part, options.torque_scale)
         if isinstance(part, Polygon):
@@ -139,11 +189,17 @@ def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
             time_limit=options.time_limit,
             tolerance=options.tolerance,
             boxes=options.boxes,
+            **limits,
         )
         robust = None
         if options.tolerance is not None:
             nominal = optimal_grasp(
-                part, options.margin, scale, search=options.search, time_limit=options.time_limit
+                part,
+                options.margin,
+                scale,
+                search=options.search,
+                time_limit=options.time_limit,
+                **limits,
             )
             robust = robust_document(part, result, nominal, options.tolerance)
     notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
@@ -197,10 +253,12 @@ def solve_document(
                 "torque": c.torque,
                 "source": c.source,
                 "outline_position": c.outline_position,
+                "fixed": c.fixed,
             }
             for c in result.contacts
         ],
         "stats": dict(result.stats),
+        "constraints": None if result.constraints is None else result.constraints.document(),
         "crosscheck": crosscheck,
     }
 

@@ -18,12 +18,19 @@ class EdgeTable:
         angles: inward normal angle ``a_i`` of each edge, radians.
         tau_min, tau_max: the real torque range ``R_i = [tau_min, tau_max]`` of each edge.
         labels: edge names; default ``E1``, ``E2``, ...
+        edges: the part's edge label of each row, when rows are pieces of a part's edges
+            (``fixture.piece_table``: keep-out zones split an edge); default ``labels``.
+        spans: each row's ``(start, stop)`` arc length along its part edge, or None.
+        fixed: rows that are fixed contacts (zero torque width): every set holds them.
     """
 
     angles: np.ndarray
     tau_min: np.ndarray
     tau_max: np.ndarray
     labels: tuple[str, ...]
+    edges: tuple[str, ...]
+    spans: tuple[tuple[float, float], ...] | None
+    fixed: tuple[int, ...]
 
     def __init__(
         self,
@@ -31,6 +38,10 @@ class EdgeTable:
         tau_min: Sequence[float],
         tau_max: Sequence[float],
         labels: Sequence[str] | None = None,
+        *,
+        edges: Sequence[str] | None = None,
+        spans: Sequence[tuple[float, float]] | None = None,
+        fixed: Sequence[int] = (),
     ) -> None:
         arrays = []
         for name, values in (("angles", angles), ("tau_min", tau_min), ("tau_max", tau_max)):
@@ -66,10 +77,19 @@ class EdgeTable:
                 raise InvalidEdgeTable(f"{len(labels)} labels for {a.size} edges")
             if len(set(labels)) != len(labels):
                 raise InvalidEdgeTable("edge labels must be unique")
+        edges = labels if edges is None else tuple(str(e) for e in edges)
+        if len(edges) != a.size or (spans is not None and len(spans) != a.size):
+            raise InvalidEdgeTable(f"give one part edge and one span per row ({a.size} rows)")
+        fixed = tuple(sorted(int(k) for k in fixed))
+        if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
+            raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
         for name, arr in (("angles", a), ("tau_min", lo), ("tau_max", hi)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "labels", labels)
+        object.__setattr__(self, "edges", edges)
+        object.__setattr__(self, "spans", None if spans is None else tuple(map(tuple, spans)))
+        object.__setattr__(self, "fixed", fixed)
 
     def __len__(self) -> int:
         return int(self.angles.size)

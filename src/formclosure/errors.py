@@ -35,3 +35,7 @@ class BatchError(FormClosureError):
 
 class MissingExtra(FormClosureError):
     """A feature needs an optional dependency (an extra) that is not installed."""
+
+
+class InvalidConstraint(FormClosureError):
+    """A keep-out zone, allowed edge or fixed contact cannot be used on this part."""

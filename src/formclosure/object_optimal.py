@@ -23,15 +23,16 @@ change the result: their Q is at most their Q_f, which is at most the incumbent.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import combinations
 
 import numpy as np
 
-from formclosure import search
+from formclosure import fixture, search
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
-from formclosure.errors import InvalidEdgeTable, InvalidTolerance, LimitExceeded
+from formclosure.errors import InvalidConstraint, InvalidEdgeTable, InvalidTolerance, LimitExceeded
+from formclosure.fixture import Constraints
 from formclosure.force_space import GAP_LIMIT, upper_bounds
 from formclosure.polygon import Polygon
 
@@ -54,6 +55,7 @@ class Contact:
     point: tuple[float, float] | None  # in part coordinates when the part is a polygon
     source: str | None = None  # where in the file ("LWPOLYLINE 1, arc 2 of 4, 37 %")
     outline_position: float | None = None  # distance along the outline from its first vertex
+    fixed: bool = False  # placed by the designer (optimal_grasp(..., fixed=...))
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,7 @@ class ObjectOptimalResult:
     worst_case_quality: float | None = None  # with optimal_grasp(..., tolerance=r)
     tolerance: float = 0.0
     boxes: str | None = None  # with tolerance: "clipped" or "inside" (optimal_grasp)
+    constraints: Constraints | None = field(default=None, repr=False)  # keep-out, fixed, ...
 
     @property
     def form_closure(self) -> bool:
@@ -93,10 +96,12 @@ class ObjectOptimalResult:
 
 def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale):
     """The four contacts of a grasp (``edges`` index ``table``), with their points, sources and
-    outline positions when ``part`` has an outline."""
-    labels = [table.labels[e] for e in edges]
+    outline positions when ``part`` has an outline (the part's own edge labels, also where a
+    table row is a piece of an edge)."""
+    labels = [table.edges[e] for e in edges]
     if isinstance(part, Polygon):
-        points = part.contact_points(labels, torques, margin, torque_scale)
+        spans = None if table.spans is None else [table.spans[e] for e in edges]
+        points = part.contact_points(labels, torques, margin, torque_scale, spans)
     contacts = []
     for m, (e, t) in enumerate(zip(edges, torques, strict=True)):
         point, number, source, position = None, int(e), None, None
@@ -106,7 +111,16 @@ def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale)
             number = part.number(labels[m])
             source, position = part.locate(labels[m], p)
         contacts.append(
-            Contact(number, labels[m], float(table.angles[e]), float(t), point, source, position)
+            Contact(
+                number,
+                labels[m],
+                float(table.angles[e]),
+                float(t),
+                point,
+                source,
+                position,
+                int(e) in table.fixed,
+            )
         )
     return tuple(contacts)
 
@@ -192,8 +206,9 @@ def _robust_solver(table: EdgeTable, shift: float, boxes: str):
     from formclosure.robust import robust_edge_optimal_many
 
     def solve(sets: np.ndarray, cutoff: float | None = None):
+        boxed = np.where(np.isin(sets, table.fixed), 0.0, shift)  # fixed contacts get no box
         r = robust_edge_optimal_many(
-            table.angles[sets], table.tau_min[sets], table.tau_max[sets], shift, boxes
+            table.angles[sets], table.tau_min[sets], table.tau_max[sets], boxed, boxes
         )
         _, q_f = upper_bounds(table.angles[sets])
         out = [
@@ -215,6 +230,8 @@ def _paper_search(table: EdgeTable, solve, time_limit, progress):
         )
     start = time.perf_counter()
     sets = edge_sets(len(table))
+    for f in table.fixed:  # fixed contacts: the sets that hold each once
+        sets = sets[(sets == f).sum(axis=1) == 1]
     gaps, q_f = upper_bounds(table.angles[sets])  # steps 2-3
     keep = gaps < GAP_LIMIT
     n_all = int(keep.size)
@@ -275,7 +292,7 @@ def _best_first_search(table: EdgeTable, solve, time_limit, progress):
     r = search.best_first(table, solve, time_limit, progress)
     stats = {
         "search": "best-first",
-        "edge_sets": search.set_count(len(table)),
+        "edge_sets": search.set_count(len(table), len(table.fixed)),
         "bounded": r.stats.bounded,
         "solved": r.stats.solved,
         "nodes": r.stats.nodes,
@@ -295,6 +312,10 @@ def optimal_grasp(
     time_limit: float | None = None,
     tolerance: float | None = None,
     boxes: str = "clipped",
+    *,
+    keep_out=None,
+    allowed_edges=None,
+    fixed=None,
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
@@ -323,6 +344,13 @@ def optimal_grasp(
             measures, so the answer is never worse than the nominal optimum's worst case) or
             ``"inside"`` (every box whole inside the usable part: a placement never comes
             nearer an edge's end than the margin, which then holds as a hard limit).
+        keep_out: zones no contact may lie strictly inside (their boundary is allowed, and
+            is a hard limit like an edge's end): boxes ``(xmin, ymin, xmax, ymax)`` and
+            shapely geometries (``fixture.zone_geometry``).
+        allowed_edges: the part's edges contacts may use (labels such as ``"E4"``, or the
+            0-based numbers of the result's ``edges``).
+        fixed: contacts already placed, points ``(x, y)`` on the outline (at most four); the
+            search places the others, and with four it evaluates them.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -331,7 +359,30 @@ def optimal_grasp(
     if time_limit is not None and not time_limit > 0:
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     torque_scale = default_torque_scale(part, torque_scale)
-    if isinstance(part, Polygon):
+    limits = None
+    if keep_out is not None or allowed_edges is not None or fixed:
+        if not isinstance(part, Polygon):
+            raise InvalidConstraint(
+                "keep-out zones, allowed edges and fixed contacts need the part's outline "
+                "(a Polygon), not an edge table"
+            )
+        limits = fixture.constraints(part, keep_out, allowed_edges, fixed)
+    if limits is not None:
+        lam = part.torque_scale(torque_scale)
+        table = fixture.piece_table(part, float(margin), torque_scale, limits)
+        if table is None or len(table) < 3:
+            rows = 0 if table is None else len(table)
+            status = (
+                f"{'no' if rows == 0 else f'only {rows}'} usable piece{'s' * (rows != 1)} of "
+                f"edges under {limits.describe()} (a grasp needs at least three)"
+            )
+            stats = dict.fromkeys(("edge_sets", "bounded", "solved", "nodes"), 0)
+            if search == "paper":
+                stats = dict.fromkeys(("edge_sets", "closure_sets", "evaluated", "solved"), 0)
+            stats = {"search": search, **stats}
+            no = _no_grasp(table, stats, status, 0.0, margin, lam)
+            return replace(no, constraints=limits)
+    elif isinstance(part, Polygon):
         table = part.edge_table(margin, torque_scale)
         lam = part.torque_scale(torque_scale)
     elif isinstance(part, EdgeTable):
@@ -340,7 +391,7 @@ def optimal_grasp(
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
     if tolerance is not None:
-        return _robust_grasp(
+        result = _robust_grasp(
             part,
             table,
             float(margin),
@@ -353,6 +404,22 @@ def optimal_grasp(
             progress,
             boxes,
         )
+    else:
+        result = _nominal_grasp(
+            part, table, margin, torque_scale, lam, method, search, time_limit, progress
+        )
+    if limits is None:
+        return result
+    if not result.form_closure and result.status.startswith("no form-closure grasp"):
+        status = result.status.removesuffix(" on this part")
+        result = replace(result, status=f"{status} under {limits.describe()}")
+    return replace(result, constraints=limits)
+
+
+def _nominal_grasp(
+    part, table, margin, torque_scale, lam, method, search, time_limit, progress
+) -> ObjectOptimalResult:
+    """The object-optimal grasp on the table (its rows edges or pieces of them)."""
     run = _paper_search if search == "paper" else _best_first_search
     best_q, best, best_set, upper, finished, stats = run(
         table, _solver(table, method), time_limit, progress

@@ -65,9 +65,39 @@ def plot_grasp(
                     fontsize=8,
                     color="0.3",
                 )
-        with warnings.catch_warnings():  # the solve has said which edges are unusable
-            warnings.simplefilter("ignore", GeometryWarning)
-            usable = [(a, b) for _, a, b in part.usable_edges(margin)]
+        limits = result.constraints
+        if limits is not None and limits.zones is not None:
+            import shapely
+
+            for k, zone in enumerate(shapely.get_parts(limits.zones)):
+                x, y = zone.exterior.xy
+                ax_part.fill(
+                    x,
+                    y,
+                    facecolor="none",
+                    edgecolor="tab:orange",
+                    hatch="///",
+                    lw=1,
+                    zorder=1,
+                    label="keep-out" if k == 0 else None,
+                )
+            ax_part.update_datalim(shapely.get_coordinates(limits.zones))
+        if result.table is not None and result.table.spans is not None:  # the pieces searched
+            f, t = part.frame, result.table
+            k = [
+                part.labels.index(e)
+                for e, r in zip(t.edges, range(len(t)), strict=True)
+                if r not in t.fixed
+            ]
+            spans = np.array([t.spans[r] for r in range(len(t)) if r not in t.fixed])
+            usable = [
+                (f.start[e] + a * f.direction[e], f.start[e] + b * f.direction[e])
+                for e, (a, b) in zip(k, spans, strict=True)
+            ]
+        else:
+            with warnings.catch_warnings():  # the solve has said which edges are unusable
+                warnings.simplefilter("ignore", GeometryWarning)
+                usable = [(a, b) for _, a, b in part.usable_edges(margin)]
         ax_part.add_collection(LineCollection(usable, color="tab:blue", lw=2.5))
         ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
         if regions is not None and regions.segments is not None:
@@ -89,7 +119,11 @@ def plot_grasp(
             ax_part.annotate(
                 "", p, tails[-1], arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
             )
+            if c.fixed:
+                ax_part.plot(*p, "s", color="k", ms=9, mfc="none", mew=2, zorder=5)
             ax_part.plot(*p, "o", color="tab:red", ms=6)
+        if any(c.fixed for c in result.contacts):
+            ax_part.plot([], [], "s", color="k", ms=9, mfc="none", mew=2, label="fixed")
         ax_part.update_datalim(np.array(tails).reshape(-1, 2))  # the arrows inside the frame
         ax_part.autoscale_view()
         ax_part.set_aspect("equal")

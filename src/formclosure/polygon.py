@@ -345,7 +345,7 @@ class Polygon:
         at_end = np.where(np.roll(self.corners, -1), margin, 0.0)
         return at_start, at_end
 
-    def _usable(self, margin: float) -> np.ndarray:
+    def _usable(self, margin: float, stacklevel: int = 3) -> np.ndarray:
         """Indices of the edges longer than their margins (a warning names the others)."""
         at_start, at_end = self._margins(margin)
         usable = self._frame.length > at_start + at_end
@@ -355,7 +355,7 @@ class Polygon:
                 f"{self._summary([self.labels[k] for k in unusable])} not longer than the "
                 f"margin {margin} at each end that is a corner: no contact can be placed on them",
                 GeometryWarning,
-                stacklevel=3,
+                stacklevel=stacklevel,
             )
         return np.flatnonzero(usable)
 
@@ -388,13 +388,9 @@ class Polygon:
                 optimal contacts independent of the drawing's unit; ``1.0`` is the paper's.
         """
         lam = self.torque_scale(torque_scale)
-        margin = _check_margin(margin)
-        k = self._usable(margin)
-        at_start, at_end = self._margins(margin)
+        k, _, _, p0, p1 = self._spans(margin)
         f = self._frame
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
-        p0 = f.start[k] + at_start[k, None] * f.direction[k]
-        p1 = f.end[k] - at_end[k, None] * f.direction[k]
         t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
         t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
         if len(k) < 3:
@@ -405,6 +401,40 @@ class Polygon:
         labels = [self.labels[j] for j in k]
         return EdgeTable(f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels)
 
+    def usable_spans(self, margin: float = 0.0):
+        """``(k, s0, s1, p0, p1)``: the usable edges' indices ``(U,)``, the arc lengths from
+        each one's start where its usable part begins and ends ``(U,)`` (the margin at each
+        end that is a corner) and those points ``(U, 2)``, as ``edge_table`` takes them."""
+        return self._spans(margin, stacklevel=5)
+
+    def _spans(self, margin: float, stacklevel: int = 4):
+        margin = _check_margin(margin)
+        spans = self._span_cache.get(margin)
+        if spans is None:  # the outline is read-only: computed once per margin
+            with warnings.catch_warnings():  # (said below, at every call)
+                warnings.simplefilter("ignore", GeometryWarning)
+                k = self._usable(margin)
+            at_start, at_end = self._margins(margin)
+            f = self._frame
+            p0 = f.start[k] + at_start[k, None] * f.direction[k]
+            p1 = f.end[k] - at_end[k, None] * f.direction[k]
+            spans = (k, at_start[k], f.length[k] - at_end[k], p0, p1)
+            for array in spans:
+                array.setflags(write=False)
+            self._span_cache[margin] = spans
+        if spans[0].size < len(self.vertices):
+            self._usable(margin, stacklevel + 1)  # the warning naming the unusable edges
+        return spans
+
+    @cached_property
+    def _span_cache(self) -> dict:
+        return {}
+
+    @property
+    def frame(self) -> _EdgeFrame:
+        """Per edge: its ends, length, unit direction, inward unit normal and normal angle."""
+        return self._frame
+
     def contact_point(
         self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"
     ) -> np.ndarray:
@@ -412,20 +442,30 @@ class Polygon:
         return self.contact_points([label], [torque], margin, torque_scale)[0]
 
     def contact_points(
-        self, labels, torques, margin: float = 0.0, torque_scale: float | str = "radius"
+        self,
+        labels,
+        torques,
+        margin: float = 0.0,
+        torque_scale: float | str = "radius",
+        spans=None,
     ) -> np.ndarray:
-        """``contact_point`` of several contacts at once: ``(N, 2)``."""
+        """``contact_point`` of several contacts at once: ``(N, 2)``.  ``spans``: per contact
+        the arc lengths ``(start, stop)`` along its edge it is kept within (a piece of the
+        edge between keep-out zones), instead of the margins."""
         lam = self.torque_scale(torque_scale)
         k = np.array([self._edge_index(label) for label in labels], dtype=np.int64)
         f = self._frame
         start, normal, d = f.start[k], f.inward[k], f.direction[k]
         slope = d[:, 0] * normal[:, 1] - d[:, 1] * normal[:, 0]  # d tau / d s = +-1
-        at_start = np.where(self.corners[k], float(margin), 0.0)
-        at_end = np.where(self.corners[(k + 1) % len(self.corners)], float(margin), 0.0)
+        if spans is None:
+            at_start = np.where(self.corners[k], float(margin), 0.0)
+            at_end = f.length[k] - np.where(self.corners[(k + 1) % len(self.corners)], margin, 0.0)
+        else:
+            at_start, at_end = np.asarray(spans, dtype=float).reshape(-1, 2).T
         angle = np.arctan2(normal[:, 1], normal[:, 0])
         t0 = faces_kernels.contact_torque(start, self.center, angle)
         s = (np.asarray(torques, dtype=float) / lam - t0) / slope
-        s = np.clip(s, at_start, f.length[k] - at_end)
+        s = np.clip(s, at_start, at_end)
         return start + s[:, None] * d
 
     @cached_property

@@ -103,7 +103,8 @@ def _regime_boxes(lo, hi, h, regimes):
 
 def robust_edge_optimal_many(angles, lo, hi, shift, boxes: str = "clipped") -> RobustOptima:
     """Robust optima of ``S`` sets: contacts ``(S, 4)`` with usable torque ranges ``lo, hi`` and
-    a torque tolerance ``shift`` (lambda r; scalar or ``(S,)``): the placement whose worst case
+    a torque tolerance ``shift`` (lambda r; scalar, ``(S,)`` or per contact ``(S, 4)``, 0 for a
+    fixed contact): the placement whose worst case
     over its box is best.  ``boxes="clipped"``: each box clipped to the usable ranges, as
     ``tolerance.worst_case_quality`` measures (81 regimes: each contact inside or at an end);
     ``"inside"``: every box whole inside the usable ranges (the interior regime only)."""
@@ -114,7 +115,8 @@ def robust_edge_optimal_many(angles, lo, hi, shift, boxes: str = "clipped") -> R
     lo = np.asarray(lo, dtype=float).reshape(-1, 4)
     hi = np.asarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
-    h = np.broadcast_to(np.asarray(shift, dtype=float), (n,)).copy()
+    h = np.asarray(shift, dtype=float)
+    h = np.broadcast_to(h[:, None] if h.ndim == 1 else h, (n, 4)).copy()  # per contact
     quality = np.zeros(n)
     torques = 0.5 * (lo + hi)
     upper = np.zeros(n)

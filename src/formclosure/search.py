@@ -90,9 +90,18 @@ class SearchResult:
     stopped: str = ""  # "time limit" or "interrupted" when not finished
 
 
-def set_count(n: int) -> int:
-    """Candidate sets of Algorithm 1 on n edges: C(n, 4) + 3 C(n, 3)."""
-    return comb(n, 4) + 3 * comb(n, 3)
+def set_count(n: int, fixed: int = 0) -> int:
+    """Candidate sets of Algorithm 1 on n edges: C(n, 4) + 3 C(n, 3); with ``fixed`` of the
+    rows in every set, the sets of ``r = 4 - fixed`` of the others (one may be doubled)."""
+    m, r = n - fixed, 4 - fixed
+    return comb(m, r) + (m * comb(m - 1, r - 2) if r >= 2 else 0)
+
+
+def root(n: int, fixed: int = 0) -> tuple[tuple[int, int], ...]:
+    """The node of every candidate set: four ranges over the ``n - fixed`` free edges, the
+    fixed rows (last in the search's order) one range each."""
+    m = n - fixed
+    return ((0, m),) * (4 - fixed) + tuple((m + j, m + j + 1) for j in range(fixed))
 
 
 def _node_sets(ranges: tuple[tuple[int, int], ...]) -> int:
@@ -288,9 +297,9 @@ class _HeapQueue:
     """The queue on ``heapq``: nodes and sets as tuples ``(-bound, seq, kind, item, direction)``
     (kind 0: a node, ``item`` its ranges; kind 1: a set), bounded by ``_Bounds``."""
 
-    def __init__(self, bounds: _Bounds, n: int, stats: SearchStats) -> None:
+    def __init__(self, bounds: _Bounds, top: tuple, stats: SearchStats) -> None:
         self.bounds, self.stats = bounds, stats
-        self.heap: list = [(-np.inf, 0, 0, ((0, n),) * 4, (0.0, 0.0, 1.0))]
+        self.heap: list = [(-np.inf, 0, 0, top, (0.0, 0.0, 1.0))]
         self.seq = 1
         self.pending: list = []
 
@@ -397,7 +406,7 @@ class _ArrayQueue:
     """The same queue compiled (``search_compiled``): the heap in arrays that grow by
     doubling, the bounds of ``_Bounds``' compiled kernels."""
 
-    def __init__(self, bounds: _Bounds, n: int, stats: SearchStats) -> None:
+    def __init__(self, bounds: _Bounds, top: tuple, stats: SearchStats) -> None:
         from formclosure import search_compiled
 
         self.kernels, self.stats = search_compiled, stats
@@ -414,8 +423,8 @@ class _ArrayQueue:
         self.counters[search_compiled.NODES] = stats.nodes  # (the band search's, if any)
         self.counters[search_compiled.BOUNDED] = stats.bounded
         self.heap = self._arrays(1 << 12)  # grows by doubling
-        root = np.array([[0, n]] * 4, dtype=np.int64)
-        self.kernels._push(*self.heap, self.counters, np.inf, 0, root, np.array([0.0, 0.0, 1.0]))
+        top = np.array(top, dtype=np.int64)
+        self.kernels._push(*self.heap, self.counters, np.inf, 0, top, np.array([0.0, 0.0, 1.0]))
         self.out_sets = np.empty((ROUND_SETS[1] + DIVE_SETS, 4), dtype=np.int64)
         self.out_bounds = np.empty(ROUND_SETS[1] + DIVE_SETS)
 
@@ -533,11 +542,14 @@ def best_first(
     optimum given, the search is the proof alone (the benchmark times it so).
     ``bands``: start with the band search (``bands.BandSearch``; default: on parts of at most
     ``BAND_EDGES`` edges, ``True`` takes up to ``MAX_EDGES``); the branch and bound takes over
-    from it when a band is too large.
+    from it when a band is too large.  The table's ``fixed`` rows (fixed contacts) are in
+    every set: the branch and bound alone, from a root whose ranges hold them one each.
     """
-    n = len(table)
+    n, fixed = len(table), np.array(table.fixed, dtype=np.int64)
     if bands and n > MAX_EDGES:
         raise ValueError(f"the band search takes at most {MAX_EDGES} edges, the table has {n}")
+    if bands and fixed.size:
+        raise ValueError("the band search does not take fixed rows; use bands=False")
     compiled = backend_in_use(backend) == "compiled"
     order = np.arange(n)  # the band search takes the edges in the table's order
     angles, lo, hi = table.angles, table.tau_min, table.tau_max
@@ -587,7 +599,7 @@ def best_first(
     def expired() -> bool:
         return time_limit is not None and time.perf_counter() - start > time_limit
 
-    if n >= 3 and (bands if bands is not None else n <= BAND_EDGES):
+    if n >= 3 and not fixed.size and (bands if bands is not None else n <= BAND_EDGES):
         outcome = _bands(
             _Bounds(angles, lo, hi, backend, ranges=False),
             evaluate,
@@ -602,10 +614,13 @@ def best_first(
             upper = max(upper, incumbent, open_bound)
             return SearchResult(best_set, best, incumbent, upper, not stopped, stats, stopped)
     if n >= 3:  # the branch and bound: its groups are ranges of the cluster order
-        order = cluster_order(table.angles, table.tau_min, table.tau_max, compiled)
+        free = np.setdiff1d(np.arange(n), fixed)  # (all rows, in order, without fixed ones)
+        sub = cluster_order(table.angles[free], table.tau_min[free], table.tau_max[free], compiled)
+        order = np.concatenate([free[sub], fixed])
         angles, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
         bounds = _Bounds(angles, lo, hi, backend)
-        queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, n, stats)
+        top = root(n, fixed.size)
+        queue = (_ArrayQueue if bounds.compiled else _HeapQueue)(bounds, top, stats)
 
     try:
         while queue is not None and (len(queue) or len(held_ub)):
@@ -634,7 +649,7 @@ def best_first(
                 if len(sets):
                     evaluate(sets, ub)
                 in_flight = -np.inf
-                if not datum_done and n >= 4:
+                if not datum_done and n >= 4 and not fixed.size:
                     # another, once: two contacts on the datum edge; where hull radii are
                     # loose (a flat on an arc) the dives find poor sets for a long time
                     datum_done = True

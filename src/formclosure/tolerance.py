@@ -44,8 +44,9 @@ class _Grasp:
     torques: np.ndarray
     quality: float
     torque_scale: float  # lambda: a move of s along an edge changes the torque by lambda s
-    labels: tuple[str, ...]
+    labels: tuple[str, ...]  # the part's edge labels
     margin: float
+    spans: tuple | None = None  # each contact's piece of its edge (keep-out zones), or None
 
 
 def _grasp_data(part, grasp) -> _Grasp:
@@ -74,8 +75,9 @@ def _grasp_data(part, grasp) -> _Grasp:
         tau,
         float(grasp.quality),
         lam,
-        tuple(table.labels[e] for e in idx),
+        tuple(table.edges[e] for e in idx),
         margin,
+        None if table.spans is None else tuple(table.spans[e] for e in idx),
     )
 
 
@@ -121,7 +123,7 @@ def box_worst_case(angles, box: np.ndarray) -> tuple[float, np.ndarray]:
 def _points(part, g: _Grasp, torques) -> np.ndarray | None:
     if not isinstance(part, Polygon):
         return None
-    return part.contact_points(g.labels, torques, g.margin, g.torque_scale)
+    return part.contact_points(g.labels, torques, g.margin, g.torque_scale, g.spans)
 
 
 def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:

@@ -26,7 +26,7 @@ FORMATS = {
     ".wkt": "wkt",
 }
 
-__all__ = ["FORMATS", "MAX_BYTES", "MAX_ENTITIES", "read_part"]
+__all__ = ["FORMATS", "MAX_BYTES", "MAX_ENTITIES", "read_keep_out", "read_part"]
 
 
 def _text(path: Path) -> str:
@@ -43,6 +43,8 @@ def read_part(
     layer: str | None = None,
     path_id: str | None = None,
     join_tolerance: float | None = None,
+    keep_out_layer: str | None = None,
+    keep_out_ids=(),
 ):
     """Read a part file; returns ``(part, notes)``.
 
@@ -55,7 +57,60 @@ def read_part(
         join_tolerance: DXF: largest gap between curve ends that still joins them (default
             1e-6 of the drawing's extent); SVG: points this close are merged (default 1.5
             units of the coordinates' last written digit, at most 2e-3 of the extent).
+        keep_out_layer: DXF: the closed shapes on this layer are keep-out zones
+            (``read_keep_out``), never the part.
+        keep_out_ids: SVG: these elements are keep-out zones, never the part.
     """
+    path, fmt = _checked(path, chord_tolerance, join_tolerance, layer, path_id)
+    if keep_out_layer is not None and fmt != "dxf":
+        raise fail(path, "--keep-out-layer applies to DXF files only")
+    if keep_out_ids and fmt != "svg":
+        raise fail(path, "--keep-out-id applies to SVG files only")
+    if fmt == "dxf":
+        from formclosure.readers.dxf import read_dxf
+
+        return read_dxf(path, chord_tolerance, layer, join_tolerance, keep_out_layer)
+    text = _text(path)
+    if fmt in ("json", "geojson"):
+        from formclosure.readers.tabular import read_json
+
+        return read_json(path, text, chord_tolerance)
+    if fmt == "csv":
+        from formclosure.readers.tabular import read_csv
+
+        return read_csv(path, text, chord_tolerance)
+    if fmt == "svg":
+        from formclosure.readers.svg import read_svg
+
+        return read_svg(path, text, chord_tolerance, path_id, join_tolerance, tuple(keep_out_ids))
+    from formclosure.readers.shapes import read_wkt
+
+    return read_wkt(path, text, chord_tolerance)
+
+
+def read_keep_out(
+    path: str | os.PathLike,
+    layer: str | None = None,
+    ids=(),
+    chord_tolerance: float = 1e-3,
+    join_tolerance: float | None = None,
+):
+    """Keep-out zones drawn in a part file: the closed shapes on a DXF ``layer``, or the SVG
+    elements ``ids`` (their filled regions); returns ``(shapely geometry, note)``."""
+    path, fmt = _checked(path, chord_tolerance, join_tolerance, None, None)
+    if fmt == "dxf" and layer is not None:
+        from formclosure.readers.dxf import read_dxf_zones
+
+        return read_dxf_zones(path, layer, chord_tolerance, join_tolerance)
+    if fmt == "svg" and ids:
+        from formclosure.readers.svg import read_svg_zones
+
+        return read_svg_zones(path, _text(path), tuple(ids), chord_tolerance, join_tolerance)
+    raise fail(path, "keep-out zones come from a DXF layer or from SVG element ids")
+
+
+def _checked(path, chord_tolerance, join_tolerance, layer, path_id) -> tuple[Path, str]:
+    """The path and its format, after the checks every reader shares."""
     path = Path(path)
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None:
@@ -79,23 +134,4 @@ def read_part(
         raise fail(path, "is not a file")
     if size > MAX_BYTES:
         raise fail(path, f"the file has {size} bytes; the limit is {MAX_BYTES}")
-    if fmt == "dxf":
-        from formclosure.readers.dxf import read_dxf
-
-        return read_dxf(path, chord_tolerance, layer, join_tolerance)
-    text = _text(path)
-    if fmt in ("json", "geojson"):
-        from formclosure.readers.tabular import read_json
-
-        return read_json(path, text, chord_tolerance)
-    if fmt == "csv":
-        from formclosure.readers.tabular import read_csv
-
-        return read_csv(path, text, chord_tolerance)
-    if fmt == "svg":
-        from formclosure.readers.svg import read_svg
-
-        return read_svg(path, text, chord_tolerance, path_id, join_tolerance)
-    from formclosure.readers.shapes import read_wkt
-
-    return read_wkt(path, text, chord_tolerance)
+    return path, fmt

@@ -34,7 +34,33 @@ LOOP_TIMEOUT = 10.0  # seconds for edgeminer's loop search
 JOIN_TOLERANCE = 1e-6  # default joining tolerance, relative to the drawing's extent
 
 
-def read_dxf(path: Path, chord_tolerance: float, layer=None, join_tolerance=None):
+def read_dxf(
+    path: Path, chord_tolerance: float, layer=None, join_tolerance=None, exclude_layer=None
+):
+    """The part of a DXF file (the loop of largest area; ``exclude_layer``: never from that
+    layer, whose closed shapes are keep-out zones)."""
+    return _guarded(
+        path, lambda doc: _read(path, doc, chord_tolerance, layer, join_tolerance, exclude_layer)
+    )
+
+
+def read_dxf_zones(path: Path, layer: str, chord_tolerance: float, join_tolerance=None):
+    """The closed shapes on ``layer`` (LWPOLYLINE, CIRCLE, joined LINE / ARC loops, ...) as
+    keep-out zones: ``(shapely geometry, note)``."""
+
+    def zones(doc):
+        import shapely
+
+        loops = _loops(path, doc, chord_tolerance, layer, join_tolerance, None)
+        polys = [shapely.make_valid(shapely.Polygon(o.vertices)) for o, _ in loops]
+        return shapely.union_all(
+            polys
+        ), f"{len(loops)} keep-out zone{'s' * (len(loops) > 1)} from layer {layer!r}"
+
+    return _guarded(path, zones)
+
+
+def _guarded(path: Path, work):
     import ezdxf
 
     try:
@@ -42,7 +68,7 @@ def read_dxf(path: Path, chord_tolerance: float, layer=None, join_tolerance=None
     except Exception as exc:  # ezdxf raises many kinds on damaged files
         raise fail(path, f"not a readable DXF file ({_reason(exc)})") from None
     try:
-        return _read(path, doc, chord_tolerance, layer, join_tolerance)
+        return work(doc)
     except FormClosureError:
         raise
     except RecursionError:
@@ -56,8 +82,9 @@ def _reason(exc: Exception) -> str:
     return text if len(text) <= 120 else text[:117] + "..."
 
 
-def _entities(path: Path, msp, layer):
-    """``(entity, name, layer)`` of every curve, blocks exploded, in drawing order."""
+def _entities(path: Path, msp, layer, exclude=None):
+    """``(entity, name, layer)`` of every curve (on ``layer`` when given, never on
+    ``exclude``), blocks exploded, in drawing order."""
     counts: dict[str, int] = {}
     out = []
 
@@ -72,6 +99,8 @@ def _entities(path: Path, msp, layer):
                 visit(e.virtual_entities(), e.dxf.get("name", "?"), effective, depth + 1)
                 continue
             if kind not in CURVES or (layer is not None and effective != layer):
+                continue
+            if exclude is not None and effective == exclude:
                 continue
             counts[kind] = counts.get(kind, 0) + 1
             if len(out) >= MAX_ENTITIES:
@@ -171,10 +200,19 @@ def _outline_from(points, sources, name: str) -> Outline:
     return out
 
 
-def _read(path: Path, doc, chord_tolerance: float, layer, join_tolerance):
+def _read(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclude=None):
+    loops = _loops(path, doc, chord_tolerance, layer, join_tolerance, exclude)
+    loops.sort(key=lambda x: -x[0].area())
+    outer, outer_layers = loops[0]
+    part = polygon(path, outer.vertices, sources=outer.sources)
+    return part, [_note(outer, outer_layers, loops[1:], part, doc)]
+
+
+def _loops(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclude):
+    """Every closed loop of the drawing's curves (of positive area) with its layers."""
     from ezdxf import edgeminer, edgesmith
 
-    entities = _entities(path, doc.modelspace(), layer)
+    entities = _entities(path, doc.modelspace(), layer, exclude)
     if not entities:
         where = f" on layer {layer!r}" if layer is not None else ""
         raise fail(path, f"no lines, arcs, polylines, circles, splines or ellipses{where}")
@@ -220,10 +258,7 @@ def _read(path: Path, doc, chord_tolerance: float, layer, join_tolerance):
     loops = [x for x in closed_loops + joined if x[0].area() > 0.0]
     if not loops:
         raise fail(path, _open_message(open_edges, tol, layer))
-    loops.sort(key=lambda x: -x[0].area())
-    outer, outer_layers = loops[0]
-    part = polygon(path, outer.vertices, sources=outer.sources)
-    return part, [_note(outer, outer_layers, loops[1:], part, doc)]
+    return loops
 
 
 def _open_message(edges, tol: float, layer) -> str:

@@ -293,9 +293,35 @@ def regions(path, chord_tolerance: float = 1e-3, snap: float | None = None) -> l
     return _guarded(path, work)
 
 
-def read_svg(path: Path, text: str, chord_tolerance: float, path_id=None, snap=None):
+def read_svg_zones(path: Path, text: str, ids, chord_tolerance: float, snap=None):
+    """The regions of the elements ``ids`` as keep-out zones: ``(shapely geometry, note)``."""
+    import shapely
+
+    def work():
+        found, _, _, extent = _shapes(path, text, chord_tolerance, None)
+        chosen = [s for s in found if s.el.id in ids]
+        missing = sorted(set(ids) - {s.el.id for s in chosen})
+        if missing:
+            raise fail(path, f"no visible shape with id {missing[0]!r} for a keep-out zone")
+        geometry = shapely.union_all(
+            [
+                _region(s, snap if snap is not None else default_snap(s.el, extent)).geometry
+                for s in chosen
+            ]
+        )
+        if geometry.is_empty:
+            raise fail(path, f"the keep-out shapes {', '.join(ids)} enclose no area")
+        return geometry, f"keep-out zones from {', '.join(repr(i) for i in ids)}"
+
+    return _guarded(path, work)
+
+
+def read_svg(
+    path: Path, text: str, chord_tolerance: float, path_id=None, snap=None, exclude_ids=()
+):
     def work():
         found, hidden, page, extent = _shapes(path, text, chord_tolerance, path_id)
+        found = [s for s in found if s.el.id is None or s.el.id not in exclude_ids]
         candidates, backgrounds = [], 0
         for shape in found:
             region = _region(shape, snap if snap is not None else default_snap(shape.el, extent))
