@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench lint
+.PHONY: install generate test demo bench lint browser
 
 install: $(STAMP)
 
@@ -18,8 +18,18 @@ $(STAMP): pyproject.toml
 generate: $(STAMP)
 	PYTHONHASHSEED=0 $(PY) -m derivation.generate
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q
+
+# the HTML report's browser test needs Debian's chromium: installed when it is missing and this
+# runs as root with apt-get; otherwise the test is skipped with the reason
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian's chromium for the browser test"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null \
+	      || echo "chromium could not be installed: the browser test will be skipped"; \
+	  else echo "no chromium (not root on Debian): the browser test will be skipped"; fi; }
 
 demo: $(STAMP)
 	mkdir -p out

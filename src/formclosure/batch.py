@@ -34,6 +34,7 @@ from formclosure.document import (
 )
 from formclosure.errors import BatchError, FormClosureError
 from formclosure.extras import require
+from formclosure.polygon import Polygon
 
 PART_SUFFIXES = (".json", ".csv", ".dxf", ".svg", ".wkt", ".geojson")
 OUT_SUFFIXES = (".parquet", ".csv", ".jsonl")
@@ -149,8 +150,12 @@ def _base_row(path: str, digest: str | None, options: SolveOptions) -> dict:
     return row
 
 
-def solve_row(path: str, digest: str | None, options: SolveOptions) -> dict:
-    """One part's row (runs on a worker).  Never raises: a bad file is a row with its error."""
+def solve_row(
+    path: str, digest: str | None, options: SolveOptions, report: str | None = None
+) -> dict:
+    """One part's row (runs on a worker).  Never raises: a bad file is a row with its error.
+    ``report``: the command line to name in the part's HTML report, which the row then
+    carries as ``_report`` (the client writes it and drops the key)."""
     start = time.perf_counter()
     row = _base_row(path, digest, options)
     try:
@@ -168,6 +173,19 @@ def solve_row(path: str, digest: str | None, options: SolveOptions) -> dict:
         )
     else:
         _fill(row, path, solved, options)
+        if report is not None:
+            from formclosure.report import html_report
+
+            doc = solve_document(path, solved.result, None, solved.lam)
+            doc["tolerance"] = solved.robust
+            row["_report"] = html_report(
+                doc,
+                solved.result,
+                solved.part if isinstance(solved.part, Polygon) else None,
+                notes=solved.notes,
+                command=report,
+                version=version(),
+            )
     row["total_s"] = time.perf_counter() - start
     row["solved_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     return row
@@ -399,6 +417,8 @@ def solve_many(
     force: bool = False,
     progress: Callable[[dict], None] | None = None,
     table: bool = False,
+    reports: str | os.PathLike | None = None,
+    command: str = "formclosure.solve_many",
     **options,
 ) -> list[dict] | object:
     """Solve many part files; one flat row per part (``COLUMNS``).
@@ -412,6 +432,9 @@ def solve_many(
             ``force``).
         progress: called with ``{"done", "total", "failed", "skipped", "rate"}`` per part.
         table: return a ``pyarrow.Table`` instead of a list of dicts.
+        reports: a folder for one HTML report per part solved in this run (``<file name>-
+            <hash of its path>.html``) and ``index.html`` listing every part (linking the
+            reports there); ``command`` is the command line they name.
         options: as ``formclosure solve``: ``margin``, ``torque_scale``, ``chord_tolerance``,
             ``join_tolerance``, ``layer``, ``path_id``, ``search``, ``time_limit``,
             ``tolerance``, ``boxes``.
@@ -443,7 +466,14 @@ def solve_many(
     if progress is not None:
         progress({**state, "rate": 0.0})
 
+    folder = None if reports is None else Path(reports)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+
     def record(row: dict) -> None:
+        text = row.pop("_report", None)
+        if text is not None and folder is not None:
+            (folder / report_name(row["file"])).write_text(text, encoding="utf-8")
         rows[row["file"]] = row
         if sink is not None:
             sink.append(row)
@@ -458,16 +488,43 @@ def solve_many(
             pass
         elif client is None and workers is None:
             for f in todo:
-                record(solve_row(f, digests[f], opts))
+                record(solve_row(f, digests[f], opts, command if folder else None))
         else:
-            _run_distributed(todo, digests, opts, client, workers, record)
+            report = command if folder else None
+            _run_distributed(todo, digests, opts, client, workers, record, report)
     finally:
         if sink is not None:
             done = {r["file"] for r in rows.values()}
             others = [r for r in _latest(previous) if r["file"] not in done]
             sink.finish([rows[f] for f in files if f in rows] + others)
-    result = [rows[f] for f in files if f in rows]
+    result = BatchRows(rows[f] for f in files if f in rows)
+    if folder is not None:
+        from formclosure.report import index_html
+
+        made = {r["file"]: report_name(r["file"]) for r in result}
+        made = {f: name for f, name in made.items() if (folder / name).exists()}
+        (folder / "index.html").write_text(
+            index_html(result, made, command, version()), encoding="utf-8"
+        )
     return to_table(result) if table else result
+
+
+def report_name(path: str) -> str:
+    """The report file of a part: its name and a hash of its path (parts of one name in two
+    folders do not meet)."""
+    return f"{Path(path).name}-{hashlib.sha256(path.encode()).hexdigest()[:8]}.html"
+
+
+class BatchRows(list):
+    """The rows of ``solve_many`` (a list of dicts), shown in Jupyter as a compact table."""
+
+    COLUMNS = ("file", "status", "quality", "gap", "c1_edge", "c2_edge", "c3_edge", "c4_edge")
+
+    def _repr_html_(self) -> str:
+        from formclosure.picture import rows_html
+
+        solved = sum(1 for r in self if not r.get("error"))
+        return f"<p>{len(self)} parts, {solved} solved</p>" + rows_html(self, self.COLUMNS)
 
 
 def _latest(rows: list[dict]) -> list[dict]:
@@ -475,7 +532,7 @@ def _latest(rows: list[dict]) -> list[dict]:
     return list({r["file"]: r for r in rows}.values())
 
 
-def _run_distributed(todo, digests, opts, client, workers, record) -> None:
+def _run_distributed(todo, digests, opts, client, workers, record, report=None) -> None:
     require("distributed", "batch", "a batch on Dask workers")
     from distributed import Client, LocalCluster, as_completed
 
@@ -486,7 +543,9 @@ def _run_distributed(todo, digests, opts, client, workers, record) -> None:
             own.append(cluster)
             client = Client(cluster)
             own.append(client)
-        futures = {client.submit(solve_row, f, digests[f], opts, pure=False): f for f in todo}
+        futures = {
+            client.submit(solve_row, f, digests[f], opts, report, pure=False): f for f in todo
+        }
         try:
             for future in as_completed(futures):
                 path = futures[future]

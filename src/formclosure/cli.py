@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 import time
 import warnings
@@ -277,6 +278,12 @@ def build_parser() -> Parser:
         "contact's interval on its own (0 < F < 1)",
     )
     solve.add_argument("--json", action="store_true", help="print one JSON document")
+    solve.add_argument(
+        "--html",
+        metavar="FILE",
+        help="write a self-contained HTML report: drawing, contact table, Q, gap, status, "
+        "tolerance and regions when asked, force and wrench space",
+    )
     solve.add_argument("--plot", metavar="FILE", help="write a picture (.png, .svg or .pdf)")
     solve.add_argument(
         "--crosscheck",
@@ -336,6 +343,11 @@ def build_parser() -> Parser:
     )
     batch.add_argument(
         "--force", action="store_true", help="solve every part again, even those already done"
+    )
+    batch.add_argument(
+        "--html",
+        metavar="DIR",
+        help="write an HTML report per part solved in this run into DIR, and DIR/index.html",
     )
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
     sub.add_parser(
@@ -552,12 +564,28 @@ def _solve(args) -> int:
             regions,
             result.worst_case_quality,
         )
+    if args.html:
+        from formclosure.batch import version
+        from formclosure.report import html_report
+
+        text = html_report(
+            doc,
+            result,
+            part if isinstance(part, Polygon) else None,
+            regions,
+            notes,
+            args.command_line,
+            version(),
+        )
+        Path(args.html).write_text(text, encoding="utf-8")
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
         _print_table(doc)
         if args.plot and result.form_closure:
             print(f"picture: {args.plot}")
+        if args.html:
+            print(f"report: {args.html}")
     if not result.form_closure:
         message = no_grasp_message(result, args.time_limit)
         print(f"formclosure: {args.part}: {message}", file=sys.stderr)
@@ -655,6 +683,8 @@ def _batch(args) -> int:
             out=args.out,
             force=args.force,
             progress=track,
+            reports=args.html,
+            command=args.command_line,
             **{f: getattr(options, f) for f in options.__dataclass_fields__},
         )
     except KeyboardInterrupt:
@@ -730,7 +760,9 @@ def _joined(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     args = None
     try:
-        args = build_parser().parse_args(_joined(sys.argv[1:] if argv is None else argv))
+        argv = list(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(_joined(argv))
+        args.command_line = shlex.join(["formclosure", *argv])
         if getattr(args, "plot", None):  # before any work: the name, and the extra it needs
             from formclosure.plot import FORMATS
 

@@ -89,10 +89,27 @@ class EdgeOptimalResult:
     status: str
     upper_bound: float
     diagnostics: Diagnostics | None = None
+    angles: np.ndarray | None = field(default=None, repr=False)  # the contacts' normals
 
     @property
     def form_closure(self) -> bool:
         return self.quality > 0.0
+
+    def _repr_html_(self) -> str:
+        """In Jupyter: force and wrench space, the torques, Q and status."""
+        from formclosure.picture import force_svg, rows_html, summary, wrench_svg
+
+        rows = [
+            {"edge": int(e), "torque": float(t)}
+            for e, t in zip(self.edges, self.torques, strict=True)
+        ]
+        views = ""
+        if self.angles is not None and self.form_closure:
+            views = force_svg(self.angles) + wrench_svg(self.angles, self.torques, self.quality)
+        return (
+            f"<div class='formclosure'><div style='display:flex;gap:8px'>{views}</div>"
+            f"<p>{summary(self)}</p>{rows_html(rows, ['edge', 'torque'])}</div>"
+        )
 
 
 def structure_name(n_free: int, n_active: int) -> str:
@@ -140,6 +157,23 @@ class EdgeOptimalBatch:
     problem_sets: np.ndarray = field(repr=False)  # (P,) the set of each (set, class) problem
     problem_paths: tuple[tuple[str, ...], ...] = field(repr=False)  # what each problem ran
 
+    def _repr_html_(self) -> str:
+        """In Jupyter: a table of the first sets."""
+        from formclosure.picture import rows_html
+
+        rows = [
+            {
+                "set": k,
+                "edges": " ".join(map(str, self.edges[k])),
+                "Q": float(self.quality[k]),
+                "status": self.status[k],
+                "certified": bool(self.certified[k]),
+            }
+            for k in range(min(len(self), 10))
+        ]
+        head = f"<p>{len(self)} edge sets, {int(np.sum(self.quality > 0))} with closure</p>"
+        return head + rows_html(rows, ["set", "edges", "Q", "status", "certified"])
+
     def searched(self, k: int) -> tuple[str, ...]:
         """The stages run for set ``k`` (over its classes, in order)."""
         out: list[str] = []
@@ -171,7 +205,9 @@ class EdgeOptimalBatch:
                     np.inf,
                     self.searched(k),
                 )
-            return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
+            return EdgeOptimalResult(
+                q, tau, edges, status, float(self.upper_bound[k]), diag, a.copy()
+            )
         cert = self.certificates.row(k)
         fixed = cert.at_lower + cert.at_upper
         diag = Diagnostics(
@@ -188,7 +224,7 @@ class EdgeOptimalBatch:
             searched=self.searched(k),
             gap=float(self.gap[k]),
         )
-        return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag)
+        return EdgeOptimalResult(q, tau, edges, status, float(self.upper_bound[k]), diag, a.copy())
 
 
 def _enumerate(angles, lo, hi, orientation: float, deepest: np.ndarray):

@@ -81,10 +81,18 @@ class ObjectOptimalResult:
     tolerance: float = 0.0
     boxes: str | None = None  # with tolerance: "clipped" or "inside" (optimal_grasp)
     constraints: Constraints | None = field(default=None, repr=False)  # keep-out, fixed, ...
+    part: Polygon | None = field(default=None, repr=False)  # the outline it was solved on
 
     @property
     def form_closure(self) -> bool:
         return self.quality > 0.0
+
+    def _repr_html_(self) -> str:
+        """The grasp in Jupyter: the part with its contacts, force and wrench space, the
+        contact table, Q, status and gap."""
+        from formclosure.picture import result_html
+
+        return result_html(self, self.part)
 
     @property
     def gap(self) -> float:
@@ -408,6 +416,8 @@ def optimal_grasp(
         result = _nominal_grasp(
             part, table, margin, torque_scale, lam, method, search, time_limit, progress
         )
+    if isinstance(part, Polygon):
+        result = replace(result, part=part)
     if limits is None:
         return result
     if not result.form_closure and result.status.startswith("no form-closure grasp"):

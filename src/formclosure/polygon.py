@@ -273,6 +273,12 @@ class Polygon:
     def edges(self) -> list[PartEdge]:
         return list(self._edges)
 
+    def _repr_svg_(self) -> str:
+        """The outline in Jupyter: edges, usable parts, centre of mass."""
+        from formclosure.picture import part_svg
+
+        return part_svg(self)
+
     def number(self, label: str) -> int:
         """The 0-based number of edge ``label`` in the input numbering (``E3+E4`` -> 2)."""
         return self.numbers[self._edge_index(label)]

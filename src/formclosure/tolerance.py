@@ -33,6 +33,24 @@ class WorstCase:
     points: np.ndarray | None  # (4, 2) its contact positions on the outline, when there is one
     box: np.ndarray  # (4, 2) the clipped torque box
 
+    def _repr_html_(self) -> str:
+        """In Jupyter: the worst case and, per contact, its box and the attaining corner."""
+        from formclosure.picture import rows_html
+
+        rows = []
+        for m in range(4):
+            p = None if self.points is None else self.points[m]
+            rows.append(
+                {
+                    "contact": m + 1,
+                    "torque box": f"[{self.box[m, 0]:.6g}, {self.box[m, 1]:.6g}]",
+                    "worst corner": float(self.torques[m]),
+                    "point": "-" if p is None else f"({p[0]:.6g}, {p[1]:.6g})",
+                }
+            )
+        columns = ["contact", "torque box", "worst corner", "point"]
+        return f"<p>worst-case Q {self.quality:.7g}</p>" + rows_html(rows, columns)
+
 
 @dataclass(frozen=True)
 class _Grasp:
@@ -146,6 +164,29 @@ class ContactRegions:
     torques: np.ndarray  # (4, 2) the box's torque range per contact at that r
     segments: np.ndarray | None  # (4, 2, 2) each contact's region on its edge (end points)
     alone: np.ndarray  # (4, 2) each contact's own largest torque interval, the others fixed
+
+    def _repr_html_(self) -> str:
+        """In Jupyter: the uniform tolerance and each contact's region."""
+        from formclosure.picture import rows_html
+
+        rows = []
+        for m in range(4):
+            seg = None if self.segments is None else self.segments[m]
+            rows.append(
+                {
+                    "contact": m + 1,
+                    "torques": f"[{self.torques[m, 0]:.6g}, {self.torques[m, 1]:.6g}]",
+                    "alone": f"[{self.alone[m, 0]:.6g}, {self.alone[m, 1]:.6g}]",
+                    "segment": "-"
+                    if seg is None
+                    else f"({seg[0][0]:.5g}, {seg[0][1]:.5g}) - ({seg[1][0]:.5g}, {seg[1][1]:.5g})",
+                }
+            )
+        head = (
+            f"<p>Q stays at least {self.fraction:g} Q = {self.level:.6g} for every contact "
+            f"within &plusmn;{self.tolerance:.6g}</p>"
+        )
+        return head + rows_html(rows, ["contact", "torques", "alone", "segment"])
 
 
 def contact_regions(part, grasp, fraction: float = 0.5) -> ContactRegions:
