@@ -62,12 +62,19 @@ def test_hostile_file(tmp_path, name):
     assert words in lines[0] and name in lines[0]
 
 
-def test_huge_outline_is_refused_quickly(tmp_path):
-    path = tmp_path / "huge.csv"
-    n = 10**6
+def test_a_million_vertices_are_read_and_validated_and_more_refused_quickly(tmp_path):
     import numpy as np
 
+    path = tmp_path / "huge.csv"
+    n = 10**6
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     np.savetxt(path, np.column_stack([np.cos(t), np.sin(t)]), delimiter=",", fmt="%.9f")
+    done = solve_within_a_minute(path)  # read, merged (9 digits), validated by GEOS
+    assert done.returncode == 2 and "usable edges; the best-first search takes at most" in (
+        done.stderr
+    ), done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    with path.open("a") as f:
+        f.write("0.5,0.5\n")
     done = solve_within_a_minute(path)
-    assert done.returncode == 2 and "limit is 10000" in done.stderr
+    assert done.returncode == 2 and "limit is 1000000" in done.stderr, done.stderr

@@ -17,6 +17,7 @@ import signal
 import socket
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import fields
 from datetime import UTC, datetime
@@ -580,7 +581,9 @@ def _local_cluster(local_cluster, workers: int):
     environ = os.environ.get(QUIET_WORKERS)
     quiet = {f"distributed.nanny.pre-spawn-environ.{QUIET_WORKERS}": "critical"}
     try:
-        with dask.config.set(quiet):
+        with dask.config.set(quiet), warnings.catch_warnings():
+            # distributed's own words on stderr ("Port 8787 is already in use"): not ours
+            warnings.simplefilter("ignore", UserWarning)
             return local_cluster(
                 n_workers=workers,
                 threads_per_worker=1,

@@ -9,6 +9,8 @@ import numpy as np
 
 from formclosure.errors import InvalidEdgeSet, InvalidEdgeTable
 
+MAX_TORQUE = 1e150  # torques beyond this overflow the squares of the face distances
+
 
 @dataclass(frozen=True, eq=False)
 class EdgeTable:
@@ -63,6 +65,14 @@ class EdgeTable:
             )
         if a.size == 0:
             raise InvalidEdgeTable("the edge table is empty: give at least three edges")
+        for name, arr in (("tau_min", lo), ("tau_max", hi)):
+            big = np.flatnonzero(np.abs(arr) > MAX_TORQUE)
+            if big.size:
+                raise InvalidEdgeTable(
+                    f"{name}[{big[0]}] is {arr[big[0]]:.3g}: torques beyond {MAX_TORQUE:g} "
+                    "overflow the solver's squares; scale the table's torques (a smaller "
+                    "torque scale)"
+                )
         bad = np.flatnonzero(lo > hi)
         if bad.size:
             k = bad[0]

@@ -166,7 +166,7 @@ def _on_outline(part: Polygon, point) -> tuple[int, float, np.ndarray]:
     f = part.frame
     s = np.clip(np.einsum("ij,ij->i", p - f.start, f.direction), 0.0, f.length)
     foot = f.start + s[:, None] * f.direction
-    dist = np.linalg.norm(foot - p, axis=1)
+    dist = np.hypot(*(foot - p).T)
     k = int(np.argmin(dist))
     size = float(np.ptp(part.vertices, axis=0).max())
     tol = ON_OUTLINE * size
@@ -177,7 +177,7 @@ def _on_outline(part: Polygon, point) -> tuple[int, float, np.ndarray]:
         )
     n = len(part.vertices)
     for vertex, before, after in ((k, k - 1, k), ((k + 1) % n, k, (k + 1) % n)):
-        if np.linalg.norm(p - part.vertices[vertex]) <= tol:
+        if math.hypot(*(p - part.vertices[vertex])) <= tol:
             if part.corners[vertex]:
                 raise InvalidConstraint(
                     f"fixed contact ({_xy(p)}) is at the corner of edges "
@@ -339,6 +339,7 @@ def piece_table(
     a = np.arctan2(f.inward[rows.edge, 1], f.inward[rows.edge, 0])  # as Polygon.edge_table
     t0 = lam * faces_kernels.contact_torque(rows.a, part.center, a)
     t1 = lam * faces_kernels.contact_torque(rows.b, part.center, a)
+    part.check_torques(t0, t1, lam)
     return EdgeTable(
         f.angle[rows.edge],
         np.minimum(t0, t1),

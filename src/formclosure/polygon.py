@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -9,12 +10,12 @@ from functools import cached_property
 
 import numpy as np
 
-from formclosure.edge_table import EdgeTable
+from formclosure.edge_table import MAX_TORQUE, EdgeTable
 from formclosure.errors import InvalidPolygon, LimitExceeded
 from formclosure.generated.numpy import faces as faces_kernels
 
 COLLINEAR_TOL = 1e-12  # |sin| of the turn below which two consecutive edges are one edge
-MAX_VERTICES = 10_000  # the self-intersection check is quadratic in the number of vertices
+MAX_VERTICES = 1_000_000  # outlines: validated by GEOS in O(n log n)
 
 
 class GeometryWarning(UserWarning):
@@ -56,7 +57,7 @@ class PartEdge:
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(self.end - self.start))
+        return math.hypot(*(self.end - self.start))
 
 
 @dataclass(frozen=True)
@@ -88,46 +89,79 @@ def _centroid(v: np.ndarray, area: float) -> np.ndarray:
     return origin + local
 
 
-def _segments_cross(p, q, r, s, tol) -> bool:
-    """Do the closed segments pq and rs intersect?"""
-
-    def orient(a, b, c):
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-
-    def on_segment(a, b, c):
-        return (
-            min(a[0], b[0]) - tol <= c[0] <= max(a[0], b[0]) + tol
-            and min(a[1], b[1]) - tol <= c[1] <= max(a[1], b[1]) + tol
-        )
-
-    d1, d2 = orient(r, s, p), orient(r, s, q)
-    d3, d4 = orient(p, q, r), orient(p, q, s)
-    scale = tol**2  # orientations are areas: tol is a length
-    if ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)) and (
-        (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale)
-    ):
-        return True
-    for d, a, b, c in ((d1, r, s, p), (d2, r, s, q), (d3, p, q, r), (d4, p, q, s)):
-        if abs(d) <= scale and on_segment(a, b, c):
-            return True
-    return False
-
-
 def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
-    """Indices of two non-adjacent edges that touch, or None (edge k joins v[k] to v[k+1])."""
+    """The first pair ``(i, j)``, ``i < j``, of non-adjacent edges that touch, or None (edge k
+    joins v[k] to v[k+1]); GEOS decides (``is_simple`` first, an STRtree for the pair), in
+    O(n log n) for the outlines that do not cross."""
+    import shapely
+
     n = len(v)
-    tol = 1e-14 * float(np.ptp(v, axis=0).max())  # relative to the part's size
-    lo = np.minimum(v, np.roll(v, -1, axis=0))
-    hi = np.maximum(v, np.roll(v, -1, axis=0))
-    for i in range(n):
-        # bounding-box filter, then the exact test
-        overlap = np.all((lo <= hi[i] + tol) & (hi >= lo[i] - tol), axis=1)
-        for j in np.flatnonzero(overlap):
-            if j <= i or j == (i + 1) % n or i == (j + 1) % n:
-                continue
-            if _segments_cross(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n], tol):
-                return i, int(j)
-    return None
+    if shapely.is_simple(shapely.LinearRing(v)):
+        return None
+    edges = shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
+    i, j = shapely.STRtree(edges).query(edges)  # boxes that overlap
+    keep = (j > i) & (j != (i + 1) % n) & (i != (j + 1) % n)
+    i, j = i[keep], j[keep]
+    hit = shapely.intersects(edges[i], edges[j])  # the exact test, on those pairs only
+    if not hit.any():
+        return None  # only neighbours overlap (a spike along one edge)
+    first = np.lexsort((j[hit], i[hit]))[0]
+    return int(i[hit][first]), int(j[hit][first])
+
+
+def _lengths(d: np.ndarray) -> np.ndarray:
+    """Lengths of the rows of ``d (n, 2)``, without overflow or underflow (``hypot``)."""
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+SMALLEST_SIZE = 1e-305  # below this a part's lambda = 1 / radius is no longer a float
+
+
+def _merge_collinear(v, local, labels, starts, counts):
+    """Merge consecutive collinear edges (``|sin|`` of the turn below ``COLLINEAR_TOL``, the
+    same direction), each merge with a :class:`GeometryWarning`; a merged edge keeps the
+    labels of its edges joined by ``+`` and the number of its first.  Edge k is the run of
+    ``counts[k]`` input edges from position ``starts[k]`` (cyclic).  Whole runs at a time,
+    again until none is left (a run's merged edge may be collinear with its neighbour)."""
+    while len(v) > 3:
+        d = np.roll(local, -1, axis=0) - local
+        dn = d / _lengths(d)[:, None]
+        after = np.roll(dn, -1, axis=0)
+        turn = dn[:, 0] * after[:, 1] - dn[:, 1] * after[:, 0]
+        along = np.sum(dn * after, axis=1)
+        # vertex k + 1 goes when edge k runs on straight into edge k + 1
+        gone = np.roll((np.abs(turn) < COLLINEAR_TOL) & (along > 0), 1)
+        if not gone.any() or gone.all():  # (all: a zero-area outline, for the area check)
+            break
+        kept = len(v) - int(gone.sum())
+        if kept < 3:  # a triangle at least (the area check judges it)
+            gone[np.flatnonzero(gone)[: 3 - kept]] = False
+        heads = np.flatnonzero(~gone)
+        # each head absorbs the gone vertices after it (the last one those before the first)
+        size = np.diff(np.append(heads, heads[0] + len(v)))
+        for h, m in zip(heads.tolist(), size.tolist(), strict=True):
+            if m > 1:
+                names = " and ".join(labels[(h + j) % len(v)] for j in range(m))
+                warnings.warn(
+                    f"edges {names} are collinear: merged into one edge",
+                    GeometryWarning,
+                    stacklevel=3,
+                )
+        new_labels = [
+            labels[h] if m == 1 else "+".join(labels[(h + j) % len(v)] for j in range(m))
+            for h, m in zip(heads.tolist(), size.tolist(), strict=True)
+        ]
+        members = np.add.reduceat(counts, heads) if heads[0] == 0 else None
+        if members is None:  # the run before the first head belongs to the last one
+            rolled = np.roll(counts, -heads[0])
+            members = np.add.reduceat(rolled, heads - heads[0])
+        starts, counts = starts[heads], members
+        v, local, labels = v[heads], local[heads], new_labels
+        if heads[0] != 0:  # the edge that wraps past the first vertex comes first, as before
+            v, local = np.roll(v, 1, axis=0), np.roll(local, 1, axis=0)
+            starts, counts = np.roll(starts, 1), np.roll(counts, 1)
+            labels = labels[-1:] + labels[:-1]
+    return v, local, labels, starts, counts
 
 
 class Polygon:
@@ -169,93 +203,119 @@ class Polygon:
             raise InvalidPolygon(f"vertex {k + 1} is {v[k].tolist()}: coordinates must be finite")
         if sources is not None and len(sources) != len(v):
             raise InvalidPolygon(f"{len(sources)} edge sources for {len(v)} vertices")
+        if len(v) < 3:
+            raise InvalidPolygon(f"the outline has {len(v)} vertices; a part needs three")
+        # the geometry is checked in local coordinates (about the box's centre, in units of
+        # its size), so that no size or position a float can hold overflows a square
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        with np.errstate(over="ignore"):
+            size = float(np.max(hi - lo))
+        if not np.isfinite(size):
+            raise InvalidPolygon(
+                f"the outline spans {lo.tolist()} to {hi.tolist()}: more than a float holds; "
+                "scale the drawing down"
+            )
+        if 0.0 < size < SMALLEST_SIZE:
+            raise InvalidPolygon(
+                f"the outline is {size:.3g} across: too small to solve in floating point "
+                "(its torque scale 1 / radius would not be a float); scale the drawing up"
+            )
+        origin = 0.5 * lo + 0.5 * hi
+        unit = size if size > 0.0 else 1.0
+        local = (v - origin) / unit
+        # two vertices closer than this are one (relative to the size, and to the distance
+        # from the origin, where the coordinates' own rounding is coarser)
+        tol = 1e-14 * max(1.0, float(np.abs(v).max()) / unit)
         # a last vertex equal to the first only closes the outline
-        scale = max(1.0, float(np.abs(v).max())) if v.size else 1.0
-        if len(v) > 3 and np.linalg.norm(v[-1] - v[0]) <= 1e-14 * scale:
-            v = v[:-1]
+        if len(v) > 3 and np.hypot(*(local[-1] - local[0])) <= tol:
+            v, local = v[:-1], local[:-1]
             sources = None if sources is None else list(sources[:-1])
-        labels = [f"E{k + 1}" for k in range(len(v))]
-        # pieces[k]: the input edges (number, source, start, end) making up edge k
-        pieces = [
-            [(k, None if sources is None else sources[k], v[k], v[(k + 1) % len(v)])]
-            for k in range(len(v))
-        ]
-        # drop repeated consecutive vertices
-        keep = [
-            k for k in range(len(v)) if np.linalg.norm(v[k] - v[(k + 1) % len(v)]) > 1e-14 * scale
-        ]
-        if len(keep) < len(v):
-            dropped = len(v) - len(keep)
+        n = len(v)
+        self._input = v
+        self._sources = None if sources is None else list(sources)
+        # drop repeated consecutive vertices (and the empty edges from them)
+        keep = np.flatnonzero(_lengths(np.roll(local, -1, axis=0) - local) > tol)
+        if len(keep) < n:
+            dropped = n - len(keep)
             warnings.warn(f"dropped {dropped} repeated vertices", GeometryWarning, stacklevel=2)
-        v, labels = v[keep], [labels[k] for k in keep]
-        pieces = [pieces[k] for k in keep]
+        self._kept = keep  # the input edges kept, in order
+        v, local = v[keep], local[keep]
+        labels = [f"E{k + 1}" for k in keep.tolist()]
         if len(v) < 3:
             raise InvalidPolygon(f"the outline has {len(v)} distinct vertices; a part needs three")
-        # merge consecutive collinear edges
-        merged = True
-        while merged and len(v) > 3:
-            merged = False
-            d = np.roll(v, -1, axis=0) - v
-            dn = d / np.linalg.norm(d, axis=1)[:, None]
-            turn = (
-                dn[:, 0] * np.roll(dn, -1, axis=0)[:, 1] - dn[:, 1] * np.roll(dn, -1, axis=0)[:, 0]
-            )
-            along = np.sum(dn * np.roll(dn, -1, axis=0), axis=1)
-            for k in range(len(v)):
-                if abs(turn[k]) < COLLINEAR_TOL and along[k] > 0:
-                    nxt = (k + 1) % len(v)
-                    warnings.warn(
-                        f"edges {labels[k]} and {labels[nxt]} are collinear: merged into one edge",
-                        GeometryWarning,
-                        stacklevel=2,
-                    )
-                    labels[k] = labels[k] + "+" + labels[nxt]
-                    pieces[k] = pieces[k] + pieces[nxt]
-                    v = np.delete(v, nxt, axis=0)
-                    del labels[nxt]
-                    del pieces[nxt]
-                    if nxt == 0:  # the merged edge now starts at the old first vertex
-                        v = np.roll(v, 1, axis=0)
-                        labels = labels[-1:] + labels[:-1]
-                        pieces = pieces[-1:] + pieces[:-1]
-                    merged = True
-                    break
-        hit = _first_self_intersection(v)
+        starts, counts = np.arange(len(v)), np.ones(len(v), dtype=np.int64)
+        v, local, labels, starts, counts = _merge_collinear(v, local, labels, starts, counts)
+        hit = _first_self_intersection(local)
         if hit is not None:
             i, j = hit
             raise InvalidPolygon(
                 f"the outline intersects itself: edges {labels[i]} and {labels[j]} cross"
             )
-        area = _signed_area(v)
-        if abs(area) <= 1e-14 * scale**2:
+        area = _signed_area(local)
+        if abs(area) <= 1e-14:
             raise InvalidPolygon("the outline has zero area")
+        with np.errstate(over="ignore"):
+            self.area = abs(area) * unit * unit  # (inf for a part beyond 1e154 across)
+        v = np.array(v)
         v.setflags(write=False)  # the edge geometry is computed once (``_frame``)
         self.vertices = v
         self.labels = tuple(labels)
-        self.pieces = tuple(tuple(p) for p in pieces)
-        self.numbers = tuple(p[0][0] for p in pieces)
+        self._starts, self._counts = starts, counts  # edge k: input edges in positions ...
+        self.numbers = tuple(keep[starts].tolist())
         self.has_sources = sources is not None
-        self.area = abs(area)
         self.clockwise = area < 0
         if center is None:
-            self.center = _centroid(v, area)
+            self.center = origin + unit * _centroid(local, area)
         else:
             c = np.array(center, dtype=float).reshape(-1)
             if c.shape != (2,) or not np.all(np.isfinite(c)):
                 raise InvalidPolygon(f"center must be two finite numbers, got {center!r}")
             self.center = c
+        _ = self._frame  # (an outline longer than a float holds is refused here)
+
+    def pieces_of(self, k: int) -> tuple:
+        """The input edges making up edge ``k``: ``(number, source, start, end)`` each."""
+        m = len(self._kept)
+        pos = (int(self._starts[k]) + np.arange(int(self._counts[k]))) % m
+        out = []
+        for number in self._kept[pos].tolist():
+            source = None if self._sources is None else self._sources[number]
+            end = self._input[(number + 1) % len(self._input)]
+            out.append((number, source, self._input[number], end))
+        return tuple(out)
+
+    @cached_property
+    def pieces(self) -> tuple:
+        """``pieces_of`` every edge."""
+        return tuple(self.pieces_of(k) for k in range(len(self.vertices)))
+
+    def _end_sources(self, k: int):
+        """The sources of edge ``k``'s first and last input edges."""
+        if self._sources is None:
+            return None, None
+        m = len(self._kept)
+        first = int(self._kept[int(self._starts[k])])
+        last = int(self._kept[(int(self._starts[k]) + int(self._counts[k]) - 1) % m])
+        return self._sources[first], self._sources[last]
 
     @cached_property
     def _frame(self) -> _EdgeFrame:
         """The edges' geometry, computed once (the outline is read-only)."""
         start = self.vertices
         end = np.roll(self.vertices, -1, axis=0)
-        length = np.linalg.norm(end - start, axis=1)
+        with np.errstate(over="ignore"):
+            length = _lengths(end - start)
+            before = np.concatenate([[0.0], np.cumsum(length)[:-1]])
+            perimeter = before[-1] + length[-1]
+        if not np.isfinite(perimeter):
+            raise InvalidPolygon(
+                "the outline's length is more than a float holds (its edges are up to "
+                f"{float(length.max()):.3g} long); scale the drawing down"
+            )
         d = (end - start) / length[:, None]
         sign = 1.0 if self.clockwise else -1.0
         inward = np.column_stack([sign * d[:, 1], -sign * d[:, 0]])
         angle = np.mod(np.arctan2(inward[:, 1], inward[:, 0]), 2.0 * np.pi)
-        before = np.concatenate([[0.0], np.cumsum(length)[:-1]])
         frame = _EdgeFrame(start, end, length, d, inward, angle, before)
         for array in (end, length, d, inward, angle, before):
             array.setflags(write=False)
@@ -289,11 +349,12 @@ class Polygon:
         k = self._edge_index(label)
         p = np.asarray(point, dtype=float)
         before = float(self._frame.before[k])
-        along = float(np.linalg.norm(p - self.vertices[k]))
+        along = math.hypot(*(p - self.vertices[k]))
         source, walked = None, 0.0
-        for j, (_, src, a, b) in enumerate(self.pieces[k]):
-            length = float(np.linalg.norm(b - a))
-            last = j == len(self.pieces[k]) - 1
+        pieces = self.pieces_of(k)
+        for j, (_, src, a, b) in enumerate(pieces):
+            length = float(np.hypot(*(b - a)))
+            last = j == len(pieces) - 1
             if last or along <= walked + length:
                 if src is not None:
                     source = src.at((along - walked) / length if length > 0 else 0.0)
@@ -307,7 +368,7 @@ class Polygon:
 
     @cached_property
     def _radius(self) -> float:
-        return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
+        return float(np.max(_lengths(self.vertices - self.center)))
 
     def torque_scale(self, torque_scale: float | str = "radius") -> float:
         """The metric constant lambda: a number, or ``"radius"`` for 1 / radius()."""
@@ -338,8 +399,8 @@ class Polygon:
         vertex is, except the chord breaks of a curve flattened by a reader (two consecutive
         pieces of one arc, circle, spline or Bezier): the outline is smooth there."""
         out = np.ones(len(self.vertices), dtype=bool)
-        for k in range(len(self.vertices)):
-            before, after = self.pieces[k - 1][-1][1], self.pieces[k][0][1]
+        for k in range(len(self.vertices) if self._sources is not None else 0):
+            before, after = self._end_sources(k - 1)[1], self._end_sources(k)[0]
             out[k] = not _chord_break(before, after)
         out.setflags(write=False)
         return out
@@ -371,7 +432,7 @@ class Polygon:
         if len(labels) <= 6:
             return f"edge {labels[0]} is" if len(labels) == 1 else f"edges {', '.join(labels)} are"
         curved = sum(
-            any(src is not None and src.curve is not None for _, src, _, _ in self.pieces[k])
+            any(src is not None and src.curve is not None for _, src, _, _ in self.pieces_of(k))
             for k in (self.labels.index(lab) for lab in labels)
         )
         where = f"{curved} on flattened curves: " if curved else ""
@@ -399,6 +460,7 @@ class Polygon:
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
         t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
         t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
+        self.check_torques(t0, t1, lam)
         if len(k) < 3:
             raise InvalidPolygon(
                 f"only {len(k)} edges are usable with margin {margin}: a form-closure "
@@ -440,6 +502,17 @@ class Polygon:
     def frame(self) -> _EdgeFrame:
         """Per edge: its ends, length, unit direction, inward unit normal and normal angle."""
         return self._frame
+
+    def check_torques(self, t0, t1, lam: float) -> None:
+        """Scaled torques this large would overflow the solver's squares: say which scale
+        keeps them in range."""
+        reach = float(np.max(np.abs(np.concatenate([t0, t1])), initial=0.0))
+        if not reach <= MAX_TORQUE:
+            raise InvalidPolygon(
+                f"with torque scale {lam:g} the torques reach {reach:.3g} (at most "
+                f"{MAX_TORQUE:g} can be solved in floating point): use torque_scale='radius' "
+                f"(1 / {self.radius():.3g} here), or a drawing unit that makes the part smaller"
+            )
 
     def contact_point(
         self, label: str, torque: float, margin: float = 0.0, torque_scale: float | str = "radius"

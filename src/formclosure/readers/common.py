@@ -45,7 +45,7 @@ class Outline:
 
 def polygon(path: Path, vertices, center=None, sources=None) -> Polygon:
     """The part of an outline, or the reader's error naming what is wrong with it."""
-    v = list(vertices)
+    v = vertices if isinstance(vertices, np.ndarray) else list(vertices)
     if len(v) > MAX_VERTICES:
         raise fail(path, f"the outline has {len(v)} vertices; the limit is {MAX_VERTICES}")
     if sources is not None and all(s is None for s in sources):
@@ -87,3 +87,42 @@ def bulge_arc(p0, p1, bulge: float):
     center = mid + normal * offset
     start = math.atan2(p0[1] - center[1], p0[0] - center[0])
     return center, radius, start, sweep
+
+
+class LogNotes:
+    """A library's log records (warnings and worse) while a file is read, kept as notes
+    instead of reaching stderr: ``with LogNotes("ezdxf") as heard: ...; heard.notes``."""
+
+    LIMIT = 3  # notes kept; the rest counted
+
+    def __init__(self, name: str) -> None:
+        import logging
+
+        self.logger = logging.getLogger(name)
+        self.name = name
+        self.records: list[str] = []
+        outer = self
+
+        class _Handler(logging.Handler):
+            def emit(self, record) -> None:
+                outer.records.append(" ".join(record.getMessage().split()))
+
+        self.handler = _Handler(level=logging.WARNING)
+
+    def __enter__(self) -> LogNotes:
+        self.propagate = self.logger.propagate
+        self.logger.addHandler(self.handler)
+        self.logger.propagate = False
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.logger.removeHandler(self.handler)
+        self.logger.propagate = self.propagate
+
+    @property
+    def notes(self) -> list[str]:
+        seen = list(dict.fromkeys(self.records))
+        out = [f"{self.name}: {m}" for m in seen[: self.LIMIT]]
+        if len(seen) > self.LIMIT:
+            out.append(f"{self.name}: {len(seen) - self.LIMIT} more messages")
+        return out

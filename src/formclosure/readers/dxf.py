@@ -20,6 +20,7 @@ from formclosure.errors import FormClosureError
 from formclosure.polygon import EdgeSource
 from formclosure.readers.common import (
     MAX_ENTITIES,
+    LogNotes,
     Outline,
     arc_points,
     bulge_arc,
@@ -61,20 +62,26 @@ def read_dxf_zones(path: Path, layer: str, chord_tolerance: float, join_toleranc
 
 
 def _guarded(path: Path, work):
+    """``work(doc)`` on the file's drawing, ezdxf's failures as the reader's one-line error
+    and ezdxf's log records (a repaired handle, an unknown entity) as notes, not stderr."""
     import ezdxf
 
-    try:
-        doc = ezdxf.readfile(str(path))
-    except Exception as exc:  # ezdxf raises many kinds on damaged files
-        raise fail(path, f"not a readable DXF file ({_reason(exc)})") from None
-    try:
-        return work(doc)
-    except FormClosureError:
-        raise
-    except RecursionError:
-        raise fail(path, "the drawing nests too deeply") from None
-    except Exception as exc:  # crafted entities that ezdxf cannot evaluate
-        raise fail(path, f"cannot evaluate the drawing's geometry ({_reason(exc)})") from None
+    with LogNotes("ezdxf") as heard:
+        try:
+            doc = ezdxf.readfile(str(path))
+        except Exception as exc:  # ezdxf raises many kinds on damaged files
+            raise fail(path, f"not a readable DXF file ({_reason(exc)})") from None
+        try:
+            out = work(doc)
+        except FormClosureError:
+            raise
+        except RecursionError:
+            raise fail(path, "the drawing nests too deeply") from None
+        except Exception as exc:  # crafted entities that ezdxf cannot evaluate
+            raise fail(path, f"cannot evaluate the drawing's geometry ({_reason(exc)})") from None
+    if heard.notes and isinstance(out, tuple) and isinstance(out[1], list):
+        out[1].extend(heard.notes)
+    return out
 
 
 def _reason(exc: Exception) -> str:

@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+import warnings
 from pathlib import Path
 
 from formclosure.edge_table import EdgeTable
@@ -99,7 +100,12 @@ def _edge_table(path: Path, edges) -> EdgeTable:
 
 
 def read_csv(path: Path, text: str, chord_tolerance: float):
-    pts = []
+    fast = _csv_numbers(text)
+    if fast is not None:
+        if len(fast) > MAX_VERTICES:
+            raise fail(path, f"the outline has {len(fast)} vertices; the limit is {MAX_VERTICES}")
+        return polygon(path, fast), []
+    pts = []  # line by line, to say where the file is wrong
     try:
         rows = enumerate(csv.reader(io.StringIO(text)))
         for k, row in rows:
@@ -112,6 +118,27 @@ def read_csv(path: Path, text: str, chord_tolerance: float):
     except csv.Error as exc:
         raise fail(path, f"not a readable CSV file ({exc})") from None
     return polygon(path, pts), []
+
+
+def _csv_numbers(text: str):
+    """``(n, 2)`` x, y of a plain numeric CSV (a header line allowed), parsed by NumPy in C;
+    None when the file is anything else (the line-by-line reader then says what)."""
+    import numpy as np
+
+    head, _, rest = text.partition("\n")
+    try:
+        float(head.split(",")[0])
+    except ValueError:
+        text = rest  # a header line
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (an empty file)
+            v = np.loadtxt(io.StringIO(text), delimiter=",", usecols=(0, 1), ndmin=2)
+    except (ValueError, IndexError):
+        return None
+    if v.size == 0 or not np.all(np.isfinite(v)):
+        return None
+    return v
 
 
 def _row(path: Path, k: int, row: list[str], pts: list) -> None:
