@@ -46,6 +46,8 @@ def check_schema(doc):
         "upper_bound_global",
         "gap",
         "torque_scale",
+        "friction",
+        "contact_count",
         "edges",
         "edge_numbers",
         "contacts",
@@ -58,6 +60,8 @@ def check_schema(doc):
     assert doc["tolerance"] is None and doc["regions"] is None and doc["constraints"] is None
     assert isinstance(doc["quality"], float) and isinstance(doc["form_closure"], bool)
     assert len(doc["contacts"]) == 4 and len(doc["edges"]) == 4
+    assert doc["friction"] == 0.0 and doc["contact_count"] == 4
+    assert all(c["forces"] is None for c in doc["contacts"])
     for c in doc["contacts"]:
         assert set(c) == {
             "edge",
@@ -68,6 +72,7 @@ def check_schema(doc):
             "source",
             "outline_position",
             "fixed",
+            "forces",
         }
         assert c["fixed"] is False
         assert abs(np.hypot(*c["normal"]) - 1) < 1e-12

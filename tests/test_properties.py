@@ -119,4 +119,7 @@ def test_polygon_properties_and_invariance(case, turn):
     centre = v.mean(axis=0)
     moved = ((v - centre) @ rot.T + centre + 3.5 * scale)[::-1]
     r2 = solve(moved, scale)
-    assert r2.quality == pytest.approx(r.quality, abs=1e-8)
+    # to the precision the coordinates carry: a part 1e-3 across drawn at 1e6 is known to
+    # eps * 1e9 of its size (its centre of mass too), and so is its Q
+    carried = np.finfo(float).eps * np.abs(moved).max() / np.ptp(v, axis=0).max()
+    assert r2.quality == pytest.approx(r.quality, abs=1e-8 + carried)

@@ -122,6 +122,15 @@ def _edge_list(text: str) -> tuple[str | int, ...]:
     return edges
 
 
+def _friction(text: str) -> float:
+    value = _number(text, "a friction coefficient")
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(
+            f"friction must be a finite number >= 0 (the coefficient mu), got {text!r}"
+        )
+    return value
+
+
 def _seconds(text: str) -> float:
     value = _number(text, "a number of seconds")
     if not (value > 0 and np.isfinite(value)):
@@ -217,6 +226,22 @@ def build_parser() -> Parser:
         help="with --tolerance: a box of placements is clipped where it meets the end of the "
         "usable edge (default; what the worst case of a given grasp measures), or kept whole "
         "inside it (the margin as a hard limit)",
+    )
+    whole.add_argument(
+        "--friction",
+        type=_friction,
+        default=0.0,
+        metavar="MU",
+        help="friction coefficient of every contact (default 0: frictionless); each contact "
+        "pushes within its friction cone (unit normal force)",
+    )
+    whole.add_argument(
+        "--contacts",
+        type=int,
+        choices=(2, 3, 4),
+        default=4,
+        metavar="K",
+        help="number of contacts, 2, 3 or 4 (default 4; fewer than four need --friction)",
     )
     fixture = whole.add_argument_group("fixture constraints")
     fixture.add_argument(
@@ -415,6 +440,8 @@ def _print_table(doc: dict) -> None:
         print(f"edges            {', '.join(doc['edges'])}")
         print()
         print(f"torque scale     {doc['torque_scale']:.7g}")
+        if doc["friction"] > 0 or doc["contact_count"] != 4:
+            print(f"contacts         {doc['contact_count']}, friction {doc['friction']:g}")
         print()
         head = f"{'edge':<8}{'point':>24}  {'normal':>18}  {'torque':>10}  {'along':>10}  source"
         print(head)
@@ -444,6 +471,12 @@ def _print_table(doc: dict) -> None:
         print(
             f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
             f"evaluated {s['evaluated']} (Algorithm 1), solved {s['solved']}"
+        )
+    elif s["search"] == "best-first, friction":
+        print(
+            f"edge sets {s['edge_sets']}, boxes bounded {s['bounded']}, split {s['nodes']}; "
+            f"no grasp better than {doc['upper_bound_global']:.7f} "
+            f"(certified gap {doc['gap']:.1e})"
         )
     elif s["search"].startswith("best-first"):
         print(
@@ -496,6 +529,8 @@ def _options(args) -> SolveOptions:
         keep_out_ids=tuple(getattr(args, "keep_out_ids", ())),
         allowed_edges=getattr(args, "allowed_edges", None),
         fixed=tuple(getattr(args, "fixed", ())),
+        friction=getattr(args, "friction", 0.0),
+        contacts=getattr(args, "contacts", 4),
     )
 
 
@@ -505,6 +540,12 @@ def _solve_edges(args) -> PartSolution:
         warnings.simplefilter("always", GeometryWarning)
         if args.tolerance is not None:
             raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
+        if _options(args).frictional:
+            raise UsageError(
+                "formclosure: --edges solves four frictionless contacts (Algorithm 2); for "
+                "friction or other contact counts drop --edges (the API's edge_optimal(..., "
+                "friction=mu) takes two to four edges)"
+            )
         if _options(args).constrained:
             raise UsageError(
                 "formclosure: keep-out zones, --allowed-edges and --fix constrain the "
@@ -525,6 +566,11 @@ def _solve_edges(args) -> PartSolution:
 
 
 def _solve(args) -> int:
+    if _options(args).frictional and (args.regions is not None or args.crosscheck):
+        raise UsageError(
+            "formclosure: --regions and --crosscheck need four frictionless contacts (they "
+            "rest on the frictionless structure of Q); drop them with --friction or --contacts"
+        )
     if args.edges:
         solved = _solve_edges(args)
     else:

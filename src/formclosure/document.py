@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.errors import FormClosureError
+from formclosure.friction import check_contacts, check_friction
 from formclosure.object_optimal import (
     SEARCHES,
     ObjectOptimalResult,
@@ -71,6 +72,8 @@ class SolveOptions:
     keep_out_ids: tuple[str, ...] = ()  # SVG: these elements are zones
     allowed_edges: tuple[str | int, ...] | None = None
     fixed: tuple[tuple[float, float], ...] = ()
+    friction: float = 0.0  # the coefficient mu of every contact
+    contacts: int = 4  # how many contacts
 
     def __post_init__(self) -> None:
         def number(name, value, low, strict, optional=True):
@@ -95,10 +98,17 @@ class SolveOptions:
         ):
             if value not in allowed:
                 raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
+        object.__setattr__(self, "friction", check_friction(self.friction))
+        object.__setattr__(self, "contacts", check_contacts(self.contacts))
         for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
             object.__setattr__(self, name, _tuples(getattr(self, name)))
         if self.allowed_edges is not None:
             object.__setattr__(self, "allowed_edges", tuple(self.allowed_edges))
+
+    @property
+    def frictional(self) -> bool:
+        """Friction, or other than four contacts: the frictional search."""
+        return self.friction > 0.0 or self.contacts != 4
 
     @property
     def constrained(self) -> bool:
@@ -189,6 +199,8 @@ def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
             time_limit=options.time_limit,
             tolerance=options.tolerance,
             boxes=options.boxes,
+            friction=options.friction,
+            contacts=options.contacts,
             **limits,
         )
         robust = None
@@ -242,6 +254,8 @@ def solve_document(
         "upper_bound_global": result.upper_bound_global,
         "gap": result.gap,
         "torque_scale": lam,
+        "friction": result.friction,
+        "contact_count": result.contact_count,
         "edges": [c.label for c in result.contacts],
         "edge_numbers": [c.edge for c in result.contacts],
         "contacts": [
@@ -254,6 +268,7 @@ def solve_document(
                 "source": c.source,
                 "outline_position": c.outline_position,
                 "fixed": c.fixed,
+                "forces": None if c.forces is None else [list(f) for f in c.forces],
             }
             for c in result.contacts
         ],

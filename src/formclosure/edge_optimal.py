@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from formclosure import friction as friction_search
 from formclosure.certificate import Certificate, Certificates, certify_many
 from formclosure.class_optimum import class_optima
 from formclosure.closure_region import POSITIVE_TOL, class_margins
@@ -431,7 +432,9 @@ def _edge_indices(table: EdgeTable, sets) -> np.ndarray:
     return np.array([table.contact_data(s)[0] for s in sets], dtype=np.int64).reshape(-1, 4)
 
 
-def edge_optimal_many(table: EdgeTable, sets, method: str = "batched") -> EdgeOptimalBatch:
+def edge_optimal_many(
+    table: EdgeTable, sets, method: str = "batched", *, friction: float | None = None
+) -> EdgeOptimalBatch | FrictionalEdgeBatch:
     """Edge-optimal grasps on many sets of four edges of ``table`` at once.
 
     Args:
@@ -439,15 +442,81 @@ def edge_optimal_many(table: EdgeTable, sets, method: str = "batched") -> EdgeOp
         sets: ``(S, 4)`` 0-based edge indices, or a sequence of four-edge tuples (indices or
             labels); repeats allowed (two contacts on one edge).
         method: ``"batched"`` (default) or ``"enumeration"`` (every structure, set by set).
+        friction: with a coefficient mu, sets of two to four frictional contacts, each
+            proven on its own (a :class:`FrictionalEdgeBatch`).
     """
+    if friction is not None:
+        friction_search.table_columns(table)
+        rows = [
+            [table.index(e) for e in s]
+            for s in (sets.tolist() if isinstance(sets, np.ndarray) else sets)
+        ]
+        if len({len(r) for r in rows}) > 1:
+            raise InvalidEdgeSet("give sets of one size (two, three or four contact edges)")
+        return frictional_edge_optima(table, rows, friction)
     idx = _edge_indices(table, sets)
     return edge_optimal_contacts_many(
         table.angles[idx], table.tau_min[idx], table.tau_max[idx], idx, method
     )
 
 
+@dataclass(frozen=True)
+class FrictionalEdgeBatch:
+    """Frictional edge optima of ``S`` sets of ``k`` contacts, each proven on its own."""
+
+    quality: np.ndarray  # (S,)
+    torques: np.ndarray  # (S, k)
+    upper_bound: np.ndarray  # (S,) no placement on the set has Q above this
+    status: tuple[str, ...]
+    edges: np.ndarray  # (S, k)
+    angles: np.ndarray = field(repr=False)
+    friction: float = 0.0
+
+    def __len__(self) -> int:
+        return int(self.quality.size)
+
+    def result(self, k: int) -> EdgeOptimalResult:
+        return EdgeOptimalResult(
+            float(self.quality[k]),
+            self.torques[k].copy(),
+            tuple(int(e) for e in self.edges[k]),
+            self.status[k],
+            float(self.upper_bound[k]),
+            None,
+            self.angles[k].copy(),
+        )
+
+
+def frictional_edge_optima(table: EdgeTable, sets, friction: float) -> FrictionalEdgeBatch:
+    """Every set's own frictional optimum (``friction.best_first``, one incumbent per set)."""
+    mu = friction_search.check_friction(friction)
+    idx = np.asarray(sets, dtype=np.int64)
+    if idx.ndim != 2 or idx.shape[1] not in friction_search.CONTACTS:
+        raise InvalidEdgeSet(f"give sets of two, three or four contact edges, got {sets!r}")
+    k = idx.shape[1]
+    if mu == 0.0:
+        status = f"no form closure: {k} frictionless contacts cannot hold a planar part"
+        q, tau = np.zeros(len(idx)), 0.5 * (table.tau_min[idx] + table.tau_max[idx])
+        up, statuses = np.zeros(len(idx)), (status,) * len(idx)
+    else:
+        out = friction_search.best_first(table, mu, idx, shared=False)
+        q, tau, up = out.quality, out.torques, out.upper_bound
+        gap = max(friction_search.GAP, 1e-12)
+        statuses = tuple(
+            "no form closure with friction on these edges"
+            if u <= 0.0
+            else ("optimal" if u <= v + gap else "not certified")
+            for v, u in zip(q.tolist(), up.tolist(), strict=True)
+        )
+    return FrictionalEdgeBatch(q, tau, up, statuses, idx, table.angles[idx], mu)
+
+
 def edge_optimal(
-    table: EdgeTable, edges: Sequence[int | str], method: str = "batched"
+    table: EdgeTable,
+    edges: Sequence[int | str],
+    method: str = "batched",
+    *,
+    friction: float | None = None,
 ) -> EdgeOptimalResult:
     """Edge-optimal grasp G_e: the torques on ``edges`` that maximise Q (Definition 1).
 
@@ -456,11 +525,23 @@ def edge_optimal(
         edges: four edges (0-based indices or labels), repeats allowed (two contacts on one
             edge).
         method: ``"batched"`` (default) or ``"enumeration"``.
+        friction: with a coefficient mu, two to four frictional contacts (MATH.md,
+            "Friction"), proven by the frictional branch and bound; 0 with four edges is
+            the frictionless optimum.
 
     Returns:
         The optimum; ``quality == 0`` with a status saying why when the edges allow no
         form-closure grasp.
     """
+    if friction is not None and not (
+        friction_search.check_friction(friction) == 0.0
+        and not isinstance(edges, str)
+        and len(edges) == 4
+    ):
+        friction_search.table_columns(table)  # (the distances column, or a clear error)
+        return frictional_edge_optima(
+            table, friction_search.edge_sets_of(table, edges), friction
+        ).result(0)
     idx, angles, lo, hi = table.contact_data(edges)
     return edge_optimal_contacts(angles, lo, hi, idx, method)
 

@@ -24,6 +24,10 @@ class EdgeTable:
             (``fixture.piece_table``: keep-out zones split an edge); default ``labels``.
         spans: each row's ``(start, stop)`` arc length along its part edge, or None.
         fixed: rows that are fixed contacts (zero torque width): every set holds them.
+        distances: per row, lambda times the signed distance from the centre to the edge's
+            line (positive on the inward side); frictional grasps need it (a contact's
+            tangential force has the torque ``-mu * distance``).  ``Polygon.edge_table``
+            fills it.
     """
 
     angles: np.ndarray
@@ -33,6 +37,7 @@ class EdgeTable:
     edges: tuple[str, ...]
     spans: tuple[tuple[float, float], ...] | None
     fixed: tuple[int, ...]
+    distances: np.ndarray | None
 
     def __init__(
         self,
@@ -44,6 +49,7 @@ class EdgeTable:
         edges: Sequence[str] | None = None,
         spans: Sequence[tuple[float, float]] | None = None,
         fixed: Sequence[int] = (),
+        distances: Sequence[float] | None = None,
     ) -> None:
         arrays = []
         for name, values in (("angles", angles), ("tau_min", tau_min), ("tau_max", tau_max)):
@@ -93,6 +99,19 @@ class EdgeTable:
         fixed = tuple(sorted(int(k) for k in fixed))
         if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
             raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
+        if distances is not None:
+            try:
+                distances = np.array(distances, dtype=float).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise InvalidEdgeTable(f"distances must be a sequence of numbers: {exc}") from None
+            if distances.size != a.size or not np.all(np.isfinite(distances)):
+                raise InvalidEdgeTable(f"give one finite distance per row ({a.size} rows)")
+            if np.abs(distances).max() > MAX_TORQUE:
+                raise InvalidEdgeTable(
+                    f"distances beyond {MAX_TORQUE:g} overflow the solver's squares; scale them"
+                )
+            distances.setflags(write=False)
+        object.__setattr__(self, "distances", distances)
         for name, arr in (("angles", a), ("tau_min", lo), ("tau_max", hi)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)

@@ -39,3 +39,8 @@ class MissingExtra(FormClosureError):
 
 class InvalidConstraint(FormClosureError):
     """A keep-out zone, allowed edge or fixed contact cannot be used on this part."""
+
+
+class InvalidFriction(FormClosureError):
+    """A friction coefficient or contact count cannot be used (or the option does not apply
+    to frictional grasps)."""

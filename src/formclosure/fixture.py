@@ -348,4 +348,5 @@ def piece_table(
         edges=[part.labels[e] for e in rows.edge.tolist()],
         spans=list(zip(rows.start.tolist(), rows.stop.tolist(), strict=True)),
         fixed=np.flatnonzero(rows.fixed).tolist(),
+        distances=lam * part.line_distances()[rows.edge],
     )

@@ -29,6 +29,7 @@ from itertools import combinations
 import numpy as np
 
 from formclosure import fixture, search
+from formclosure import friction as friction_search
 from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.edge_table import EdgeTable
 from formclosure.errors import InvalidConstraint, InvalidEdgeTable, InvalidTolerance, LimitExceeded
@@ -56,6 +57,7 @@ class Contact:
     source: str | None = None  # where in the file ("LWPOLYLINE 1, arc 2 of 4, 37 %")
     outline_position: float | None = None  # distance along the outline from its first vertex
     fixed: bool = False  # placed by the designer (optimal_grasp(..., fixed=...))
+    forces: tuple | None = None  # with friction: the cone's edges n + mu t and n - mu t
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,8 @@ class ObjectOptimalResult:
     boxes: str | None = None  # with tolerance: "clipped" or "inside" (optimal_grasp)
     constraints: Constraints | None = field(default=None, repr=False)  # keep-out, fixed, ...
     part: Polygon | None = field(default=None, repr=False)  # the outline it was solved on
+    friction: float = 0.0  # the friction coefficient mu of every contact
+    contact_count: int = 4  # contacts asked for (optimal_grasp(..., contacts=k))
 
     @property
     def form_closure(self) -> bool:
@@ -162,7 +166,8 @@ def _scaled_table(table: EdgeTable, margin: float, torque_scale) -> EdgeTable:
     if np.any(lo > hi):
         k = int(np.argmax(lo > hi))
         raise InvalidEdgeTable(f"margin {margin} leaves no range on edge {table.labels[k]}")
-    return EdgeTable(table.angles, lam * lo, lam * hi, table.labels)
+    distances = None if table.distances is None else lam * table.distances
+    return EdgeTable(table.angles, lam * lo, lam * hi, table.labels, distances=distances)
 
 
 class _LazyResult:
@@ -324,6 +329,8 @@ def optimal_grasp(
     keep_out=None,
     allowed_edges=None,
     fixed=None,
+    friction: float = 0.0,
+    contacts: int = 4,
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
@@ -359,6 +366,12 @@ def optimal_grasp(
             0-based numbers of the result's ``edges``).
         fixed: contacts already placed, points ``(x, y)`` on the outline (at most four); the
             search places the others, and with four it evaluates them.
+        friction: the friction coefficient mu of every contact (MATH.md, "Friction"): each
+            pushes within the cone of ``n +- mu t``, unit normal force.  0 (the default) with
+            four contacts is the paper's problem.
+        contacts: how many contacts, 2, 3 or 4 (fewer than four need friction).  A grasp
+            with friction, or with fewer contacts, is found by a best-first branch and bound
+            over boxes of placements (``friction.best_first``), proven to ``friction.GAP``.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -366,6 +379,11 @@ def optimal_grasp(
         raise ValueError(f"search must be one of {SEARCHES}, got {search!r}")
     if time_limit is not None and not time_limit > 0:
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    mu = friction_search.check_friction(friction)
+    k = friction_search.check_contacts(contacts)
+    frictional = mu > 0.0 or k != 4
+    if frictional:
+        friction_search.check_options(search, method, tolerance)
     torque_scale = default_torque_scale(part, torque_scale)
     limits = None
     if keep_out is not None or allowed_edges is not None or fixed:
@@ -398,7 +416,11 @@ def optimal_grasp(
         lam = float(torque_scale)
     else:
         raise TypeError(f"part must be a Polygon or an EdgeTable, not {type(part).__name__}")
-    if tolerance is not None:
+    if frictional:
+        result = _frictional_grasp(
+            part, table, margin, torque_scale, lam, mu, k, time_limit, progress
+        )
+    elif tolerance is not None:
         result = _robust_grasp(
             part,
             table,
@@ -465,6 +487,74 @@ def _nominal_grasp(
         tuple(int(e) for e in best_set),
         float(margin),
         lam,
+    )
+
+
+def _frictional_grasp(
+    part, table, margin, torque_scale, lam, mu, k, time_limit, progress
+) -> ObjectOptimalResult:
+    """The optimal grasp with ``k`` frictional contacts (``friction.best_first``)."""
+    stats = {"search": "best-first, friction", "edge_sets": 0, "bounded": 0, "nodes": 0}
+    extra = {"friction": mu, "contact_count": k}
+    if mu == 0.0:
+        status = (
+            f"no form-closure grasp: {k} frictionless contacts cannot hold a planar part "
+            "(four are needed); give friction > 0"
+        )
+        return replace(_no_grasp(table, stats, status, 0.0, margin, lam), **extra)
+    if len(table.fixed) > k:
+        raise InvalidConstraint(f"{len(table.fixed)} fixed contacts for a {k}-contact grasp")
+    sets = friction_search.edge_sets(len(table), k, table.fixed)
+    limit = friction_search.DEFAULT_TIME_LIMIT if time_limit is None else time_limit
+    out = friction_search.best_first(table, mu, sets, limit, progress)
+    if time_limit is None and out.stopped == "time limit":
+        out = replace(out, stopped=f"time limit (the frictional search's default {limit:g} s)")
+    stats.update(out.stats)
+    if not out.finished:
+        stats["stopped"] = out.stopped
+    upper = float(out.upper_bound.max(initial=0.0))
+    b = out.best
+    if b < 0 or out.quality[b] <= 0.0:
+        status = (
+            f"no form-closure grasp with {k} contacts and friction {mu:g} exists on this part"
+            if out.finished
+            else f"{out.stopped}: no form-closure grasp found yet"
+        )
+        return replace(_no_grasp(table, stats, status, upper, margin, lam), **extra)
+    best_set, torques, q = (
+        tuple(int(e) for e in sets[b]),
+        out.torques[b].copy(),
+        float(out.quality[b]),
+    )
+    contacts = grasp_contacts(part, table, best_set, torques, margin, torque_scale)
+    cones = friction_search.cone_forces(np.array([c.angle for c in contacts]), mu)
+    contacts = tuple(
+        replace(c, forces=tuple(tuple(float(x) for x in f) for f in cone))
+        for c, cone in zip(contacts, cones, strict=True)
+    )
+    if not out.finished:
+        status = out.stopped
+    else:
+        status = (
+            "optimal" if upper <= q + max(OPTIMAL_GAP, friction_search.GAP) else "not certified"
+        )
+    angles = table.angles[list(best_set)]
+    edge = EdgeOptimalResult(q, torques, best_set, status, float(out.upper_bound[b]), None, angles)
+    return ObjectOptimalResult(
+        q,
+        tuple(c.edge for c in contacts),
+        torques,
+        float(out.upper_bound[b]),
+        contacts,
+        stats,
+        status,
+        table,
+        edge,
+        upper,
+        best_set,
+        float(margin),
+        lam,
+        **extra,
     )
 
 

@@ -151,6 +151,9 @@ def part_svg(part, result=None, regions=None, margin: float = 0.0, width: int = 
                 stroke_width=2,
                 marker_end="url(#fc-arrow)",
             )
+            for edge in getattr(contact, "forces", None) or ():  # the friction cone
+                g = np.asarray(edge) / math.hypot(*edge)
+                canvas.line(p - arrow * g, p, stroke=COLOURS["contact"], stroke_opacity=0.5)
             canvas.circle(p, 3.5, fill=COLOURS["contact"])
             if contact.fixed:
                 x, y = canvas.xy(p)
@@ -177,14 +180,18 @@ def summary(result) -> str:
     return text
 
 
-def force_svg(angles, width: int = 260) -> str:
+def force_svg(angles, width: int = 260, forces=None) -> str:
     """Force space (eq. 6): the contacts' unit forces, their hull P_f and the disc of radius
-    Q_f inside it."""
+    Q_f inside it; ``forces (2k, 2)``: the friction cones' edges instead."""
     from formclosure.force_space import upper_bounds
 
     angles = np.asarray(angles, dtype=float)
     f = np.column_stack([np.cos(angles), np.sin(angles)])
-    canvas = _Canvas((-1.15, -1.15), (1.15, 1.15), width, pad=0.02)
+    if forces is not None:
+        f = np.asarray(forces, dtype=float)
+        angles = np.arctan2(f[:, 1], f[:, 0])
+    reach = 1.15 * max(1.0, float(np.abs(f).max()))
+    canvas = _Canvas((-reach, -reach), (reach, reach), width, pad=0.02)
     t = np.linspace(0, 2 * np.pi, 73)[:-1]
     canvas.path(
         np.column_stack([np.cos(t), np.sin(t)]),
@@ -194,7 +201,8 @@ def force_svg(angles, width: int = 260) -> str:
     )
     order = np.argsort(np.mod(angles, 2 * np.pi))
     canvas.path(f[order], fill=COLOURS["usable"], fill_opacity=0.18, stroke=COLOURS["usable"])
-    _, q_f = upper_bounds(angles[:4].reshape(1, 4)) if angles.size == 4 else (None, [0.0])
+    four = angles.size == 4 and forces is None
+    _, q_f = upper_bounds(angles.reshape(1, 4)) if four else (None, [0.0])
     if q_f[0] > 0:
         canvas.path(
             float(q_f[0]) * np.column_stack([np.cos(t), np.sin(t)]),
@@ -206,7 +214,12 @@ def force_svg(angles, width: int = 260) -> str:
         canvas.line(
             (0, 0), p, stroke=COLOURS["contact"], stroke_width=1.5, marker_end="url(#fc-arrow)"
         )
-    return canvas.svg(f"force space: Q_f {float(q_f[0]):.4g}", "force space")
+    caption = (
+        "force space: friction cones"
+        if forces is not None
+        else f"force space: Q_f {float(q_f[0]):.4g}"
+    )
+    return canvas.svg(caption, "force space")
 
 
 # an orthographic view of wrench space, turned so that all three axes show
@@ -222,11 +235,14 @@ def _view(points: np.ndarray) -> np.ndarray:
     return np.column_stack([u, w])
 
 
-def wrench_svg(angles, torques, quality: float, width: int = 260) -> str:
-    """Wrench space: the contacts' wrenches (cos a, sin a, torque), the edges of their hull
-    P_w, and the ball of radius Q about the origin (an orthographic view)."""
+def wrench_svg(angles, torques, quality: float, width: int = 260, points=None) -> str:
+    """Wrench space: the contacts' wrenches (cos a, sin a, torque), or the primitive
+    wrenches ``points`` of frictional contacts, the segments between them, and the ball of
+    radius Q about the origin (an orthographic view)."""
     angles, torques = np.asarray(angles, float), np.asarray(torques, float)
     w = np.column_stack([np.cos(angles), np.sin(angles), torques])
+    if points is not None:
+        w = np.asarray(points, dtype=float)
     flat = _view(w)
     reach = max(float(np.abs(flat).max()), quality, 1e-12) * 1.1
     canvas = _Canvas((-reach, -reach), (reach, reach), width, pad=0.02)
@@ -269,6 +285,21 @@ def contacts_table(contacts) -> str:
     return f"<table class='fc-contacts'>{head}{''.join(rows)}</table>"
 
 
+def grasp_views(result, width: int = 260) -> list[str]:
+    """The force-space and wrench-space views of a grasp (with friction: of its cones)."""
+    angles = np.array([c.angle for c in result.contacts])
+    if result.friction > 0:
+        from formclosure.friction import wrenches
+
+        rows = list(result.table_edges)
+        w = wrenches(angles, result.table.distances[rows], result.torques, result.friction)
+        return [
+            force_svg(angles, width, forces=w[:, :2]),
+            wrench_svg(angles, result.torques, result.quality, width, points=w),
+        ]
+    return [force_svg(angles, width), wrench_svg(angles, result.torques, result.quality, width)]
+
+
 def result_html(result, part=None, regions=None) -> str:
     """A grasp for Jupyter: the drawing (or, without an outline, the force and wrench views)
     beside a table of its contacts."""
@@ -276,8 +307,7 @@ def result_html(result, part=None, regions=None) -> str:
     if part is not None and result.form_closure:
         views.append(part_svg(part, result, regions))
     if result.form_closure:
-        angles = [c.angle for c in result.contacts]
-        views += [force_svg(angles), wrench_svg(angles, result.torques, result.quality)]
+        views += grasp_views(result)
     else:
         views.append(f"<p>{html.escape(summary(result))}</p>")
     table = contacts_table(result.contacts) if result.contacts else ""

@@ -116,6 +116,10 @@ def plot_grasp(
             p = np.array(c.point)
             f = np.array([np.cos(c.angle), np.sin(c.angle)])
             tails.append(p - 0.18 * size * f)
+            for edge in c.forces or ():  # the friction cone, drawn outside the part
+                g = np.asarray(edge) / np.hypot(*edge)
+                tails.append(p - 0.18 * size * g)
+                ax_part.plot(*np.stack([p, tails[-1]]).T, color="tab:red", lw=1, alpha=0.6)
             ax_part.annotate(
                 "", p, tails[-1], arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
             )
@@ -134,9 +138,19 @@ def plot_grasp(
         rows = [f"{c.label}: angle {c.angle:.4f}, torque {c.torque:.4f}" for c in result.contacts]
         ax_part.text(0.02, 0.5, "\n".join(rows), family="monospace", va="center")
 
-    # force space: P_f and the circle of radius Q_f (eq. 6)
+    # force space: P_f and the circle of radius Q_f (eq. 6); with friction the cone edges
     f = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    order = np.argsort(np.mod(angles, 2 * np.pi))
+    w = np.column_stack([f, torques])
+    mu = result.friction
+    if mu > 0:
+        from scipy.spatial import ConvexHull
+
+        from formclosure.friction import wrenches
+
+        rows = list(result.table_edges)
+        w = wrenches(angles, result.table.distances[rows], torques, mu)
+        f = w[:, :2]
+    order = np.argsort(np.mod(np.arctan2(f[:, 1], f[:, 0]), 2 * np.pi))
     hull = np.vstack([f[order], f[order][:1]])
     t = np.linspace(0, 2 * np.pi, 200)
     ax_force.plot(np.cos(t), np.sin(t), ":", color="0.6", lw=1)
@@ -148,18 +162,23 @@ def plot_grasp(
         color="tab:orange",
         label=f"Q_f = {result.upper_bound:.4f}",
     )
-    for k, c in enumerate(result.contacts):
-        ax_force.annotate("", f[k], (0, 0), arrowprops={"arrowstyle": "-|>", "color": "tab:red"})
-        ax_force.annotate(c.label, 1.08 * f[k], ha="center", va="center", fontsize=8)
+    per = len(f) // len(result.contacts)  # forces per contact: 1, or 2 with friction
+    for k, g in enumerate(f):
+        ax_force.annotate("", g, (0, 0), arrowprops={"arrowstyle": "-|>", "color": "tab:red"})
+        label = result.contacts[k // per].label + ("+-"[k % per] if per == 2 else "")
+        ax_force.annotate(label, 1.08 * g, ha="center", va="center", fontsize=8)
+    reach = 1.25 * max(1.0, float(np.abs(f).max()))
     ax_force.set_aspect("equal")
-    ax_force.set_xlim(-1.25, 1.25)
-    ax_force.set_ylim(-1.25, 1.25)
+    ax_force.set_xlim(-reach, reach)
+    ax_force.set_ylim(-reach, reach)
     ax_force.set_title("force space")
     ax_force.legend(loc="lower right", fontsize=8)
 
     # wrench space: the tetrahedron P_w and the inscribed ball of radius Q
-    w = np.column_stack([f, torques])
-    tris = [[w[i], w[j], w[k]] for i, j, k in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))]
+    faces = ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
+    if mu > 0:
+        faces = ConvexHull(w).simplices
+    tris = [[w[i], w[j], w[k]] for i, j, k in faces]
     ax_wrench.add_collection3d(
         Poly3DCollection(tris, alpha=0.15, facecolor="tab:blue", edgecolor="tab:blue")
     )
@@ -181,11 +200,12 @@ def plot_grasp(
             color="tab:green",
             lw=0.5,
         )
-    lim = max(1.0, float(np.abs(torques).max()))
-    ax_wrench.set_xlim(-1, 1)
-    ax_wrench.set_ylim(-1, 1)
+    lim = max(1.0, float(np.abs(w[:, 2]).max()))
+    side = max(1.0, float(np.abs(w[:, :2]).max()))
+    ax_wrench.set_xlim(-side, side)
+    ax_wrench.set_ylim(-side, side)
     ax_wrench.set_zlim(-lim, lim)
-    ax_wrench.set_box_aspect((1.0, 1.0, lim))  # equal units: the ball looks like a ball
+    ax_wrench.set_box_aspect((side, side, lim))  # equal units: the ball looks like a ball
     ax_wrench.set_xlabel("f_x")
     ax_wrench.set_ylabel("f_y")
     ax_wrench.set_zlabel("torque")

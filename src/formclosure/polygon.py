@@ -467,7 +467,16 @@ class Polygon:
                 "grasp needs three; lower the margin"
             )
         labels = [self.labels[j] for j in k]
-        return EdgeTable(f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels)
+        distances = lam * self.line_distances()[k]
+        return EdgeTable(
+            f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels, distances=distances
+        )
+
+    def line_distances(self) -> np.ndarray:
+        """Per edge, the signed distance from the centre to its line (positive when the centre
+        is on the inward side): ``(c - p) . n``."""
+        f = self._frame
+        return np.einsum("ij,ij->i", self.center - f.start, f.inward)
 
     def usable_spans(self, margin: float = 0.0):
         """``(k, s0, s1, p0, p1)``: the usable edges' indices ``(U,)``, the arc lengths from

@@ -11,7 +11,7 @@ from __future__ import annotations
 import html
 from datetime import UTC, datetime
 
-from formclosure.picture import contacts_table, force_svg, part_svg, rows_html, wrench_svg
+from formclosure.picture import contacts_table, grasp_views, part_svg, rows_html
 
 STYLE = """
 body { font-family: sans-serif; margin: 24px; color: #222; max-width: 1100px; }
@@ -78,11 +78,7 @@ def html_report(
     if part is not None:
         views.append(_inline(part_svg(part, result, regions, width=460)))
     if result.form_closure:
-        angles = [c.angle for c in result.contacts]
-        views += [
-            _inline(force_svg(angles, 300)),
-            _inline(wrench_svg(angles, result.torques, result.quality, 300)),
-        ]
+        views += [_inline(view) for view in grasp_views(result, 300)]
     parts.append(f"<div class='views'>{''.join(views)}</div>")
     if result.contacts:
         parts += ["<h2>Contacts</h2>", contacts_table(result.contacts)]

@@ -1,0 +1,342 @@
+"""Frictional grasps (MATH.md "Friction"): two to four contacts with friction cones, the
+certified optimum.  Checked against an independent quality (scipy's ConvexHull of the primitive
+wrenches, built from the contacts' points), a brute force over placements, IPOPT from random
+starts, and the frictionless solver at mu = 0."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+from scipy.spatial import ConvexHull, QhullError
+
+import formclosure as fc
+from conftest import run
+from formclosure import friction
+from formclosure.object_optimal import edge_sets as frictionless_sets
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = np.array(json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"])
+
+
+def hull_q(points: np.ndarray) -> float:
+    """The ball radius of the hull of ``points (m, 3)`` by Qhull: 0 without the origin inside."""
+    try:
+        hull = ConvexHull(points)
+    except QhullError:  # flat: no interior
+        return 0.0
+    offsets = -hull.equations[:, 3]  # unit outward normals: n . x + b <= 0 inside
+    return float(max(offsets.min(), 0.0))
+
+
+def contact_wrenches(part, result, mu: float) -> np.ndarray:
+    """The 2k primitive wrenches rebuilt from each contact's point and normal alone."""
+    lam = result.torque_scale
+    rows = []
+    for c in result.contacts:
+        n = np.array([math.cos(c.angle), math.sin(c.angle)])
+        t = np.array([-n[1], n[0]])
+        r = np.asarray(c.point) - part.center
+        for f in (n + mu * t, n - mu * t):
+            rows.append([f[0], f[1], lam * (r[0] * f[1] - r[1] * f[0])])
+    return np.array(rows)
+
+
+def star(n: int, seed: int) -> fc.Polygon:
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, n))
+    radii = rng.uniform(0.5, 1.5, n)
+    return fc.Polygon(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)]))
+
+
+# --- the kernels ---------------------------------------------------------------------------
+
+
+def test_the_ball_radius_is_qhulls_on_random_point_sets():
+    rng = np.random.default_rng(3)
+    for m in (4, 6, 8, 12):
+        pts = rng.normal(size=(300, m, 3)) + rng.normal(scale=0.6, size=(300, 1, 3))
+        got, _ = friction.ball_radius(pts)
+        want = np.array([hull_q(p) for p in pts])
+        assert np.abs(got - want).max() <= 1e-12, m
+        assert (want == 0).any() and (want > 0).any()  # both cases occur
+    flat = rng.normal(size=(1, 6, 3))
+    flat[..., 2] = 0.0
+    assert friction.ball_radius(flat)[0][0] == 0.0
+    # repeated points (mu = 0 counts every wrench twice) change nothing
+    pts = rng.normal(size=(50, 4, 3))
+    twice = np.repeat(pts, 2, axis=1)
+    assert np.allclose(friction.ball_radius(twice)[0], friction.ball_radius(pts)[0], atol=1e-13)
+
+
+def test_the_wrenches_are_the_cone_edges_and_their_torques():
+    part = fc.Polygon(PAPER)
+    table = part.edge_table()
+    e = 2
+    tau = 0.5 * (table.tau_min[e] + table.tau_max[e])
+    p = part.contact_point(table.labels[e], tau)
+    mu = 0.7
+    w = friction.wrenches(table.angles[[e]], table.distances[[e]], np.array([tau]), mu)
+    lam = part.torque_scale("radius")
+    n = np.array([math.cos(table.angles[e]), math.sin(table.angles[e])])
+    t = np.array([-n[1], n[0]])
+    r = p - part.center
+    for row, f in zip(w, (n + mu * t, n - mu * t), strict=True):
+        assert np.allclose(row[:2], f)
+        assert row[2] == pytest.approx(lam * (r[0] * f[1] - r[1] * f[0]), abs=1e-12)
+
+
+def test_a_box_bound_is_never_below_a_placement_in_the_box():
+    table = star(9, 1).edge_table()
+    rng = np.random.default_rng(0)
+    for k in (2, 3, 4):
+        sets = rng.integers(0, len(table), size=(40, k))
+        lo, hi = table.tau_min[sets], table.tau_max[sets]
+        u = rng.uniform(size=(2, *sets.shape))
+        a_lo = lo + (hi - lo) * u.min(axis=0)
+        a_hi = lo + (hi - lo) * u.max(axis=0)
+        bound, _ = friction.box_bound(table.angles[sets], table.distances[sets], a_lo, a_hi, 0.4)
+        for _ in range(20):
+            tau = a_lo + (a_hi - a_lo) * rng.uniform(size=sets.shape)
+            q = friction.quality(table.angles[sets], table.distances[sets], tau, 0.4)
+            assert np.all(q <= bound + 1e-12)
+
+
+# --- the optimum -----------------------------------------------------------------------------
+
+
+RECT = [(0, 0), (4, 0), (4, 1), (0, 1)]
+
+
+@pytest.mark.parametrize("outline, k, mu", [("paper", 2, 0.6), ("star", 3, 0.6), ("star", 4, 0.6)])
+def test_the_optimum_recomputed_by_qhull_from_the_contacts(outline, k, mu):
+    part = {"paper": fc.Polygon(PAPER), "star": star(7, 4)}[outline]
+    got = fc.optimal_grasp(part, friction=mu, contacts=k)
+    assert got.status == "optimal" and got.gap <= 1e-8
+    assert len(got.contacts) == k and got.friction == mu and got.contact_count == k
+    assert hull_q(contact_wrenches(part, got, mu)) == pytest.approx(got.quality, abs=1e-9)
+    for c in got.contacts:
+        n = np.array([math.cos(c.angle), math.sin(c.angle)])
+        assert np.allclose(np.sum(c.forces, axis=0) / 2, n)  # the cone around the normal
+        f = np.asarray(c.forces[0])
+        assert n[0] * f[1] - n[1] * f[0] == pytest.approx(mu)  # n + mu t, then n - mu t
+
+
+def test_a_brute_force_over_two_finger_placements_never_beats_the_optimum():
+    part = fc.Polygon(PAPER)
+    table = part.edge_table()
+    mu = 0.6
+    got = fc.optimal_grasp(part, friction=mu, contacts=2)
+    assert got.status == "optimal"
+    best = 0.0
+    grid = np.linspace(0.0, 1.0, 25)
+    for i in range(len(table)):
+        for j in range(i, len(table)):
+            e = np.array([i, j])
+            lo, hi = table.tau_min[e], table.tau_max[e]
+            g = np.stack(np.meshgrid(grid, grid, indexing="ij"), axis=-1).reshape(-1, 2)
+            tau = lo + (hi - lo) * g
+            a = np.broadcast_to(table.angles[e], tau.shape)
+            d = np.broadcast_to(table.distances[e], tau.shape)
+            q = friction.quality(a, d, tau, mu)
+            x0 = tau[int(np.argmax(q))]
+
+            def minus_q(x, a=a[:1], d=d[:1], lo=lo, hi=hi):
+                return -friction.quality(a, d, np.clip(x, lo, hi)[None], mu)[0]
+
+            refined = minimize(minus_q, x0, method="Nelder-Mead", options={"xatol": 1e-10})
+            best = max(best, float(q.max()), -float(refined.fun))
+    assert best <= got.quality + 1e-9
+    assert best >= got.quality - 1e-3  # (and the grid comes near it)
+
+
+def test_ipopt_from_random_starts_never_beats_and_reaches_the_edge_optimum():
+    cs = pytest.importorskip("casadi")
+    part = star(7, 4)
+    table = part.edge_table()
+    mu = 0.6
+    rng = np.random.default_rng(1)
+    picked = [fc.optimal_grasp(table, friction=mu, contacts=k).table_edges for k in (2, 3)]
+    for edges in (*picked, (0, 2, 4, 6), (1, 1, 4)):
+        got = fc.edge_optimal(table, edges, friction=mu)
+        assert got.status == "optimal" and got.quality > 0, (edges, got.status)
+        e = np.array(edges)
+        a, d, lo, hi = table.angles[e], table.distances[e], table.tau_min[e], table.tau_max[e]
+        reached = 0.0
+        for _ in range(16):
+            tau0 = lo + (hi - lo) * rng.uniform(size=len(e))
+            w0 = friction.wrenches(a, d, tau0, mu)
+            if hull_q(w0) <= 0.0:
+                continue
+            facets = ConvexHull(w0).simplices
+            tau = cs.MX.sym("tau", len(e))
+            q = cs.MX.sym("q")
+            f = friction.cone_forces(a, mu)  # (k, 2, 2)
+            w = []
+            for i in range(len(e)):
+                for s, sign in ((0, -1.0), (1, 1.0)):
+                    w.append(cs.vertcat(f[i, s, 0], f[i, s, 1], tau[i] + sign * mu * d[i]))
+            g = []
+            for tri in facets:
+                pa, pb, pc = (w[int(t)] for t in tri)
+                normal = cs.cross(pb - pa, pc - pa)
+                sign = (
+                    1.0
+                    if np.dot(
+                        np.cross(w0[tri[1]] - w0[tri[0]], w0[tri[2]] - w0[tri[0]]), w0[tri[0]]
+                    )
+                    > 0
+                    else -1.0
+                )
+                normal = sign * normal
+                g.append(cs.dot(normal, pa) - q * cs.norm_2(normal))  # q <= distance
+                g.extend(cs.dot(normal, pa - p) for p in w)  # still a supporting plane
+            nlp = {"x": cs.vertcat(tau, q), "f": -q, "g": cs.vertcat(*g)}
+            solver = cs.nlpsol("s", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": 0})
+            x0 = np.concatenate([tau0, [0.0]])
+            sol = solver(
+                x0=x0,
+                lbx=np.concatenate([lo, [0.0]]),
+                ubx=np.concatenate([hi, [np.inf]]),
+                lbg=0.0,
+            )
+            if not solver.stats()["success"]:
+                continue
+            x = np.clip(np.array(sol["x"]).ravel()[: len(e)], lo, hi)
+            q_ipopt = hull_q(friction.wrenches(a, d, x, mu))  # its placement's real Q
+            assert q_ipopt <= got.quality + 1e-9, edges
+            reached = max(reached, q_ipopt)
+        assert reached == pytest.approx(got.quality, abs=1e-6), edges
+
+
+def test_without_friction_four_contacts_bracket_the_frictionless_optimum():
+    """The frictional search itself at mu = 0 (each wrench twice) against Algorithm 2, set by
+    set: its incumbent never beats the frictionless optimum and its proven bound never falls
+    below it; where it finishes they agree.  (Frictionless optima often lie on ridges, which
+    boxes prove only slowly, hence the time limit.)"""
+    table = star(8, 1).edge_table()
+    rng = np.random.default_rng(2)
+    every = frictionless_sets(len(table))
+    q = fc.edge_optimal_many(table, every).quality
+    closure, none = np.flatnonzero(q > 0), np.flatnonzero(q == 0)
+    sets = every[np.concatenate([rng.choice(closure, 16), rng.choice(none, 8)])]
+    want = fc.edge_optimal_many(table, sets)
+    got = friction.best_first(table, 0.0, sets, time_limit=3.0, shared=False)
+    assert np.all(got.quality <= want.quality + 1e-9)
+    assert np.all(got.upper_bound >= want.quality - 1e-9)
+    close = got.upper_bound - got.quality <= 1e-8
+    assert close.sum() >= 8  # (where it finished)
+    assert np.allclose(got.quality[close], want.quality[close], atol=1e-8)
+    # through the API mu = 0 with four contacts is the frictionless solver, exactly
+    part = fc.Polygon(PAPER)
+    a, b = fc.optimal_grasp(part), fc.optimal_grasp(part, friction=0.0, contacts=4)
+    assert a.quality == b.quality and a.edges == b.edges and a.status == b.status
+
+
+def test_q_never_decreases_as_friction_grows():
+    rect = fc.Polygon(RECT)
+    qs = [fc.optimal_grasp(rect, friction=mu, contacts=2).quality for mu in (0.2, 0.5, 1.0, 3.0)]
+    assert all(b >= a - 1e-9 for a, b in zip(qs, qs[1:], strict=False)), qs
+    low, high = (fc.optimal_grasp(star(8, 5), friction=mu, contacts=3) for mu in (0.3, 0.6))
+    assert low.status == high.status == "optimal"
+    assert qs[-1] > qs[0] and high.quality > low.quality
+
+
+def test_invariant_under_rotation_translation_and_scale():
+    want = fc.optimal_grasp(fc.Polygon(PAPER), friction=0.6, contacts=2)
+    c, s = math.cos(0.7), math.sin(0.7)
+    moved = (PAPER @ np.array([[c, s], [-s, c]]) + [30.0, -4.0]) * 17.0
+    got = fc.optimal_grasp(fc.Polygon(moved), friction=0.6, contacts=2)
+    assert got.quality == pytest.approx(want.quality, abs=1e-9)
+
+
+def test_antipodal_parallel_edges_and_huge_friction():
+    rect = fc.Polygon(RECT)
+    two = fc.optimal_grasp(rect, friction=0.5, contacts=2)
+    assert two.status == "optimal" and two.quality > 0
+    assert {c.label for c in two.contacts} in ({"E1", "E3"}, {"E2", "E4"})
+    big = fc.optimal_grasp(rect, friction=1e6, contacts=2)
+    assert big.status == "optimal" and big.quality >= two.quality
+    assert hull_q(contact_wrenches(rect, big, 1e6)) == pytest.approx(big.quality, rel=1e-9)
+
+
+def test_fixed_contacts_and_keep_out_with_friction():
+    part = fc.Polygon(PAPER)
+    free = fc.optimal_grasp(part, 0.05, friction=0.6, contacts=2)  # (off the corners)
+    p = free.contacts[0].point
+    held = fc.optimal_grasp(part, 0.05, friction=0.6, contacts=2, fixed=[p])
+    assert [c.fixed for c in held.contacts].count(True) == 1
+    assert held.status == "optimal"
+    assert held.quality == pytest.approx(free.quality, abs=1e-7)  # the optimum keeps it
+    box = (p[0] - 0.3, p[1] - 0.3, p[0] + 0.3, p[1] + 0.3)
+    moved = fc.optimal_grasp(part, 0.05, friction=0.6, contacts=2, keep_out=[box])
+    assert moved.status == "optimal" and moved.quality <= free.quality + 1e-9
+    for c in moved.contacts:  # never strictly inside the zone
+        x, y = c.point
+        assert not (box[0] < x < box[2] and box[1] < y < box[3])
+
+
+# --- what is refused, and how ----------------------------------------------------------------
+
+
+def test_bad_friction_and_contact_counts_are_typed_errors():
+    part = fc.Polygon(PAPER)
+    for mu in (-0.1, float("nan"), float("inf"), "a"):
+        with pytest.raises(fc.InvalidFriction, match="friction must be"):
+            fc.optimal_grasp(part, friction=mu, contacts=3)
+    for k in (1, 5, 2.5, True):
+        with pytest.raises(fc.InvalidFriction, match="contacts must be 2, 3 or 4"):
+            fc.optimal_grasp(part, friction=0.5, contacts=k)
+    with pytest.raises(fc.InvalidFriction, match="search='paper'"):
+        fc.optimal_grasp(part, friction=0.5, contacts=3, search="paper")
+    with pytest.raises(fc.InvalidTolerance, match="friction"):
+        fc.optimal_grasp(part, friction=0.5, contacts=3, tolerance=0.01)
+    bare = fc.EdgeTable([0, 2, 4], [-1, -1, -1], [1, 1, 1])
+    with pytest.raises(fc.InvalidEdgeTable, match="distances"):
+        fc.optimal_grasp(bare, friction=0.5, contacts=3)
+
+
+def test_fewer_than_four_frictionless_contacts_is_an_answer():
+    got = fc.optimal_grasp(fc.Polygon(PAPER), friction=0.0, contacts=3)
+    assert got.quality == 0.0 and not got.form_closure
+    assert "four" in got.status and "friction" in got.status
+
+
+def test_the_command_line(tmp_path):
+    part = ROOT / "examples" / "paper_object.json"
+    done = run("solve", part, "--friction", "0.6", "--contacts", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["friction"] == 0.6 and doc["contact_count"] == 2 and len(doc["contacts"]) == 2
+    assert all(len(c["forces"]) == 2 for c in doc["contacts"])
+    api = fc.optimal_grasp(fc.Polygon(PAPER), friction=0.6, contacts=2)
+    assert doc["quality"] == pytest.approx(api.quality, abs=1e-12)
+    text = run(
+        "solve",
+        part,
+        "--friction",
+        "0.6",
+        "--contacts",
+        "2",
+        "--plot",
+        tmp_path / "g.png",
+        "--html",
+        tmp_path / "g.html",
+    )
+    assert text.returncode == 0, text.stderr
+    assert "friction 0.6" in text.stdout and (tmp_path / "g.png").stat().st_size > 1000
+    assert "friction cones" in (tmp_path / "g.html").read_text()
+    for args, words in (
+        (("--friction", "-1"), "friction must be"),
+        (("--contacts", "5"), "invalid choice"),
+        (("--friction", "0.5", "--tolerance", "0.01"), "friction"),
+        (("--friction", "0.5", "--regions", "0.9"), "frictionless"),
+        (("--friction", "0.5", "--search", "paper"), "search='paper'"),
+    ):
+        bad = run("solve", part, *args)
+        assert bad.returncode == 2 and "Traceback" not in bad.stderr, bad.stderr
+        assert words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
