@@ -340,3 +340,35 @@ def test_the_command_line(tmp_path):
         bad = run("solve", part, *args)
         assert bad.returncode == 2 and "Traceback" not in bad.stderr, bad.stderr
         assert words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
+def test_a_json_edge_table_with_distances_takes_friction(tmp_path):
+    """A table written by hand: two opposite faces 2 apart (the centre 1 from each) and a
+    third; with the distances column it solves, without it the one line names the column."""
+    edges = [
+        {"angle": 0.0, "torque": [-0.5, 0.5], "distance": 1.0},
+        {"angle": math.pi, "torque": [-0.5, 0.5], "distance": 1.0},
+        {"angle": math.pi / 2, "torque": [-0.3, 0.3], "distance": 0.5},
+    ]
+    path = tmp_path / "table.json"
+    path.write_text(json.dumps({"edges": edges}))
+    done = run("solve", path, "--friction", "0.5", "--contacts", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    table = fc.EdgeTable(
+        [e["angle"] for e in edges],
+        [e["torque"][0] for e in edges],
+        [e["torque"][1] for e in edges],
+        distances=[e["distance"] for e in edges],
+    )
+    rows = [int(e[1:]) - 1 for e in doc["edges"]]
+    w = friction.wrenches(
+        table.angles[rows], table.distances[rows], [c["torque"] for c in doc["contacts"]], 0.5
+    )
+    assert hull_q(w) == pytest.approx(doc["quality"], abs=1e-9) and doc["quality"] > 0
+    for e in edges:
+        del e["distance"]
+    path.write_text(json.dumps({"edges": edges}))
+    bare = run("solve", path, "--friction", "0.5", "--contacts", "2")
+    assert bare.returncode == 2 and "distances" in bare.stderr
+    assert len(bare.stderr.strip().splitlines()) == 1, bare.stderr

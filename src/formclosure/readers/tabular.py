@@ -77,7 +77,7 @@ def _edge_table(path: Path, edges) -> EdgeTable:
         raise fail(path, '"edges" must be a non-empty list')
     if len(edges) > MAX_ENTITIES:
         raise fail(path, f'"edges" has {len(edges)} entries; the limit is {MAX_ENTITIES}')
-    angles, lo, hi, labels = [], [], [], []
+    angles, lo, hi, labels, distances = [], [], [], [], []
     for k, e in enumerate(edges):
         if not isinstance(e, dict) or "angle" not in e or "torque" not in e:
             raise fail(path, f'edge {k + 1} needs "angle" and "torque": [min, max]')
@@ -93,8 +93,12 @@ def _edge_table(path: Path, edges) -> EdgeTable:
         lo.append(t0)
         hi.append(t1)
         labels.append(str(label))
+        if "distance" in e:  # friction's column: the centre's signed distance to the line
+            distances += numbers(path, [e["distance"]], f"edge {k + 1} distance")
+    if distances and len(distances) != len(edges):
+        raise fail(path, 'give "distance" for every edge or for none')
     try:
-        return EdgeTable(angles, lo, hi, labels)
+        return EdgeTable(angles, lo, hi, labels, distances=distances or None)
     except FormClosureError as exc:
         raise fail(path, str(exc)) from None
 
