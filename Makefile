@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench lint browser
+.PHONY: install generate test demo bench lint browser fuzz
 
 install: $(STAMP)
 
@@ -38,6 +38,22 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+
+# coverage-guided fuzzing of the readers (atheris), FUZZ_SECONDS per format; not part of CI.
+# Each format's corpus grows in out/fuzz/<format>, seeded from the project's own files; a
+# crash (an exception other than formclosure's typed errors) is saved as out/fuzz/crash-*.
+FUZZ_SECONDS ?= 60
+fuzz: $(STAMP)
+	$(PY) -m pip install -q atheris
+	@mkdir -p out/fuzz
+	@for f in json csv wkt geojson svg dxf; do \
+	  mkdir -p out/fuzz/$$f; \
+	  for s in examples/*.$$f fuzz/seeds/*.$$f tests/data/*.$$f tests/data/*/*.$$f; do [ -f "$$s" ] && cp "$$s" out/fuzz/$$f/; done; \
+	  echo "fuzzing the $$f reader for $(FUZZ_SECONDS) s"; \
+	  $(PY) fuzz/readers.py $$f -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=4096 \
+	    -artifact_prefix=out/fuzz/crash-$$f- out/fuzz/$$f 2>out/fuzz/$$f.log \
+	    || { echo "crash in the $$f reader: see out/fuzz/$$f.log"; exit 1; }; \
+	done
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
