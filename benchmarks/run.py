@@ -342,6 +342,80 @@ def constraints_section(runs: int = 9) -> dict:
     return {"rows": rows, "runs": runs}
 
 
+def friction_section(time_limit: float = 60.0) -> dict:
+    """Frictional grasps: per edge set the batched and single-set frictional search against
+    IPOPT from random starts (the tests' cross-check), and whole parts with two, three and
+    four fingers (status, gap, seconds)."""
+    from formclosure import friction
+    from formclosure.edge_optimal import frictional_edge_optima as friction_edge_optima
+
+    paper = fc.Polygon(
+        json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+    )
+    rng = np.random.default_rng(24)
+    parts = [("paper object", paper)]
+    for n in (12, 32):
+        parts.append((f"{n}-edge star", fc.Polygon(random_polygon(rng, n, False, 1.0))))
+    rows = []
+    for name, part in parts:
+        for k in (2, 3, 4):
+            if k == 4 and len(part.edges) > 16:
+                continue
+            t = time.perf_counter()
+            r = fc.optimal_grasp(part, friction=0.5, contacts=k, time_limit=time_limit)
+            rows.append(
+                {
+                    "part": name,
+                    "edges": len(part.edges),
+                    "contacts": k,
+                    "seconds": time.perf_counter() - t,
+                    "quality": r.quality,
+                    "status": r.status,
+                    "gap": r.gap,
+                    "bounded": r.stats.get("bounded"),
+                }
+            )
+    table = paper.edge_table()
+    sets = friction.edge_sets(len(table), 3)
+    t = time.perf_counter()
+    many = friction_edge_optima(table, sets, 0.5, time_limit)
+    batched = (time.perf_counter() - t) / len(sets)
+    single = [
+        timed(lambda s=s: fc.edge_optimal(table, tuple(s), friction=0.5))[1] for s in sets[:20]
+    ]
+    return {
+        "rows": rows,
+        "sets": len(sets),
+        "batched_per_set_s": batched,
+        "single_set_s": float(np.median(single)),
+        "certified_sets": int(
+            sum(st in ("optimal",) or st.startswith("no form") for st in many.status)
+        ),
+    }
+
+
+def outline_section(n: int = 1_000_000) -> dict:
+    """Reading, merging and validating a million-vertex outline (GEOS), and a CSV of it."""
+    import tempfile
+
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    r = 1.0 + 0.3 * np.cos(7 * t)
+    v = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    out = {"vertices": n}
+    start = time.perf_counter()
+    fc.Polygon(v)
+    out["polygon_s"] = time.perf_counter() - start
+    from formclosure.readers import read_part
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "big.csv"
+        np.savetxt(path, v, delimiter=",", fmt="%.17g")
+        start = time.perf_counter()
+        read_part(path)
+        out["csv_read_and_validate_s"] = time.perf_counter() - start
+    return out
+
+
 def batch_section(parts: int) -> dict:
     """``formclosure batch`` on generated parts with 1 and 2 local workers, against a shell
     loop of ``formclosure solve --json`` over the same files (each pays start and import)."""
@@ -503,6 +577,36 @@ def markdown(rep: dict) -> str:
             "and a fixed contact change the problem (more rows; a search over three contacts)",
             "",
         ]
+    fr = rep.get("friction")
+    if fr:
+        lines += [
+            "## Frictional grasps (mu = 0.5; status and certified gap)",
+            "",
+            "| part | contacts | seconds | Q | status | gap | boxes bounded |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in fr["rows"]:
+            lines.append(
+                f"| {r['part']} ({r['edges']} edges) | {r['contacts']} | {r['seconds']:.2f} | "
+                f"{r['quality']:.7f} | {r['status']} | {r['gap']:.1e} | {r['bounded']} |"
+            )
+        lines += [
+            "",
+            f"- per edge set (the paper's part, all {fr['sets']} sets of three edges): batched "
+            f"{1e3 * fr['batched_per_set_s']:.2f} ms, single set "
+            f"{1e3 * fr['single_set_s']:.2f} ms (median of 20); "
+            f"{fr['certified_sets']} of {fr['sets']} proven",
+            "",
+        ]
+    o = rep.get("outline")
+    if o:
+        lines += [
+            f"## A {o['vertices']:,}-vertex outline",
+            "",
+            f"- `Polygon` (merge and GEOS validation): {o['polygon_s']:.2f} s; read from CSV and "
+            f"validated: {o['csv_read_and_validate_s']:.2f} s (target <= 5 s)",
+            "",
+        ]
     b = rep.get("batch")
     if b:
         lines += [
@@ -547,6 +651,8 @@ def main() -> None:
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
         "constraints": constraints_section(),
+        "friction": friction_section(),
+        "outline": outline_section(),
         "batch": batch_section(args.parts),
     }
     OUT.mkdir(parents=True, exist_ok=True)

@@ -487,8 +487,12 @@ class FrictionalEdgeBatch:
         )
 
 
-def frictional_edge_optima(table: EdgeTable, sets, friction: float) -> FrictionalEdgeBatch:
-    """Every set's own frictional optimum (``friction.best_first``, one incumbent per set)."""
+def frictional_edge_optima(
+    table: EdgeTable, sets, friction: float, time_limit: float | None = None
+) -> FrictionalEdgeBatch:
+    """Every set's own frictional optimum (``friction.best_first``, one incumbent per set);
+    after ``time_limit`` seconds (default ``friction.DEFAULT_TIME_LIMIT``) the sets not yet
+    proven say "time limit" and keep their certified bounds."""
     mu = friction_search.check_friction(friction)
     idx = np.asarray(sets, dtype=np.int64)
     if idx.ndim != 2 or idx.shape[1] not in friction_search.CONTACTS:
@@ -499,13 +503,14 @@ def frictional_edge_optima(table: EdgeTable, sets, friction: float) -> Frictiona
         q, tau = np.zeros(len(idx)), 0.5 * (table.tau_min[idx] + table.tau_max[idx])
         up, statuses = np.zeros(len(idx)), (status,) * len(idx)
     else:
-        out = friction_search.best_first(table, mu, idx, shared=False)
+        limit = friction_search.DEFAULT_TIME_LIMIT if time_limit is None else time_limit
+        out = friction_search.best_first(table, mu, idx, limit, shared=False)
         q, tau, up = out.quality, out.torques, out.upper_bound
         gap = max(friction_search.GAP, 1e-12)
         statuses = tuple(
             "no form closure with friction on these edges"
             if u <= 0.0
-            else ("optimal" if u <= v + gap else "not certified")
+            else ("optimal" if u <= v + gap else out.stopped or "not certified")
             for v, u in zip(q.tolist(), up.tolist(), strict=True)
         )
     return FrictionalEdgeBatch(q, tau, up, statuses, idx, table.angles[idx], mu)
