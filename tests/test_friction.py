@@ -372,3 +372,9 @@ def test_a_json_edge_table_with_distances_takes_friction(tmp_path):
     bare = run("solve", path, "--friction", "0.5", "--contacts", "2")
     assert bare.returncode == 2 and "distances" in bare.stderr
     assert len(bare.stderr.strip().splitlines()) == 1, bare.stderr
+
+
+def test_too_many_edge_sets_is_one_clear_limit():
+    part = star(400, 9)
+    with pytest.raises(fc.LimitExceeded, match="the frictional search takes at most"):
+        fc.optimal_grasp(part, friction=0.5, contacts=4)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 import time
 from dataclasses import dataclass, field
 from functools import cache
@@ -27,7 +28,13 @@ from functools import cache
 import numpy as np
 
 from formclosure.edge_table import MAX_TORQUE, EdgeTable
-from formclosure.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, InvalidTolerance
+from formclosure.errors import (
+    InvalidEdgeSet,
+    InvalidEdgeTable,
+    InvalidFriction,
+    InvalidTolerance,
+    LimitExceeded,
+)
 
 CONTACTS = (2, 3, 4)
 GAP = 1e-9  # a node whose bound exceeds the incumbent by at most this is proven
@@ -37,6 +44,7 @@ CHUNK = 2048  # sets or boxes bounded per kernel call (memory: CHUNK x triples x
 CERTIFY_DEPTH = 3  # a node split this many times per contact tries the structure certificate
 DEFAULT_TIME_LIMIT = 60.0  # seconds, when optimal_grasp is given none (ridges prove slowly)
 MAX_OPEN = 2_000_000  # open nodes (about 0.5 GiB): beyond, the search stops with its gap
+MAX_SETS = 2_000_000  # edge sets bounded at the start (about 0.2 GiB of boxes)
 
 
 def check_friction(mu) -> float:
@@ -176,6 +184,13 @@ def edge_sets(n: int, k: int, fixed: tuple[int, ...] = ()) -> np.ndarray:
     rest = k - len(fixed)
     if rest < 0:
         raise InvalidFriction(f"{len(fixed)} fixed contacts for a {k}-contact grasp")
+    count = math.comb(len(free) + rest - 1, rest) if rest else 1
+    if count > MAX_SETS:
+        raise LimitExceeded(
+            f"{count:,} sets of {k} contacts on {n} usable edges; the frictional search "
+            f"takes at most {MAX_SETS:,} (give fewer contacts, allowed_edges, fixed contacts "
+            "or a coarser outline)"
+        )
     combos = list(itertools.combinations_with_replacement(free, rest))
     sets = np.array([tuple(fixed) + c for c in combos], dtype=np.int64).reshape(-1, k)
     return np.sort(sets, axis=1)
