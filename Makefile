@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[derive,dev,plot,fast,batch]"
-	$(PY) -m formclosure.interior_point_compiled  # compile and cache the numba kernels
+	$(PY) -m formclosure.warmup  # compile and cache the numba kernels
 	touch $(STAMP)
 
 generate: $(STAMP)
@@ -57,4 +57,5 @@ fuzz: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports  # the layer contracts in pyproject.toml
 	$(VENV)/bin/ruff format --check src derivation tests benchmarks

@@ -23,9 +23,9 @@ import numpy as np
 
 import formclosure as fc
 from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
-from formclosure.edge_optimal import edge_optimal_contacts, edge_optimal_contacts_many
-from formclosure.force_space import force_space
-from formclosure.samples import random_edge_sets, random_polygon
+from formclosure.edge.edge_optimal import edge_optimal_contacts, edge_optimal_contacts_many
+from formclosure.geometry.samples import random_edge_sets, random_polygon
+from formclosure.model.force_space import force_space
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "bench"
@@ -165,8 +165,8 @@ PROCESSES = 3  # fresh processes per search where the two searches are compared
 def _proof_seconds(part, margin, torque_scale, quality: float) -> float:
     """The best-first search with the optimum handed in as the incumbent: the proof alone
     (the bounds and the few sets they cannot exclude), what no incumbent can make cheaper."""
-    from formclosure import search
-    from formclosure.object_optimal import _solver
+    from formclosure.search import branch_and_bound as search
+    from formclosure.search.object_optimal import _solver
 
     table = part.edge_table(margin, torque_scale)
     solve = _solver(table, "analytic")
@@ -346,8 +346,8 @@ def friction_section(time_limit: float = 60.0) -> dict:
     """Frictional grasps: per edge set the batched and single-set frictional search against
     IPOPT from random starts (the tests' cross-check), and whole parts with two, three and
     four fingers (status, gap, seconds)."""
-    from formclosure import friction
-    from formclosure.edge_optimal import frictional_edge_optima as friction_edge_optima
+    from formclosure.edge.edge_optimal import frictional_edge_optima as friction_edge_optima
+    from formclosure.friction import search as friction
 
     paper = fc.Polygon(
         json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -640,9 +640,9 @@ def main() -> None:
     warnings.simplefilter("ignore", RuntimeWarning)
     # every kernel compiled (or loaded) before anything is timed: after a source edit the
     # fresh processes below would otherwise compile (and report the compiler's memory)
-    from formclosure import interior_point_compiled
+    from formclosure.warmup import warm
 
-    interior_point_compiled.warm()
+    warm()
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from formclosure.samples import random_edge_sets  # noqa: F401 (re-exported for the tests)
+from formclosure.geometry.samples import random_edge_sets  # noqa: F401 (re-exported for the tests)
 
 FIG6 = {
     "angles": [0.0, 4.9574, 5.9160, 3.7002, 2.7744, 4.1123, 1.5708, 0.7854],
@@ -24,12 +24,12 @@ FIG6 = {
 def compiled_kernels():
     """Compile (or load) every kernel first: after a source edit they compile on first use,
     and a test with a time limit would otherwise spend it compiling."""
-    from formclosure.interior_point import backend_in_use
+    from formclosure.base.backend import backend_in_use
 
     if backend_in_use(None) == "compiled":
-        from formclosure import interior_point_compiled
+        from formclosure.warmup import warm
 
-        interior_point_compiled.warm()
+        warm()
 
 
 @pytest.fixture(scope="session")

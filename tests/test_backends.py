@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from formclosure.interior_point import backend_in_use
-from formclosure.samples import random_polygon
+from formclosure.base.backend import backend_in_use
+from formclosure.geometry.samples import random_polygon
 
 BACKENDS = ("numpy", "compiled")
 

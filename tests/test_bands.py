@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from formclosure import bands, bounds_compiled, search
-from formclosure.bounds import hull_bound
-from formclosure.object_optimal import _solver as make_solver
-from formclosure.samples import random_polygon
+from formclosure.geometry.samples import random_polygon
+from formclosure.search import bands
+from formclosure.search import branch_and_bound as search
+from formclosure.search.bounds import hull_bound
+from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.object_optimal import _solver as make_solver
 
 
 def _brute_force(covers: np.ndarray) -> np.ndarray:
@@ -78,7 +80,7 @@ def test_a_band_holds_every_set_above_its_level():
     level is in the band (the cover test is exact for single sets up to the grid)."""
     part = fc.Polygon(random_polygon(np.random.default_rng(8), 20, convex=False, scale=1.0))
     table = part.edge_table(0.005, "radius")
-    b = search._Bounds(table.angles, table.tau_min, table.tau_max, "numpy", ranges=False)
+    b = search.Bounds(table.angles, table.tau_min, table.tau_max, "numpy", ranges=False)
     every = _brute_force(np.ones((len(table), 1), dtype=bool))
     r_h = hull_bound(table.angles[every], table.tau_min[every], table.tau_max[every])
     q = fc.optimal_grasp(part, 0.005, "radius", search="paper").quality

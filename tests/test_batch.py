@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from conftest import write_formats
-from formclosure import cli
-from formclosure.batch import COLUMN_NAMES, ResultsFile, solve_many
-from formclosure.samples import random_polygon
+from formclosure.app import cli
+from formclosure.app.batch import COLUMN_NAMES, ResultsFile, solve_many
+from formclosure.geometry.samples import random_polygon
 
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from formclosure.certificate import certify_many
-from formclosure.closure_region import class_margin, class_margins
-from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.force_space import bounds_and_case, force_space, upper_bounds
+from formclosure.edge.certificate import certify_many
+from formclosure.edge.closure_region import class_margin, class_margins
 from formclosure.generated.numpy import faces as faces_np
-from formclosure.samples import random_edge_sets
-from formclosure.wrench import FACES, face_distances, face_gradients
+from formclosure.geometry.samples import random_edge_sets
+from formclosure.model.face_affine import ClassFaces, face_planes
+from formclosure.model.force_space import bounds_and_case, force_space, upper_bounds
+from formclosure.model.wrench import FACES, face_distances, face_gradients
 
 rng = np.random.default_rng(11)
 SETS = random_edge_sets(600, seed=5)

@@ -5,19 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from formclosure import class_optimum
-from formclosure.certificate import certify_many, class_upper_bound
-from formclosure.class_optimum import class_optima
-from formclosure.closure_region import class_margins
+from formclosure.base.backend import backend_in_use
 from formclosure.crosscheck import _solver
-from formclosure.edge_optimal import edge_optimal_contacts_many
-from formclosure.face_affine import ClassFaces, face_planes
-from formclosure.force_space import bounds_and_case, upper_bounds
-from formclosure.front_compiled import bounds_and_case as compiled_bounds_and_case
-from formclosure.front_compiled import planes_and_margins
-from formclosure.interior_point import backend_in_use, interior_point, interior_start
-from formclosure.samples import random_edge_sets
-from formclosure.structure_newton import identify, polish
+from formclosure.edge import class_optimum
+from formclosure.edge.certificate import certify_many, class_upper_bound
+from formclosure.edge.class_optimum import class_optima
+from formclosure.edge.closure_region import class_margins
+from formclosure.edge.edge_optimal import edge_optimal_contacts_many
+from formclosure.edge.interior_point import interior_point, interior_start
+from formclosure.edge.kernels.front import bounds_and_case as compiled_bounds_and_case
+from formclosure.edge.kernels.front import planes_and_margins
+from formclosure.edge.structure_newton import identify, polish
+from formclosure.geometry.samples import random_edge_sets
+from formclosure.model.face_affine import ClassFaces, face_planes
+from formclosure.model.force_space import bounds_and_case, upper_bounds
 
 SETS = random_edge_sets(400, seed=13)
 ANGLES = np.array([s[1] for s in SETS])
@@ -55,17 +56,21 @@ def test_each_kernel_has_one_signature_so_install_compiles_them_all():
     code = """
 import numpy as np, warnings
 import formclosure as fc
-from formclosure import bounds_compiled, class_optimum_compiled, front_compiled
-from formclosure import interior_point_compiled, search_compiled
-from formclosure.edge_optimal import edge_optimal_contacts_many
-from formclosure.samples import random_edge_sets, random_polygon
+from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.edge.kernels import class_optimum as class_optimum_compiled
+from formclosure.edge.kernels import front as front_compiled
+from formclosure.edge.kernels import interior_point as interior_point_compiled
+from formclosure.search.kernels import queue as search_compiled
+from formclosure.edge.edge_optimal import edge_optimal_contacts_many
+from formclosure.geometry.samples import random_edge_sets, random_polygon
 warnings.simplefilter("ignore")
 modules = (bounds_compiled, class_optimum_compiled, front_compiled, interior_point_compiled,
            search_compiled)
 def counts():
     return {(m.__name__, name): len(getattr(m, name).signatures)
             for m in modules for name in dir(m) if hasattr(getattr(m, name), "signatures")}
-interior_point_compiled.warm()
+from formclosure.warmup import warm
+warm()
 before = counts()
 s = random_edge_sets(3, seed=2)
 a, lo, hi = (np.array([x[k] for x in s]) for k in (1, 2, 3))
@@ -221,7 +226,9 @@ def test_class_upper_bound_is_never_below_the_class_optimum():
 def test_kernels_cache_under_the_digest_of_the_whole_source(tmp_path, monkeypatch):
     """numba checks a cached kernel against its own file only; the cache directory follows
     every source file, so a kernel calling another module's kernel is never stale."""
-    from formclosure import bounds_compiled, kernel_cache, search_compiled
+    from formclosure.base import kernel_cache
+    from formclosure.search.kernels import bounds as bounds_compiled
+    from formclosure.search.kernels import queue as search_compiled
 
     digest = kernel_cache.source_digest()
     for kernel in (search_compiled.split_pending, bounds_compiled.hull_bounds):
@@ -236,7 +243,7 @@ def test_kernels_cache_under_the_digest_of_the_whole_source(tmp_path, monkeypatc
     try:
         kernel_cache.source_digest.cache_clear()
         assert kernel_cache.source_digest() == digest
-        for edited in (copies[0] / "bounds.py", copies[1] / "scalar" / "faces.py"):
+        for edited in (copies[0] / "search" / "bounds.py", copies[1] / "scalar" / "faces.py"):
             edited.write_text(edited.read_text() + "\n# edited\n")
             kernel_cache.source_digest.cache_clear()
             assert kernel_cache.source_digest() != digest

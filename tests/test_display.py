@@ -19,7 +19,7 @@ import pytest
 
 import formclosure as fc
 from conftest import run
-from formclosure.picture import COLOURS
+from formclosure.display.picture import COLOURS
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]

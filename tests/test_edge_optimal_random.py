@@ -11,12 +11,12 @@ import pytest
 import formclosure as fc
 from conftest import describe
 from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
-from formclosure.edge_optimal import (
+from formclosure.edge.edge_optimal import (
     edge_optimal_contacts,
     edge_optimal_contacts_many,
     structure_name,
 )
-from formclosure.samples import random_edge_sets
+from formclosure.geometry.samples import random_edge_sets
 
 SETS = random_edge_sets(2000, seed=7)
 ANGLES = np.array([s[1] for s in SETS])

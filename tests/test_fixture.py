@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 import formclosure as fc
 from conftest import run
 from formclosure.crosscheck import ipopt_contacts
+from formclosure.geometry.samples import random_polygon
 from formclosure.readers import read_part
-from formclosure.samples import random_polygon
 
 PAPER = [(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8), (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)]
 MARGIN = 0.05

@@ -16,8 +16,9 @@ from scipy.spatial import ConvexHull, QhullError
 
 import formclosure as fc
 from conftest import run
-from formclosure import friction
-from formclosure.object_optimal import edge_sets as frictionless_sets
+from formclosure.friction import cones as friction
+from formclosure.friction import search as friction_search
+from formclosure.search.object_optimal import edge_sets as frictionless_sets
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = np.array(json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"])
@@ -225,7 +226,7 @@ def test_without_friction_four_contacts_bracket_the_frictionless_optimum():
     closure, none = np.flatnonzero(q > 0), np.flatnonzero(q == 0)
     sets = every[np.concatenate([rng.choice(closure, 16), rng.choice(none, 8)])]
     want = fc.edge_optimal_many(table, sets)
-    got = friction.best_first(table, 0.0, sets, time_limit=3.0, shared=False)
+    got = friction_search.best_first(table, 0.0, sets, time_limit=3.0, shared=False)
     assert np.all(got.quality <= want.quality + 1e-9)
     assert np.all(got.upper_bound >= want.quality - 1e-9)
     close = got.upper_bound - got.quality <= 1e-8

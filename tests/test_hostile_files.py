@@ -38,7 +38,7 @@ CASES = {
 def solve_within_a_minute(path):
     start = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-m", "formclosure.cli", "solve", str(path)],
+        [sys.executable, "-m", "formclosure", "solve", str(path)],
         capture_output=True,
         text=True,
         timeout=120,

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure import bounds_compiled
-from formclosure.bounds import hull_bound
 from formclosure.crosscheck import ipopt_contacts
-from formclosure.edge_optimal import edge_optimal_contacts_many
-from formclosure.level_test import TIGHTEN_GAP, below_level, tightened
-from formclosure.samples import random_edge_sets
-from formclosure.wrench import face_distances
+from formclosure.edge.edge_optimal import edge_optimal_contacts_many
+from formclosure.geometry.samples import random_edge_sets
+from formclosure.model.wrench import face_distances
+from formclosure.search.bounds import hull_bound
+from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.level_test import TIGHTEN_GAP, below_level, tightened
 
 SETS = random_edge_sets(1500, seed=21)
 ANGLES = np.array([s[1] for s in SETS])

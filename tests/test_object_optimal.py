@@ -12,9 +12,9 @@ import pytest
 import formclosure as fc
 from conftest import FIG6
 from formclosure.crosscheck import ipopt_contacts
-from formclosure.force_space import force_space
-from formclosure.object_optimal import edge_sets
-from formclosure.samples import random_polygon
+from formclosure.geometry.samples import random_polygon
+from formclosure.model.force_space import force_space
+from formclosure.search.object_optimal import edge_sets
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]

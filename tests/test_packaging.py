@@ -23,7 +23,7 @@ PROBE = """
 import json, sys
 import formclosure as fc
 from formclosure.generated.numpy import faces
-from formclosure.interior_point import backend_in_use
+from formclosure.base.backend import backend_in_use
 from formclosure.readers import read_part
 part, notes = read_part("paper_object.json")
 grasp = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0)

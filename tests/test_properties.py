@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 import formclosure as fc
 from formclosure.crosscheck import ipopt_contacts
-from formclosure.edge_optimal import edge_optimal_contacts
-from formclosure.force_space import force_space
+from formclosure.edge.edge_optimal import edge_optimal_contacts
+from formclosure.model.force_space import force_space
 
 SETTINGS = settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True

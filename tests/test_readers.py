@@ -18,7 +18,7 @@ import pytest
 
 import formclosure as fc
 from conftest import run as cli
-from formclosure.errors import PartFileError
+from formclosure.base.errors import PartFileError
 from formclosure.readers import read_part
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -10,12 +10,13 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import formclosure as fc
-from formclosure import bounds_compiled, search
-from formclosure.bounds import GroupBound, hull_bound, sphere_directions, torque_axis_bound
 from formclosure.crosscheck import ipopt_contacts
-from formclosure.edge_optimal import edge_optimal_contacts_many
-from formclosure.level_test import TIGHTEN_GAP
-from formclosure.samples import random_edge_sets, random_polygon
+from formclosure.edge.edge_optimal import edge_optimal_contacts_many
+from formclosure.geometry.samples import random_edge_sets, random_polygon
+from formclosure.search import branch_and_bound as search
+from formclosure.search.bounds import GroupBound, hull_bound, sphere_directions, torque_axis_bound
+from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.level_test import TIGHTEN_GAP
 
 SETS = random_edge_sets(800, seed=21)
 ANGLES = np.array([s[1] for s in SETS])
@@ -68,8 +69,8 @@ def test_group_bounds_are_above_every_set_they_cover(seed):
         nodes.append([(bounds[s], bounds[s + 1]) for s in slots])
     ranges = np.array(nodes)
     parent = sphere_directions(16)[rng.integers(0, 16, len(nodes))]
-    numpy_bound, _ = search._Bounds(a, lo, hi, "numpy").nodes(ranges, parent, -np.inf)
-    compiled_bound, _ = search._Bounds(a, lo, hi, "compiled").nodes(ranges, parent, -np.inf)
+    numpy_bound, _ = search.Bounds(a, lo, hi, "numpy").nodes(ranges, parent, -np.inf)
+    compiled_bound, _ = search.Bounds(a, lo, hi, "compiled").nodes(ranges, parent, -np.inf)
     np.testing.assert_allclose(compiled_bound, numpy_bound, atol=1e-12)
     for k, r in enumerate(nodes):
         sets = node_sets(r)
@@ -101,7 +102,7 @@ def test_the_cover_test_excludes_only_nodes_below_the_level(seed):
     table = small_table(seed, n=40)
     order = search.cluster_order(table.angles, table.tau_min, table.tau_max)
     a, lo, hi = table.angles[order], table.tau_min[order], table.tau_max[order]
-    numpy_side, compiled_side = (search._Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
+    numpy_side, compiled_side = (search.Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
     rng = np.random.default_rng(seed)
     nodes = _random_nodes(rng, 40, 120, 3) + _random_nodes(rng, 40, 80, 12)
     ranges = np.array(nodes)
@@ -178,7 +179,7 @@ def test_compiled_group_bounds_follow_numpy_on_nodes_of_many_edges():
             nodes.append(node)
     ranges = np.array(nodes)
     parent = sphere_directions(16)[rng.integers(0, 16, len(nodes))]
-    numpy_side, compiled_side = (search._Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
+    numpy_side, compiled_side = (search.Bounds(a, lo, hi, b) for b in ("numpy", "compiled"))
     want, _ = numpy_side.nodes(ranges, parent, -np.inf)
     got, direction = compiled_side.nodes(ranges, parent, -np.inf)
     np.testing.assert_allclose(got, want, atol=1e-12)
@@ -201,8 +202,8 @@ def test_compiled_group_bounds_follow_numpy_on_nodes_of_many_edges():
 def test_compiled_set_bounds_and_expansion_follow_numpy():
     table = small_table(7, n=14)
     a, lo, hi = table.angles, table.tau_min, table.tau_max
-    numpy_side = search._Bounds(a, lo, hi, "numpy")
-    compiled_side = search._Bounds(a, lo, hi, "compiled")
+    numpy_side = search.Bounds(a, lo, hi, "numpy")
+    compiled_side = search.Bounds(a, lo, hi, "compiled")
     sets = np.array([c for c in combinations_with_replacement(range(14), 4)])
     sets = sets[1 + (np.diff(sets, axis=1) != 0).sum(axis=1) >= 3]
     hull = numpy_side.sets(sets, np.inf)  # no level: r(H) alone
@@ -281,7 +282,7 @@ def test_best_first_equals_the_paper_rule(k):
 
 
 def _solver(part, margin):
-    from formclosure.object_optimal import _solver as make
+    from formclosure.search.object_optimal import _solver as make
 
     return make(part.edge_table(margin, "radius"), "analytic")
 

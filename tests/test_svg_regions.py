@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import formclosure as fc
-from formclosure.errors import PartFileError
+from formclosure.base.errors import PartFileError
 from formclosure.readers import read_part
 from formclosure.readers.svg import regions
 

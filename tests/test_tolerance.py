@@ -13,12 +13,12 @@ import pytest
 import formclosure as fc
 from conftest import run
 from formclosure.crosscheck import ipopt_robust_contacts
-from formclosure.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
-from formclosure.object_optimal import edge_sets
+from formclosure.edge.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
+from formclosure.geometry.samples import random_edge_sets, random_polygon
 from formclosure.readers import read_part
-from formclosure.robust import robust_edge_optimal_many
-from formclosure.samples import random_edge_sets, random_polygon
-from formclosure.tolerance import box_worst_case
+from formclosure.search.object_optimal import edge_sets
+from formclosure.tolerance.robust import robust_edge_optimal_many
+from formclosure.tolerance.worst_case import box_worst_case
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SAMPLES = 10_000

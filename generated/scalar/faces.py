@@ -9,7 +9,8 @@
 
 Scalar backend: one point at a time, plain Python on floats and small sequences, with no
 array operations, so that numba compiles these functions into the compiled kernels
-(``formclosure/*_compiled.py``).  A vector output is a tuple.
+(the ``kernels/`` modules of ``formclosure.edge`` and ``formclosure.search``).  A vector
+output is a tuple.
 """
 
 import numpy as np

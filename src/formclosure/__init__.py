@@ -5,15 +5,11 @@ Polygonal Objects".  The numeric kernels are generated from SymPy derivations (`
 into ``formclosure.generated``; the runtime needs only NumPy, SciPy and CasADi.
 """
 
-from formclosure.batch import solve_many
-from formclosure.edge_optimal import (
-    EdgeOptimalBatch,
-    EdgeOptimalResult,
-    edge_optimal,
-    edge_optimal_many,
-)
-from formclosure.edge_table import EdgeTable
-from formclosure.errors import (
+import sys
+
+from formclosure import _moved
+from formclosure.app.batch import solve_many
+from formclosure.base.errors import (
     BatchError,
     FormClosureError,
     InvalidConstraint,
@@ -26,11 +22,25 @@ from formclosure.errors import (
     MissingExtra,
     PartFileError,
 )
-from formclosure.force_space import force_space
-from formclosure.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
-from formclosure.polygon import GeometryWarning, Polygon
-from formclosure.tolerance import ContactRegions, WorstCase, contact_regions, worst_case_quality
-from formclosure.wrench import quality
+from formclosure.edge.edge_optimal import (
+    EdgeOptimalBatch,
+    EdgeOptimalResult,
+    edge_optimal,
+    edge_optimal_many,
+)
+from formclosure.geometry.edge_table import EdgeTable
+from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.model.force_space import force_space
+from formclosure.model.wrench import quality
+from formclosure.search.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
+from formclosure.tolerance.worst_case import (
+    ContactRegions,
+    WorstCase,
+    contact_regions,
+    worst_case_quality,
+)
+
+_moved.install(sys.modules[__name__])  # the module paths of version 0.1, for one more version
 
 __all__ = [
     "Contact",

@@ -2,6 +2,6 @@
 
 import sys
 
-from formclosure.cli import main
+from formclosure.app.cli import main
 
 sys.exit(main())

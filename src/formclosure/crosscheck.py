@@ -22,12 +22,12 @@ from itertools import product
 import casadi as ca
 import numpy as np
 
-from formclosure.closure_region import class_margin
-from formclosure.edge_optimal import EdgeOptimalResult
-from formclosure.edge_table import EdgeTable
-from formclosure.force_space import force_space
+from formclosure.edge.closure_region import class_margin
+from formclosure.edge.result import EdgeOptimalResult
 from formclosure.generated.casadi import faces as faces_ca
-from formclosure.wrench import (
+from formclosure.geometry.edge_table import EdgeTable
+from formclosure.model.force_space import force_space
+from formclosure.model.wrench import (
     FACE_SIGN,
     FACES,
     ORIENTATIONS,

@@ -13,7 +13,7 @@ import math
 import os
 from pathlib import Path
 
-from formclosure.errors import PartFileError
+from formclosure.base.errors import PartFileError
 from formclosure.readers.common import MAX_BYTES, MAX_ENTITIES, fail
 
 FORMATS = {

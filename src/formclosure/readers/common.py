@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formclosure.errors import FormClosureError, PartFileError
-from formclosure.polygon import MAX_VERTICES, EdgeSource, Polygon
+from formclosure.base.errors import FormClosureError, PartFileError
+from formclosure.geometry.polygon import MAX_VERTICES, EdgeSource, Polygon
 
 MAX_BYTES = 64 * 1024 * 1024
 MAX_ENTITIES = 200_000  # drawing entities, path segments or JSON items a reader looks at

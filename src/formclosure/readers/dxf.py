@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formclosure.errors import FormClosureError
-from formclosure.polygon import EdgeSource
+from formclosure.base.errors import FormClosureError
+from formclosure.geometry.polygon import EdgeSource
 from formclosure.readers.common import (
     MAX_ENTITIES,
     LogNotes,

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from formclosure.polygon import EdgeSource
+from formclosure.geometry.polygon import EdgeSource
 from formclosure.readers.common import Outline
 
 FILL_RULES = ("nonzero", "evenodd")

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formclosure.errors import FormClosureError
-from formclosure.polygon import MAX_VERTICES, EdgeSource
+from formclosure.base.errors import FormClosureError
+from formclosure.geometry.polygon import MAX_VERTICES, EdgeSource
 from formclosure.readers.common import MAX_ENTITIES, Outline, fail, polygon
 from formclosure.readers.fill import filled_region, region_outline, snap_ring
 

@@ -9,9 +9,9 @@ import math
 import warnings
 from pathlib import Path
 
-from formclosure.edge_table import EdgeTable
-from formclosure.errors import FormClosureError
-from formclosure.polygon import MAX_VERTICES
+from formclosure.base.errors import FormClosureError
+from formclosure.geometry.edge_table import EdgeTable
+from formclosure.geometry.polygon import MAX_VERTICES
 from formclosure.readers.common import MAX_ENTITIES, fail, polygon
 
 

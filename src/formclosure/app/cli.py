@@ -1,0 +1,848 @@
+"""The ``formclosure`` command: part files in, optimal contacts and pictures out."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from formclosure.app.document import (
+    PartSolution,
+    SolveOptions,
+    StatusLine,
+    file_error,
+    no_grasp_message,
+    once,
+    read,
+    regions_document,
+    solve_document,
+    solve_file,
+)
+from formclosure.base.errors import FormClosureError, MissingExtra
+from formclosure.base.extras import require
+from formclosure.edge.edge_optimal import edge_optimal
+from formclosure.geometry.edge_table import EdgeTable
+from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.search.object_optimal import (
+    ObjectOptimalResult,
+    default_torque_scale,
+    grasp_contacts,
+    optimal_grasp,
+)
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit code 2 (argparse prints usage otherwise)
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _number(text: str, what: str = "a number") -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+
+
+def _scale(text: str) -> float | str:
+    if text == "radius":
+        return text
+    value = _number(text, "a number or 'radius'")
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the torque scale must be positive, got {text!r}")
+    return value
+
+
+def _length(text: str) -> float:
+    value = _number(text)
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(
+            f"expected a non-negative length in part units, got {text!r}"
+        )
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _number(text)
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _fraction(text: str) -> float:
+    value = _number(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"the fraction must be between 0 and 1, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= value <= 1024:
+        raise argparse.ArgumentTypeError(f"expected 1 to 1024 workers, got {text!r}")
+    return value
+
+
+def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != count or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return values
+
+
+def _box(text: str) -> tuple[float, ...]:
+    return _numbers(text, 4, "four numbers XMIN,YMIN,XMAX,YMAX")
+
+
+def _point(text: str) -> tuple[float, ...]:
+    return _numbers(text, 2, "a point X,Y")
+
+
+def _edge_list(text: str) -> tuple[str | int, ...]:
+    edges = tuple(int(e) if e.strip().isdigit() else e.strip() for e in text.split(","))
+    if not all(edges):
+        raise argparse.ArgumentTypeError(f"expected edge labels such as E1,E4, got {text!r}")
+    return edges
+
+
+def _friction(text: str) -> float:
+    value = _number(text, "a friction coefficient")
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(
+            f"friction must be a finite number >= 0 (the coefficient mu), got {text!r}"
+        )
+    return value
+
+
+def _seconds(text: str) -> float:
+    value = _number(text, "a number of seconds")
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"the time limit must be positive, got {text!r}")
+    return value
+
+
+def build_parser() -> Parser:
+    parser = Parser(
+        prog="formclosure",
+        description="Optimal four-point form-closure grasps and fixtures of polygonal parts "
+        "(Cornella & Suarez): the four frictionless contacts that resist the largest wrench in "
+        "every direction (the maximum-ball quality Q).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    reading = Parser(add_help=False)  # how a part file is read and its edges measured
+    reading.add_argument(
+        "--margin",
+        type=_length,
+        default=0.0,
+        metavar="M",
+        help="security distance excluded at both ends of every edge (the paper's margin; "
+        "default 0); it applies at the outline's corners, not at the chord breaks of a "
+        "flattened arc or curve",
+    )
+    reading.add_argument(
+        "--torque-scale",
+        type=_scale,
+        default=None,
+        metavar="L|radius",
+        help="the metric constant lambda of the wrench space w = (f, lambda tau). Default for "
+        "outlines: 'radius' = 1 / (largest distance from the centre of mass to the outline), "
+        "so Q and the contacts do not depend on the drawing's unit; 1 is the paper's lambda "
+        "(and the default for edge tables)",
+    )
+    reading.add_argument("--layer", metavar="NAME", help="DXF: use only the entities on this layer")
+    reading.add_argument(
+        "--path",
+        dest="path_id",
+        metavar="ID",
+        help="SVG: the element with this id instead of the largest visible closed outline",
+    )
+    reading.add_argument(
+        "--join-tolerance",
+        type=_positive,
+        default=None,
+        metavar="T",
+        help="DXF: largest gap between curve ends that still joins them into one outline "
+        "(default 1e-6 of the drawing's extent); SVG: points this close are merged (default "
+        "1.5 units of the coordinates' last digit, at most 2e-3 of the extent)",
+    )
+    reading.add_argument(
+        "--chord-tolerance",
+        type=_length,
+        default=1e-3,
+        metavar="T",
+        help="largest distance between an arc or curve and the chords that replace it "
+        "(DXF, SVG; default 0.001)",
+    )
+    common = Parser(add_help=False, parents=[reading])
+    common.add_argument(
+        "part",
+        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
+        ".wkt or .geojson",
+    )
+    whole = Parser(add_help=False)  # how a whole part is solved (solve and batch)
+    whole.add_argument(
+        "--search",
+        choices=("best-first", "paper"),
+        default="best-first",
+        help="whole-part search: best-first branch and bound with a proof (default), or the "
+        "paper's Algorithm 1 (Q_f order, for reproduction)",
+    )
+    whole.add_argument(
+        "--time-limit",
+        type=_seconds,
+        default=None,
+        metavar="S",
+        help="stop after about S seconds with the best grasp found and its certified gap",
+    )
+    whole.add_argument(
+        "--tolerance",
+        type=_length,
+        default=None,
+        metavar="R",
+        help="the robust-optimal grasp for locators within +-R (length) of their places: the "
+        "best worst-case Q; also reports the nominal optimum and what it gives up",
+    )
+    whole.add_argument(
+        "--boxes",
+        choices=("clipped", "inside"),
+        default="clipped",
+        help="with --tolerance: a box of placements is clipped where it meets the end of the "
+        "usable edge (default; what the worst case of a given grasp measures), or kept whole "
+        "inside it (the margin as a hard limit)",
+    )
+    whole.add_argument(
+        "--friction",
+        type=_friction,
+        default=0.0,
+        metavar="MU",
+        help="friction coefficient of every contact (default 0: frictionless); each contact "
+        "pushes within its friction cone (unit normal force)",
+    )
+    whole.add_argument(
+        "--contacts",
+        type=int,
+        choices=(2, 3, 4),
+        default=4,
+        metavar="K",
+        help="number of contacts, 2, 3 or 4 (default 4; fewer than four need --friction)",
+    )
+    fixture = whole.add_argument_group("fixture constraints")
+    fixture.add_argument(
+        "--keep-out",
+        type=_box,
+        action="append",
+        default=[],
+        metavar="XMIN,YMIN,XMAX,YMAX",
+        help="a zone no contact may lie strictly inside (its boundary is allowed; repeatable)",
+    )
+    fixture.add_argument(
+        "--keep-out-layer",
+        metavar="NAME",
+        help="DXF: the closed shapes on this layer are keep-out zones (never the part)",
+    )
+    fixture.add_argument(
+        "--keep-out-id",
+        dest="keep_out_ids",
+        action="append",
+        default=[],
+        metavar="ID",
+        help="SVG: the element with this id is a keep-out zone, never the part (repeatable)",
+    )
+    fixture.add_argument(
+        "--allowed-edges",
+        type=_edge_list,
+        metavar="E1,E4,...",
+        help="the only edges contacts may use (labels, or 0-based edge numbers)",
+    )
+    fixture.add_argument(
+        "--fix",
+        dest="fixed",
+        type=_point,
+        action="append",
+        default=[],
+        metavar="X,Y",
+        help="a contact already placed at this point of the outline; the search places the "
+        "others (repeatable, up to four)",
+    )
+    solve = sub.add_parser(
+        "solve",
+        parents=[common, whole],
+        help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
+        description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
+        "edge-optimal grasp G_e on four given edges (Algorithm 2).",
+    )
+
+    solve.add_argument(
+        "--edges",
+        metavar="E6,E1,E7,E4",
+        help="four edge labels as in the edge table (repeat one for two contacts on an edge)",
+    )
+    solve.add_argument(
+        "--regions",
+        type=_fraction,
+        default=None,
+        metavar="F",
+        help="contact regions around the grasp: the largest tolerance keeping Q >= F Q, each "
+        "contact's interval on its own (0 < F < 1)",
+    )
+    solve.add_argument("--json", action="store_true", help="print one JSON document")
+    solve.add_argument(
+        "--html",
+        metavar="FILE",
+        help="write a self-contained HTML report: drawing, contact table, Q, gap, status, "
+        "tolerance and regions when asked, force and wrench space",
+    )
+    solve.add_argument("--plot", metavar="FILE", help="write a picture (.png, .svg or .pdf)")
+    solve.add_argument(
+        "--crosscheck",
+        action="store_true",
+        help="also solve the winning edge set with IPOPT (per orientation class) and compare",
+    )
+    solve.add_argument("--quiet", action="store_true", help="no notes or progress bar")
+    tol = sub.add_parser(
+        "tolerance",
+        parents=[common],
+        help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
+        "fixtures",
+        description="Worst-case quality of the optimal fixture and of the robust-optimal "
+        "fixture for each r (boxes clipped at the usable edge ends, and whole inside them) "
+        "against the locator tolerance r (a curve to read at a glance).",
+    )
+    tol.add_argument("--plot", metavar="FILE", help="write the curve (.png, .svg or .pdf)")
+    tol.add_argument(
+        "--max",
+        dest="r_max",
+        type=_positive,
+        default=None,
+        metavar="R",
+        help="largest tolerance (default: a tenth of the part's size)",
+    )
+    tol.add_argument("--steps", type=int, default=8, metavar="N", help="tolerances (default 8)")
+    tol.add_argument("--json", action="store_true", help="print the curves as JSON")
+    batch = sub.add_parser(
+        "batch",
+        parents=[reading, whole],
+        help="solve many part files into one results table (Parquet, CSV or JSON lines), on Dask",
+        description="Solve every part file (directories and globs expand to the part files "
+        "they hold) into one table, one flat row per part, written as parts finish; a rerun "
+        "with the same --out skips the parts already there (same file content and options). "
+        "Runs on a local Dask cluster, or on an existing one with --scheduler. Exit 0 when "
+        "every part was solved, 1 when some rows are errors, 2 on usage errors.",
+    )
+    batch.add_argument("parts", nargs="+", metavar="PART", help="part files, directories, globs")
+    batch.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="the results table: .parquet, .csv or .jsonl",
+    )
+    batch.add_argument(
+        "--workers",
+        type=_count,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: the machine's cores)",
+    )
+    batch.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the existing Dask cluster of this scheduler (e.g. tcp://host:8786); the "
+        "part files must be readable there at the same paths, formclosure installed",
+    )
+    batch.add_argument(
+        "--force", action="store_true", help="solve every part again, even those already done"
+    )
+    batch.add_argument(
+        "--html",
+        metavar="DIR",
+        help="write an HTML report per part solved in this run into DIR, and DIR/index.html",
+    )
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    sub.add_parser(
+        "table",
+        parents=[common],
+        help="print the edge table (Fig. 6): normal angle and real torque range per edge",
+        description="Print the Fig. 6-style edge table of a part: inward normal angle and the "
+        "real torque range R_i = [tau_min, tau_max] of every usable edge.",
+    )
+    return parser
+
+
+class Progress(StatusLine):
+    """A progress line on stderr, shown only after about a second and only on a terminal:
+    the incumbent Q and the certified gap (best-first), or sets done (the paper's search)."""
+
+    def __init__(self, enabled: bool) -> None:
+        super().__init__(enabled)
+        self.start = time.perf_counter()
+
+    def __call__(self, info: dict) -> None:
+        if not self.enabled or time.perf_counter() - self.start < 1.0:
+            return
+        if "total" in info:
+            bar = self.bar(info["done"], info["total"])
+            self.show(f"searching edge sets {bar}  Q {info['quality']:.6f}")
+        else:
+            gap = info["upper_bound"] - info["quality"]
+            self.show(
+                f"searching: Q {info['quality']:.6f}, gap {gap:.2e}, "
+                f"{info['solved']} sets solved, {info['bounded']} bounded"
+            )
+
+
+def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> ObjectOptimalResult:
+    names = [s.strip() for s in labels.split(",") if s.strip()]
+    r = edge_optimal(table, names)
+    contacts = (
+        grasp_contacts(part, table, r.edges, r.torques, margin, torque_scale)
+        if r.quality > 0
+        else ()
+    )
+    stats = {"search": "edges", "edge_sets": 1, "solved": 1}
+    return ObjectOptimalResult(
+        r.quality,
+        tuple(c.edge for c in contacts),
+        r.torques,
+        r.upper_bound,
+        contacts,
+        stats,
+        r.status,
+        table,
+        r,
+        r.quality + (r.diagnostics.gap if r.diagnostics else 0.0),
+        tuple(r.edges),
+    )
+
+
+def _print_table(doc: dict) -> None:
+    if not doc["form_closure"]:
+        print(f"no form-closure grasp: {doc['status']}")
+    else:
+        print(f"quality Q        {doc['quality']:.7f}")
+        print(f"upper bound Q_f  {doc['upper_bound']:.7f}")
+        print(f"edges            {', '.join(doc['edges'])}")
+        print()
+        print(f"torque scale     {doc['torque_scale']:.7g}")
+        if doc["friction"] > 0 or doc["contact_count"] != 4:
+            print(f"contacts         {doc['contact_count']}, friction {doc['friction']:g}")
+        print()
+        head = f"{'edge':<8}{'point':>24}  {'normal':>18}  {'torque':>10}  {'along':>10}  source"
+        print(head)
+        for c in doc["contacts"]:
+            pt = "-" if c["point"] is None else f"({c['point'][0]:.5f}, {c['point'][1]:.5f})"
+            nm = f"({c['normal'][0]:.4f}, {c['normal'][1]:.4f})"
+            at = "-" if c["outline_position"] is None else f"{c['outline_position']:.5g}"
+            edge = c["edge"] + (" *" if c["fixed"] else "")
+            print(
+                f"{edge:<8}{pt:>24}  {nm:>18}  {c['torque']:>10.5f}  {at:>10}  {c['source'] or '-'}"
+            )
+        if any(c["fixed"] for c in doc["contacts"]):
+            print("* fixed contact (--fix)")
+    if doc.get("constraints"):
+        k = doc["constraints"]
+        what = []
+        if k["keep_out"]:
+            what.append("keep-out zones")
+        if k["allowed_edges"]:
+            what.append("allowed edges " + ", ".join(k["allowed_edges"]))
+        if k["fixed"]:
+            what.append(f"{len(k['fixed'])} fixed contact{'s' * (len(k['fixed']) > 1)}")
+        print(f"\nconstraints      {'; '.join(what)}")
+    s = doc["stats"]
+    print()
+    if s["search"] == "paper":
+        print(
+            f"edge sets {s['edge_sets']}, with the origin inside P_f {s['closure_sets']}, "
+            f"evaluated {s['evaluated']} (Algorithm 1), solved {s['solved']}"
+        )
+    elif s["search"] == "best-first, friction":
+        print(
+            f"edge sets {s['edge_sets']}, boxes bounded {s['bounded']}, split {s['nodes']}; "
+            f"no grasp better than {doc['upper_bound_global']:.7f} "
+            f"(certified gap {doc['gap']:.1e})"
+        )
+    elif s["search"].startswith("best-first"):
+        print(
+            f"edge sets {s['edge_sets']}, bounded {s['bounded']}, solved {s['solved']}; "
+            f"no grasp better than {doc['upper_bound_global']:.7f} "
+            f"(certified gap {doc['gap']:.1e})"
+        )
+    if doc.get("tolerance"):
+        t = doc["tolerance"]
+        print(
+            f"robust for +-{t['r']:g}: worst case {t['worst_case_quality']:.7f} ({t['boxes']} "
+            f"boxes); nominal Q {t['nominal_quality']:.7f}, giving up "
+            f"{t['nominal_given_up']:.7f} of the nominal optimum {t['nominal_optimum']:.7f}"
+        )
+        if t["nominal_optimum_worst_case"] is not None:
+            print(
+                f"the nominal optimum's worst case for +-{t['r']:g}: "
+                f"{t['nominal_optimum_worst_case']:.7f} (boxes clipped at the edge ends)"
+            )
+    if doc.get("regions"):
+        g = doc["regions"]
+        print(
+            f"regions: Q >= {g['level']:.7f} ({g['fraction']:g} Q) for every placement within "
+            f"+-{g['tolerance']:.6g} of the contacts"
+        )
+        for c, (a, b), (p, q) in zip(doc["contacts"], g["torques"], g["alone"], strict=True):
+            print(f"  {c['edge']:<8} torque {a:.5f} .. {b:.5f}; alone {p:.5f} .. {q:.5f}")
+    if doc["crosscheck"]:
+        cc = doc["crosscheck"]
+        verdict = "agree" if cc["agree"] else "DISAGREE"
+        print(
+            f"IPOPT cross-check: Q = {cc['quality']:.9f} ({verdict}, |dQ| = {cc['difference']:.2e})"
+        )
+
+
+def _options(args) -> SolveOptions:
+    return SolveOptions(
+        margin=args.margin,
+        torque_scale=args.torque_scale,
+        chord_tolerance=args.chord_tolerance,
+        join_tolerance=args.join_tolerance,
+        layer=args.layer,
+        path_id=args.path_id,
+        search=getattr(args, "search", "best-first"),
+        time_limit=getattr(args, "time_limit", None),
+        tolerance=getattr(args, "tolerance", None),
+        boxes=getattr(args, "boxes", "clipped"),
+        keep_out=tuple(getattr(args, "keep_out", ())),
+        keep_out_layer=getattr(args, "keep_out_layer", None),
+        keep_out_ids=tuple(getattr(args, "keep_out_ids", ())),
+        allowed_edges=getattr(args, "allowed_edges", None),
+        fixed=tuple(getattr(args, "fixed", ())),
+        friction=getattr(args, "friction", 0.0),
+        contacts=getattr(args, "contacts", 4),
+    )
+
+
+def _solve_edges(args) -> PartSolution:
+    """``--edges``: Algorithm 2 on the four given edges."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        if args.tolerance is not None:
+            raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
+        if _options(args).frictional:
+            raise UsageError(
+                "formclosure: --edges solves four frictionless contacts (Algorithm 2); for "
+                "friction or other contact counts drop --edges (the API's edge_optimal(..., "
+                "friction=mu) takes two to four edges)"
+            )
+        if _options(args).constrained:
+            raise UsageError(
+                "formclosure: keep-out zones, --allowed-edges and --fix constrain the "
+                "whole-part search; drop --edges"
+            )
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
+        if isinstance(part, Polygon):
+            table = part.edge_table(args.margin, scale)
+            lam = part.torque_scale(scale)
+        else:
+            if scale == "radius":
+                raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
+            table, lam = part, float(scale)
+        result = _edge_result(part, table, args.edges, args.margin, scale)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    return PartSolution(part, result, lam, None, notes)
+
+
+def _solve(args) -> int:
+    if _options(args).frictional and (args.regions is not None or args.crosscheck):
+        raise UsageError(
+            "formclosure: --regions and --crosscheck need four frictionless contacts (they "
+            "rest on the frictionless structure of Q); drop them with --friction or --contacts"
+        )
+    if args.edges:
+        solved = _solve_edges(args)
+    else:
+        progress = Progress(not args.quiet)
+        try:
+            solved = solve_file(args.part, _options(args), progress)
+        finally:
+            progress.close()
+    part, result, notes = solved.part, solved.result, solved.notes
+    regions = None
+    if args.regions is not None and result.form_closure:
+        from formclosure.tolerance.worst_case import contact_regions
+
+        regions = contact_regions(part, result, args.regions)
+    crosscheck = None
+    if args.crosscheck and result.form_closure:
+        from formclosure.crosscheck import ipopt_contacts
+
+        table, sel = result.table, list(result.table_edges)
+        q, _, status = ipopt_contacts(table.angles[sel], table.tau_min[sel], table.tau_max[sel])
+        diff = abs(q - result.quality)
+        crosscheck = {"quality": q, "status": status, "difference": diff, "agree": diff <= 1e-7}
+    doc = solve_document(args.part, result, crosscheck, solved.lam)
+    doc["tolerance"] = solved.robust
+    doc["regions"] = regions_document(regions)
+    if not args.quiet:
+        for n in notes:
+            print(f"note: {n}", file=sys.stderr)
+    if args.plot and result.form_closure:
+        from formclosure.app.plot import plot_grasp
+
+        plot_grasp(
+            result,
+            part if isinstance(part, Polygon) else None,
+            args.plot,
+            args.margin,
+            regions,
+            result.worst_case_quality,
+        )
+    if args.html:
+        from formclosure.app.batch import version
+        from formclosure.app.report import html_report
+
+        text = html_report(
+            doc,
+            result,
+            part if isinstance(part, Polygon) else None,
+            regions,
+            notes,
+            args.command_line,
+            version(),
+        )
+        Path(args.html).write_text(text, encoding="utf-8")
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        _print_table(doc)
+        if args.plot and result.form_closure:
+            print(f"picture: {args.plot}")
+        if args.html:
+            print(f"report: {args.html}")
+    if not result.form_closure:
+        message = no_grasp_message(result, args.time_limit)
+        print(f"formclosure: {args.part}: {message}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _read(args):
+    return read(args.part, _options(args))
+
+
+def _tolerance(args) -> int:
+    """Worst-case Q against r: the nominal optimum's, and the robust optimum's for each r."""
+    from formclosure.tolerance.worst_case import worst_case_quality
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
+        nominal = optimal_grasp(part, args.margin, scale)
+        if not nominal.form_closure:
+            raise FormClosureError(f"{args.part}: no form-closure grasp: {nominal.status}")
+        if args.steps < 2 or args.steps > 200:
+            raise UsageError("formclosure: --steps must be between 2 and 200")
+        size = float(np.ptp(part.vertices, axis=0).max()) if isinstance(part, Polygon) else 1.0
+        r_max = args.r_max if args.r_max is not None else 0.1 * size
+        rs = np.linspace(0.0, r_max, args.steps)
+        worst_nominal = [worst_case_quality(part, nominal, r).quality for r in rs]
+        worst_robust, worst_inside = [], []
+        for r in rs:
+            for boxes, out in (("clipped", worst_robust), ("inside", worst_inside)):
+                robust = optimal_grasp(part, args.margin, scale, tolerance=float(r), boxes=boxes)
+                out.append(robust.worst_case_quality or 0.0)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    if args.plot:
+        from formclosure.app.plot import plot_tolerance_curve
+
+        curves = {
+            f"the optimal fixture ({', '.join(c.label for c in nominal.contacts)})": (
+                rs,
+                worst_nominal,
+            ),
+            "the robust-optimal fixture for each r, boxes clipped at the edge ends": (
+                rs,
+                worst_robust,
+            ),
+            "the robust-optimal fixture, boxes whole inside the usable edges": (rs, worst_inside),
+        }
+        plot_tolerance_curve(curves, args.plot, Path(args.part).name)
+    if args.json:
+        doc = {
+            "r": rs.tolist(),
+            "optimal": worst_nominal,
+            "robust": worst_robust,
+            "robust_inside": worst_inside,
+        }
+        print(json.dumps(doc))
+    else:
+        print(f"{'r':>10}  {'optimal':>12}  {'robust':>12}  {'inside':>12}")
+        rows = zip(rs, worst_nominal, worst_robust, worst_inside, strict=True)
+        for r, a, b, c in rows:
+            print(f"{r:>10.5g}  {a:>12.7f}  {b:>12.7f}  {c:>12.7f}")
+        if args.plot:
+            print(f"picture: {args.plot}")
+    return 0
+
+
+def _batch(args) -> int:
+    """``formclosure batch``: rows as parts finish, a summary line, exit 0 / 1."""
+    import os
+
+    from formclosure.app.batch import BatchProgress, ResultsFile, connect, solve_many
+
+    if args.scheduler and args.workers:
+        raise UsageError("formclosure batch: give --workers or --scheduler, not both")
+    ResultsFile(args.out)  # the output format, before any cluster starts
+    client = connect(args.scheduler) if args.scheduler else None
+    workers = None if client else (args.workers or os.cpu_count() or 1)
+    progress = BatchProgress(not args.quiet)
+    start = time.perf_counter()
+    info = {"done": 0, "failed": 0, "skipped": 0, "total": 0}
+
+    def track(state: dict) -> None:
+        info.update(state)
+        progress(state)
+
+    options = _options(args)
+    try:
+        rows = solve_many(
+            args.parts,
+            client=client,
+            workers=workers,
+            out=args.out,
+            force=args.force,
+            progress=track,
+            reports=args.html,
+            command=args.command_line,
+            **{f: getattr(options, f) for f in options.__dataclass_fields__},
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"formclosure batch: interrupted after {info['done']} parts; {args.out} keeps "
+            "them, rerun to finish",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        progress.close()
+        if client is not None:
+            client.close()
+    seconds = time.perf_counter() - start
+    failed = [r for r in rows if r["error"]]
+    where = f"on {args.scheduler}" if args.scheduler else f"on {workers} workers"
+    ran = (
+        f"{info['done']} run in {seconds:.1f} s {where}, "
+        f"{info['done'] / max(seconds, 1e-9):.2f} parts/s"
+        if info["done"]
+        else "nothing left to run"
+    )
+    print(
+        f"formclosure batch: {len(rows)} parts, {len(rows) - len(failed)} solved, "
+        f"{len(failed)} errors ({info['skipped']} already in {args.out}); {ran}; "
+        f"wrote {args.out}",
+        file=sys.stderr,
+    )
+    if not args.quiet:
+        for r in failed[:10]:
+            print(f"  {r['error']}", file=sys.stderr)
+        if len(failed) > 10:
+            print(f"  ... and {len(failed) - 10} more (the error column)", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _table(args) -> int:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = _read(args)
+        scale = default_torque_scale(part, args.torque_scale)
+        if isinstance(part, Polygon):
+            table = part.edge_table(args.margin, scale)
+        elif scale == "radius":
+            raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
+        else:
+            table = part
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    print(f"{'edge':<10}{'normal angle':>14}{'tau_min':>12}{'tau_max':>12}")
+    for label, a, lo, hi in table.rows():
+        print(f"{label:<10}{a:>14.4f}{lo:>12.4f}{hi:>12.4f}")
+    return 0
+
+
+NUMBER_LISTS = ("--keep-out", "--fix")  # options whose values may start with a minus sign
+
+
+def _joined(argv: Sequence[str]) -> list[str]:
+    """``--keep-out -1,0,2,3`` as ``--keep-out=-1,0,2,3`` (argparse would take the value for
+    an option)."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in NUMBER_LISTS and arg[:1] == "-" and arg[1:2] in "0123456789.":
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = None
+    try:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(_joined(argv))
+        args.command_line = shlex.join(["formclosure", *argv])
+        if getattr(args, "plot", None):  # before any work: the name, and the extra it needs
+            from formclosure.app.plot import FORMATS
+
+            if not args.plot.lower().endswith(FORMATS):
+                raise UsageError(
+                    f"formclosure: --plot {args.plot}: use a .png, .svg or .pdf file name"
+                )
+            require("matplotlib", "plot", "--plot")
+        if args.command == "tolerance":
+            return _tolerance(args)
+        if args.command == "batch":
+            return _batch(args)
+        if args.command == "solve":
+            return _solve(args)
+        return _table(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except FormClosureError as exc:
+        part = getattr(args, "part", None)
+        about_the_file = part is not None and not isinstance(exc, MissingExtra)
+        message = file_error(part, str(exc)) if about_the_file else str(exc)
+        print(f"formclosure: {message}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # the reader of our output went away (| head): stop quietly
+        sys.stderr.close()
+        return 0
+    except OSError as exc:
+        print(f"formclosure: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("formclosure: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

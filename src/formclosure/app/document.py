@@ -1,0 +1,309 @@
+"""Solving one part file as ``formclosure solve`` does, and its JSON document
+(schema ``formclosure.solve/1``); the command line and ``formclosure batch`` share both."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from formclosure.base.errors import FormClosureError
+from formclosure.friction.cones import check_contacts, check_friction
+from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.readers import read_keep_out, read_part
+from formclosure.search.object_optimal import (
+    SEARCHES,
+    ObjectOptimalResult,
+    default_torque_scale,
+    optimal_grasp,
+)
+from formclosure.tolerance.robust import BOXES
+from formclosure.tolerance.worst_case import check_length
+
+SCHEMA = "formclosure.solve/1"
+
+
+class StatusLine:
+    """One line on stderr, rewritten in place, shown only on a terminal (the progress of
+    ``formclosure solve`` and ``formclosure batch``)."""
+
+    WIDTH = 30  # characters of a bar
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.shown = False
+
+    @classmethod
+    def bar(cls, done: int, total: int) -> str:
+        fill = int(cls.WIDTH * done / max(total, 1))
+        return f"[{'#' * fill}{'.' * (cls.WIDTH - fill)}] {done}/{total}"
+
+    def show(self, line: str) -> None:
+        sys.stderr.write("\r" + line.ljust(78))
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """The options of ``formclosure solve`` that a whole-part solve depends on."""
+
+    margin: float = 0.0
+    torque_scale: float | str | None = None  # None: "radius" for outlines, 1 for edge tables
+    chord_tolerance: float = 1e-3
+    join_tolerance: float | None = None
+    layer: str | None = None
+    path_id: str | None = None
+    search: str = "best-first"
+    time_limit: float | None = None
+    tolerance: float | None = None
+    boxes: str = "clipped"
+    keep_out: tuple[tuple[float, float, float, float], ...] = ()  # boxes
+    keep_out_layer: str | None = None  # DXF: the closed shapes on this layer are zones
+    keep_out_ids: tuple[str, ...] = ()  # SVG: these elements are zones
+    allowed_edges: tuple[str | int, ...] | None = None
+    fixed: tuple[tuple[float, float], ...] = ()
+    friction: float = 0.0  # the coefficient mu of every contact
+    contacts: int = 4  # how many contacts
+
+    def __post_init__(self) -> None:
+        def number(name, value, low, strict, optional=True):
+            if value is None and optional:
+                return
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if not ok or not math.isfinite(value) or value < low or (strict and value == low):
+                bound = "positive" if strict else "non-negative"
+                raise FormClosureError(f"option {name}: expected a {bound} number, got {value!r}")
+
+        number("margin", self.margin, 0.0, False, optional=False)
+        number("chord_tolerance", self.chord_tolerance, 0.0, True, optional=False)
+        number("join_tolerance", self.join_tolerance, 0.0, True)
+        number("time_limit", self.time_limit, 0.0, True)
+        if self.tolerance is not None:
+            check_length(self.tolerance)
+        if self.torque_scale != "radius":
+            number("torque_scale", self.torque_scale, 0.0, True)
+        for name, value, allowed in (
+            ("search", self.search, SEARCHES),
+            ("boxes", self.boxes, BOXES),
+        ):
+            if value not in allowed:
+                raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
+        object.__setattr__(self, "friction", check_friction(self.friction))
+        object.__setattr__(self, "contacts", check_contacts(self.contacts))
+        for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
+            object.__setattr__(self, name, _tuples(getattr(self, name)))
+        if self.allowed_edges is not None:
+            object.__setattr__(self, "allowed_edges", tuple(self.allowed_edges))
+
+    @property
+    def frictional(self) -> bool:
+        """Friction, or other than four contacts: the frictional search."""
+        return self.friction > 0.0 or self.contacts != 4
+
+    @property
+    def constrained(self) -> bool:
+        return bool(
+            self.keep_out
+            or self.keep_out_layer
+            or self.keep_out_ids
+            or self.allowed_edges is not None
+            or self.fixed
+        )
+
+
+def _tuples(value) -> tuple:
+    return tuple(tuple(v) if isinstance(v, list | tuple) else v for v in (value or ()))
+
+
+@dataclass(frozen=True)
+class PartSolution:
+    """A part read and solved: the part, its grasp, the lambda used and the notes."""
+
+    part: object  # Polygon or EdgeTable
+    result: ObjectOptimalResult
+    lam: float
+    robust: dict | None  # robust_document with a tolerance
+    notes: list[str]
+    read_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+
+def read(path, options: SolveOptions):
+    """``(part, notes)`` of a part file with the reader options."""
+    return read_part(
+        path,
+        options.chord_tolerance,
+        layer=options.layer,
+        path_id=options.path_id,
+        join_tolerance=options.join_tolerance,
+        keep_out_layer=options.keep_out_layer,
+        keep_out_ids=options.keep_out_ids,
+    )
+
+
+def constraints_of(path, options: SolveOptions) -> tuple[dict, list[str]]:
+    """``optimal_grasp``'s keep-out, allowed-edge and fixed-contact arguments from the
+    options (zones drawn in the file read from it), and the notes saying what was read."""
+    if not options.constrained:
+        return {}, []
+    zones, notes = list(options.keep_out), []
+    if options.keep_out_layer is not None or options.keep_out_ids:
+        drawn, note = read_keep_out(
+            path,
+            options.keep_out_layer,
+            options.keep_out_ids,
+            options.chord_tolerance,
+            options.join_tolerance,
+        )
+        zones.append(drawn)
+        notes.append(note)
+    return {
+        "keep_out": zones or None,
+        "allowed_edges": options.allowed_edges,
+        "fixed": list(options.fixed) or None,
+    }, notes
+
+
+def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
+    """Read a part file and solve it for its optimal (or robust-optimal) grasp."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        start = time.perf_counter()
+        part, notes = read(path, options)
+        limits, zone_notes = constraints_of(path, options)
+        notes += zone_notes
+        read_seconds = time.perf_counter() - start
+        scale = default_torque_scale(part, options.torque_scale)
+        if isinstance(part, Polygon):
+            lam = part.torque_scale(scale)
+        elif scale == "radius":
+            raise FormClosureError(f"{path}: --torque-scale radius needs a part outline")
+        else:
+            lam = float(scale)
+        result = optimal_grasp(
+            part,
+            options.margin,
+            scale,
+            progress=progress,
+            search=options.search,
+            time_limit=options.time_limit,
+            tolerance=options.tolerance,
+            boxes=options.boxes,
+            friction=options.friction,
+            contacts=options.contacts,
+            **limits,
+        )
+        robust = None
+        if options.tolerance is not None:
+            nominal = optimal_grasp(
+                part,
+                options.margin,
+                scale,
+                search=options.search,
+                time_limit=options.time_limit,
+                **limits,
+            )
+            robust = robust_document(part, result, nominal, options.tolerance)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    solve_seconds = time.perf_counter() - start - read_seconds
+    return PartSolution(part, result, lam, robust, notes, read_seconds, solve_seconds)
+
+
+def file_error(path, message: str) -> str:
+    """The one-line error of a part file: the message, naming the file first."""
+    path = str(path)
+    return message if message.startswith(path) else f"{path}: {message}"
+
+
+def once(notes: list[str]) -> list[str]:
+    """Each note once, in order."""
+    return list(dict.fromkeys(notes))
+
+
+def no_grasp_message(result: ObjectOptimalResult, time_limit: float | None) -> str:
+    """Why there is no grasp, in one line (the command's error and a batch row's)."""
+    if result.status.startswith("time limit"):
+        return (
+            f"no grasp found within --time-limit {time_limit:g} s (the search had not "
+            "finished; give it more time)"
+        )
+    return f"no form-closure grasp is possible: {result.status}"
+
+
+def solve_document(
+    path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float
+) -> dict:
+    """The JSON document of ``formclosure solve --json`` (README, "JSON output")."""
+    return {
+        "schema": SCHEMA,
+        "part": path,
+        "form_closure": result.form_closure,
+        "status": result.status,
+        "quality": result.quality,
+        "upper_bound": result.upper_bound,
+        "upper_bound_global": result.upper_bound_global,
+        "gap": result.gap,
+        "torque_scale": lam,
+        "friction": result.friction,
+        "contact_count": result.contact_count,
+        "edges": [c.label for c in result.contacts],
+        "edge_numbers": [c.edge for c in result.contacts],
+        "contacts": [
+            {
+                "edge": c.label,
+                "point": list(c.point) if c.point is not None else None,
+                "normal": [float(np.cos(c.angle)), float(np.sin(c.angle))],
+                "angle": c.angle,
+                "torque": c.torque,
+                "source": c.source,
+                "outline_position": c.outline_position,
+                "fixed": c.fixed,
+                "forces": None if c.forces is None else [list(f) for f in c.forces],
+            }
+            for c in result.contacts
+        ],
+        "stats": dict(result.stats),
+        "constraints": None if result.constraints is None else result.constraints.document(),
+        "crosscheck": crosscheck,
+    }
+
+
+def robust_document(part, robust, nominal, r: float) -> dict:
+    """The robust grasp against the nominal optimum (JSON and text)."""
+    from formclosure.tolerance.worst_case import worst_case_quality
+
+    doc = {
+        "r": r,
+        "boxes": robust.boxes,
+        "worst_case_quality": robust.worst_case_quality,
+        "nominal_quality": robust.quality,
+        "nominal_optimum": nominal.quality,
+        "nominal_given_up": nominal.quality - robust.quality,
+        "nominal_optimum_worst_case": None,
+    }
+    if nominal.form_closure:
+        doc["nominal_optimum_worst_case"] = worst_case_quality(part, nominal, r).quality
+    return doc
+
+
+def regions_document(regions) -> dict | None:
+    if regions is None:
+        return None
+    return {
+        "fraction": regions.fraction,
+        "level": regions.level,
+        "tolerance": regions.tolerance,
+        "torques": regions.torques.tolist(),
+        "segments": None if regions.segments is None else regions.segments.tolist(),
+        "alone": regions.alone.tolist(),
+    }

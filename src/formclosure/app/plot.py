@@ -1,0 +1,242 @@
+"""Pictures of a grasp: the part with its contacts, P_f with Q_f, and P_w with the ball of Q."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from formclosure.base.extras import require
+from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.search.object_optimal import ObjectOptimalResult
+
+FORMATS = (".png", ".svg", ".pdf")
+SIZE_INCHES = (15.0, 5.0)
+DPI = 100
+LABEL_EDGES = 24  # parts with more edges get labels on the contact edges only
+
+
+def plot_grasp(
+    result: ObjectOptimalResult,
+    part: Polygon | None,
+    path: str | Path,
+    margin: float = 0.0,
+    regions=None,
+    worst_case: float | None = None,
+) -> Path:
+    """Write the picture of ``result`` to ``path`` (.png, .svg or .pdf, 1500 x 500 px).
+
+    ``regions`` (``tolerance.ContactRegions``): each contact's region drawn as a thick segment
+    on its edge; ``worst_case``: the worst-case ball drawn beside the nominal one.
+    """
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    fig = plt.figure(figsize=SIZE_INCHES, dpi=DPI)
+    ax_part = fig.add_subplot(1, 3, 1)
+    ax_force = fig.add_subplot(1, 3, 2)
+    ax_wrench = fig.add_subplot(1, 3, 3, projection="3d")
+    angles = np.array([c.angle for c in result.contacts])
+    torques = np.array([c.torque for c in result.contacts])
+
+    if part is not None:
+        v = np.vstack([part.vertices, part.vertices[:1]])
+        size = float(np.ptp(part.vertices, axis=0).max())
+        ax_part.fill(v[:, 0], v[:, 1], color="0.93", zorder=0)
+        ax_part.plot(v[:, 0], v[:, 1], color="0.55", lw=1)
+        # every edge's label on small parts; on parts of many (flattened) edges only the
+        # contact edges', which would otherwise be lost among the others
+        named = {c.label for c in result.contacts}
+        for e in part.edges:
+            if len(part.edges) <= LABEL_EDGES or e.label in named:
+                mid = 0.5 * (e.start + e.end)
+                ax_part.annotate(
+                    e.label,
+                    mid - 0.06 * size * e.normal,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="0.3",
+                )
+        limits = result.constraints
+        if limits is not None and limits.zones is not None:
+            import shapely
+
+            for k, zone in enumerate(shapely.get_parts(limits.zones)):
+                x, y = zone.exterior.xy
+                ax_part.fill(
+                    x,
+                    y,
+                    facecolor="none",
+                    edgecolor="tab:orange",
+                    hatch="///",
+                    lw=1,
+                    zorder=1,
+                    label="keep-out" if k == 0 else None,
+                )
+            ax_part.update_datalim(shapely.get_coordinates(limits.zones))
+        if result.table is not None and result.table.spans is not None:  # the pieces searched
+            f, t = part.frame, result.table
+            k = [
+                part.labels.index(e)
+                for e, r in zip(t.edges, range(len(t)), strict=True)
+                if r not in t.fixed
+            ]
+            spans = np.array([t.spans[r] for r in range(len(t)) if r not in t.fixed])
+            usable = [
+                (f.start[e] + a * f.direction[e], f.start[e] + b * f.direction[e])
+                for e, (a, b) in zip(k, spans, strict=True)
+            ]
+        else:
+            with warnings.catch_warnings():  # the solve has said which edges are unusable
+                warnings.simplefilter("ignore", GeometryWarning)
+                usable = [(a, b) for _, a, b in part.usable_edges(margin)]
+        ax_part.add_collection(LineCollection(usable, color="tab:blue", lw=2.5))
+        ax_part.plot(*part.center, marker="+", color="k", ms=12, mew=2, label="centre of mass")
+        if regions is not None and regions.segments is not None:
+            for k, seg in enumerate(regions.segments):
+                ax_part.plot(
+                    seg[:, 0],
+                    seg[:, 1],
+                    color="tab:green",
+                    lw=7,
+                    alpha=0.6,
+                    solid_capstyle="butt",
+                    label=f"regions (±{regions.tolerance:.3g})" if k == 0 else None,
+                )
+        tails = []
+        for c in result.contacts:
+            p = np.array(c.point)
+            f = np.array([np.cos(c.angle), np.sin(c.angle)])
+            tails.append(p - 0.18 * size * f)
+            for edge in c.forces or ():  # the friction cone, drawn outside the part
+                g = np.asarray(edge) / np.hypot(*edge)
+                tails.append(p - 0.18 * size * g)
+                ax_part.plot(*np.stack([p, tails[-1]]).T, color="tab:red", lw=1, alpha=0.6)
+            ax_part.annotate(
+                "", p, tails[-1], arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2}
+            )
+            if c.fixed:
+                ax_part.plot(*p, "s", color="k", ms=9, mfc="none", mew=2, zorder=5)
+            ax_part.plot(*p, "o", color="tab:red", ms=6)
+        if any(c.fixed for c in result.contacts):
+            ax_part.plot([], [], "s", color="k", ms=9, mfc="none", mew=2, label="fixed")
+        ax_part.update_datalim(np.array(tails).reshape(-1, 2))  # the arrows inside the frame
+        ax_part.autoscale_view()
+        ax_part.set_aspect("equal")
+        ax_part.set_title(f"contacts: {', '.join(c.label for c in result.contacts)}")
+        ax_part.legend(loc="best", fontsize=8)
+    else:
+        ax_part.axis("off")
+        rows = [f"{c.label}: angle {c.angle:.4f}, torque {c.torque:.4f}" for c in result.contacts]
+        ax_part.text(0.02, 0.5, "\n".join(rows), family="monospace", va="center")
+
+    # force space: P_f and the circle of radius Q_f (eq. 6); with friction the cone edges
+    f = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    w = np.column_stack([f, torques])
+    mu = result.friction
+    if mu > 0:
+        from scipy.spatial import ConvexHull
+
+        w = result.cone_wrenches()
+        f = w[:, :2]
+    order = np.argsort(np.mod(np.arctan2(f[:, 1], f[:, 0]), 2 * np.pi))
+    hull = np.vstack([f[order], f[order][:1]])
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax_force.plot(np.cos(t), np.sin(t), ":", color="0.6", lw=1)
+    ax_force.fill(hull[:, 0], hull[:, 1], color="tab:blue", alpha=0.2)
+    ax_force.plot(hull[:, 0], hull[:, 1], color="tab:blue", label="P_f")
+    ax_force.plot(
+        result.upper_bound * np.cos(t),
+        result.upper_bound * np.sin(t),
+        color="tab:orange",
+        label=f"Q_f = {result.upper_bound:.4f}",
+    )
+    per = len(f) // len(result.contacts)  # forces per contact: 1, or 2 with friction
+    for k, g in enumerate(f):
+        ax_force.annotate("", g, (0, 0), arrowprops={"arrowstyle": "-|>", "color": "tab:red"})
+        label = result.contacts[k // per].label + ("+-"[k % per] if per == 2 else "")
+        ax_force.annotate(label, 1.08 * g, ha="center", va="center", fontsize=8)
+    reach = 1.25 * max(1.0, float(np.abs(f).max()))
+    ax_force.set_aspect("equal")
+    ax_force.set_xlim(-reach, reach)
+    ax_force.set_ylim(-reach, reach)
+    ax_force.set_title("force space")
+    ax_force.legend(loc="lower right", fontsize=8)
+
+    # wrench space: the tetrahedron P_w and the inscribed ball of radius Q
+    faces = ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
+    if mu > 0:
+        faces = ConvexHull(w).simplices
+    tris = [[w[i], w[j], w[k]] for i, j, k in faces]
+    ax_wrench.add_collection3d(
+        Poly3DCollection(tris, alpha=0.15, facecolor="tab:blue", edgecolor="tab:blue")
+    )
+    ax_wrench.scatter(w[:, 0], w[:, 1], w[:, 2], color="tab:red")
+    u, s = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    q = result.quality
+    ax_wrench.plot_wireframe(
+        q * np.cos(u) * np.sin(s),
+        q * np.sin(u) * np.sin(s),
+        q * np.cos(s),
+        color="tab:orange",
+        lw=0.5,
+    )
+    if worst_case is not None and worst_case > 0:
+        ax_wrench.plot_wireframe(
+            worst_case * np.cos(u) * np.sin(s),
+            worst_case * np.sin(u) * np.sin(s),
+            worst_case * np.cos(s),
+            color="tab:green",
+            lw=0.5,
+        )
+    lim = max(1.0, float(np.abs(w[:, 2]).max()))
+    side = max(1.0, float(np.abs(w[:, :2]).max()))
+    ax_wrench.set_xlim(-side, side)
+    ax_wrench.set_ylim(-side, side)
+    ax_wrench.set_zlim(-lim, lim)
+    ax_wrench.set_box_aspect((side, side, lim))  # equal units: the ball looks like a ball
+    ax_wrench.set_xlabel("f_x")
+    ax_wrench.set_ylabel("f_y")
+    ax_wrench.set_zlabel("torque")
+    title = f"wrench space, Q = {q:.4f}"
+    if worst_case is not None:
+        title += f" (worst case {worst_case:.4f}, green)"
+    ax_wrench.set_title(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_tolerance_curve(curves: dict, path: str | Path, label: str = "") -> Path:
+    """Worst-case Q against tolerance r for each fixture in ``curves`` (name -> (r, Q))."""
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=DPI)
+    for name, (r, q) in curves.items():
+        ax.plot(r, q, marker=".", label=name)
+    ax.set_xlabel("locator tolerance r (each contact anywhere within +-r of its place)")
+    ax.set_ylabel("worst-case Q")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"worst-case quality against tolerance{': ' + label if label else ''}")
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path

@@ -1,0 +1,156 @@
+"""The frictional contact model (MATH.md "Friction"): each contact pushes within its friction
+cone, and Q is the radius of the largest origin-centred ball in the hull of the primitive wrenches.
+
+A contact on a table row with inward normal ``n`` (angle ``a``), tangent ``t`` (``n`` turned by
++90 degrees), scaled torque ``tau`` and friction coefficient ``mu`` has the two primitive
+wrenches ``w± = (n ± mu t, tau ∓ mu delta)`` (unit normal force, the L1 metric), ``delta`` the
+scaled signed distance from the centre to the edge's line (``EdgeTable.distances``).  Moving the
+contact moves both along the torque axis: one parameter per contact, as without friction.
+
+The bound of a box of placements (each contact's torque in an interval) is the ball of the hull
+of every wrench at both ends of its interval: each wrench of a placement in the box is a convex
+combination of those two, so no placement in the box has a larger ball (``box_bound``).
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import cache
+
+import numpy as np
+
+from formclosure.base.errors import InvalidFriction, InvalidTolerance
+
+CONTACTS = (2, 3, 4)
+SUPPORT_TOL = 1e-11  # a point this far (relative) beyond a plane still lies on it
+CHUNK = 2048  # sets or boxes bounded per kernel call (memory: CHUNK x triples x points)
+
+
+def check_friction(mu) -> float:
+    """The friction coefficient as a float, or a typed error saying what is wrong."""
+    try:
+        value = float(mu)
+    except (TypeError, ValueError):
+        raise InvalidFriction(f"friction must be a number >= 0, got {mu!r}") from None
+    if not np.isfinite(value) or value < 0.0:
+        raise InvalidFriction(f"friction must be a finite number >= 0, got {mu!r}")
+    return value
+
+
+def check_contacts(k) -> int:
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or int(k) not in CONTACTS:
+        raise InvalidFriction(f"contacts must be 2, 3 or 4, got {k!r}")
+    return int(k)
+
+
+def check_options(search: str, method: str, tolerance) -> None:
+    """What the frictional search does not do says so."""
+    if search == "paper":
+        raise InvalidFriction(
+            "search='paper' is the paper's Algorithm 1, for four frictionless contacts; "
+            "friction and other contact counts use search='best-first'"
+        )
+    if method != "analytic":
+        raise InvalidFriction(
+            f"method={method!r} solves frictionless edge sets; the frictional search bounds "
+            "its boxes itself (use method='analytic')"
+        )
+    if tolerance is not None:
+        raise InvalidTolerance(
+            "a locator tolerance needs four frictionless contacts: with friction a box's "
+            "least Q need not be at its corners (MATH.md, 'Friction'), so no proven worst "
+            "case is built for it yet; solve without a tolerance"
+        )
+
+
+def cone_forces(angles: np.ndarray, mu: float) -> np.ndarray:
+    """``(..., 2, 2)``: the unit-normal-force cone edges ``n + mu t`` and ``n - mu t``."""
+    c, s = np.cos(angles), np.sin(angles)
+    plus = np.stack([c - mu * s, s + mu * c], axis=-1)
+    minus = np.stack([c + mu * s, s - mu * c], axis=-1)
+    return np.stack([plus, minus], axis=-2)
+
+
+def wrenches(angles, distances, torques, mu: float) -> np.ndarray:
+    """``(..., 2k, 3)``: the primitive wrenches of contacts ``(..., k)``, ``w+`` then ``w-`` of
+    each contact in turn."""
+    f = cone_forces(np.asarray(angles, dtype=float), mu)  # (..., k, 2, 2)
+    tau = np.asarray(torques, dtype=float)[..., None] + mu * np.stack(
+        [-distances, distances], axis=-1
+    )  # (..., k, 2)
+    w = np.concatenate([f, tau[..., None]], axis=-1)  # (..., k, 2, 3)
+    return w.reshape(*w.shape[:-3], -1, 3)
+
+
+def box_wrenches(angles, distances, lo, hi, mu: float) -> np.ndarray:
+    """``(..., 4k, 3)``: every contact's two wrenches at both ends of its torque interval."""
+    both = np.stack([wrenches(angles, distances, lo, mu), wrenches(angles, distances, hi, mu)])
+    return np.moveaxis(both, 0, -2).reshape(*both.shape[1:-2], -1, 3)
+
+
+@cache
+def _triples(m: int) -> np.ndarray:
+    return np.array(list(itertools.combinations(range(m), 3)), dtype=np.int64)
+
+
+def ball_radius(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The radius of the largest origin-centred ball in the hull of ``points (B, m, 3)``, and
+    the index (into ``_triples(m)``) of a facet at that distance.
+
+    Every plane through three of the points that has all of them on one side is a facet's
+    plane, and the hull is the intersection of those half-spaces: the radius is the least
+    signed distance from the origin to them (negative: the origin is outside; 0 for a flat
+    hull, whose plane supports it from both sides).  Returned clamped at 0.
+    """
+    radius, facet = _nearest_facet(points)
+    return np.maximum(radius, 0.0), facet
+
+
+def _nearest_facet(points):
+    b, m, _ = points.shape
+    tri = _triples(m)
+    a = points[:, tri[:, 0]]
+    normal = np.cross(points[:, tri[:, 1]] - a, points[:, tri[:, 2]] - a)  # (B, T, 3)
+    norm = np.sqrt((normal * normal).sum(axis=2))
+    offset = (normal * a).sum(axis=2)
+    side = np.matmul(normal, points.transpose(0, 2, 1)) - offset[..., None]  # (B, T, m)
+    scale = np.abs(points).max(axis=(1, 2))[:, None]
+    eps = SUPPORT_TOL * norm * scale
+    plane = norm > 1e-13 * scale * scale  # three points not on one line
+    with np.errstate(divide="ignore", invalid="ignore"):
+        signed = offset / norm
+    below = plane & (side.max(axis=2) <= eps)
+    above = plane & (side.min(axis=2) >= -eps)
+    dist = np.minimum(np.where(below, signed, np.inf), np.where(above, -signed, np.inf))
+    facet = np.argmin(dist, axis=1)
+    radius = dist[np.arange(b), facet]
+    return np.where(np.isfinite(radius), radius, 0.0), facet
+
+
+def _chunked(fn, *arrays):
+    n = len(arrays[0])
+    outs = [fn(*(x[i : i + CHUNK] for x in arrays)) for i in range(0, max(n, 1), CHUNK)]
+    return tuple(np.concatenate(parts) for parts in zip(*outs, strict=True))
+
+
+def quality(angles, distances, torques, mu: float) -> np.ndarray:
+    """Q of the grasps ``(S, k)``: the ball radius of their ``2k`` primitive wrenches."""
+    w = wrenches(angles, distances, torques, mu)
+    return _chunked(lambda x: ball_radius(x), w)[0]
+
+
+def box_bound(angles, distances, lo, hi, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """An upper bound on Q over each box ``lo <= tau <= hi`` (rows of ``(S, k)``), and per box
+    the contact whose interval the nearest facet of the bounding hull comes from (the one to
+    split, -1 when that facet is exact)."""
+    w = box_wrenches(angles, distances, lo, hi, mu)
+    bound, facet = _chunked(ball_radius, w)
+    k = angles.shape[-1]
+    contacts = _triples(4 * k)[facet] // 4  # (S, 3): the facet's points' contacts
+    width = np.take_along_axis(hi - lo, contacts, axis=1)
+    pick = np.take_along_axis(contacts, np.argmax(width, axis=1)[:, None], axis=1)[:, 0]
+    widest = np.argmax(hi - lo, axis=1)
+    top = (hi - lo).max(axis=1)
+    # a facet whose contacts are (nearly) placed already: split the widest interval instead
+    pick = np.where(width.max(axis=1) >= 1e-3 * top, pick, widest)
+    return bound, np.where(top > 0.0, pick, -1)
