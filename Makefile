@@ -8,7 +8,10 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+# the compiled core (Cython) is rebuilt when its sources or the generated C kernels change
+CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard generated/c/*.h)
+
+$(STAMP): pyproject.toml $(CORE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[derive,dev,plot,fast,batch]"

@@ -1,11 +1,54 @@
-"""Package discovery: every package under ``src/``, and ``generated/`` as
-``formclosure.generated``, found rather than listed: a new subpackage cannot miss the wheel."""
+"""Package discovery and the compiled core.
 
-from setuptools import find_packages, setup
+Every package under ``src/``, and ``generated/`` as ``formclosure.generated``, found rather
+than listed: a new subpackage cannot miss the wheel.  Every ``.pyx`` module under ``src/`` is
+an extension (Cython, C), built with the generated C kernels (``generated/c/*.h``) on its
+include path; nothing but a C compiler is needed beyond the build requirements that pip
+installs (``pyproject.toml``).
+"""
+
+import os
+import shutil
+import sysconfig
+from pathlib import Path
+
+from setuptools import Extension, find_packages, setup
 
 GENERATED = ["formclosure." + p for p in find_packages(".", include=["generated", "generated.*"])]
+ROOT = Path(__file__).resolve().parent
+
+
+def extensions() -> list[Extension]:
+    try:
+        from Cython.Build import cythonize
+    except ImportError as error:  # pip installs Cython for the build (build isolation)
+        raise SystemExit(
+            "formclosure's compiled core needs Cython to build: pip install . installs it "
+            "(build isolation); with --no-build-isolation, pip install cython first"
+        ) from error
+    cc = (os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc").split()[0]
+    if not shutil.which(cc):
+        raise SystemExit(
+            f"formclosure's compiled core needs a C compiler: {cc!r} was not found "
+            "(install gcc or clang, or set CC)"
+        )
+    modules = []
+    for pyx in sorted((ROOT / "src").rglob("*.pyx")):
+        rel = pyx.relative_to(ROOT / "src").with_suffix("")
+        modules.append(
+            Extension(
+                ".".join(rel.parts),
+                [str(pyx.relative_to(ROOT))],
+                include_dirs=["generated/c"],
+                extra_compile_args=["-O3"],
+            )
+        )
+    # (the C that Cython writes goes to build/, not beside the sources)
+    return cythonize(modules, language_level=3, quiet=True, build_dir="build/cython")
+
 
 setup(
     packages=find_packages("src") + GENERATED,
     package_dir={"": "src", "formclosure.generated": "generated"},
+    ext_modules=extensions(),
 )

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import jinja2
 import sympy as sp
+from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -86,10 +87,41 @@ class BackendPrinter(PythonCodePrinter):
         return f"({int(expr.p)} / {int(expr.q)})"
 
 
+class CPrinter(C99CodePrinter):
+    """Prints SymPy expressions as C99 on doubles (``<math.h>``): small integer powers as
+    products, rationals as double quotients, nothing else beyond sin, cos, fabs and sqrt."""
+
+    def _print_Pow(self, expr):  # noqa: N802 (SymPy printer protocol)
+        base, exp = expr.as_base_exp()
+        b = self.parenthesize(base, 100)
+        if exp == sp.Rational(1, 2):
+            return f"sqrt({self._print(base)})"
+        if exp == -sp.Rational(1, 2):
+            return f"(1.0 / sqrt({self._print(base)}))"
+        if exp.is_Integer and 1 <= abs(int(exp)) <= 4:
+            product = "*".join([b] * abs(int(exp)))
+            return f"({product})" if exp > 0 else f"(1.0 / ({product}))"
+        if exp.is_Rational:
+            return f"pow({self._print(base)}, {float(exp)!r})"
+        raise ValueError(f"no printer rule for power {expr}")
+
+    def _print_Rational(self, expr):  # noqa: N802
+        return f"({float(expr.p)!r} / {float(expr.q)!r})"
+
+    def _print_Integer(self, expr):  # noqa: N802
+        return f"{float(expr)!r}"
+
+    def _print_Function(self, expr):  # noqa: N802
+        if type(expr).__name__ not in ("sin", "cos"):
+            raise ValueError(f"no printer rule for function {type(expr).__name__}")
+        return super()._print_Function(expr)
+
+
 PRINTERS = {
     "numpy": BackendPrinter("np", "abs"),
     "casadi": BackendPrinter("ca", "fabs"),
     "scalar": BackendPrinter("np", "abs"),  # NumPy's scalar functions: numba compiles them
+    "c": CPrinter(),  # the compiled core's header files (templates/c)
 }
 
 
@@ -119,7 +151,7 @@ def lower(kernel: Kernel, backend: str) -> RenderedKernel:
 
 
 def render_template(template_path: str, **context: object) -> str:
-    """Render ``templates/<template_path>`` (StrictUndefined) and format the result with ruff."""
+    """Render ``templates/<template_path>`` (StrictUndefined); Python is formatted with ruff."""
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES)),
         undefined=jinja2.StrictUndefined,
@@ -128,7 +160,7 @@ def render_template(template_path: str, **context: object) -> str:
         keep_trailing_newline=True,
     )
     text = env.get_template(template_path).render(**context)
-    return ruff_format(text)
+    return ruff_format(text) if template_path.endswith(".py.jinja") else text
 
 
 def ruff_format(text: str) -> str:

@@ -1,6 +1,7 @@
 """Rewrite ``generated/`` from the derivations: ``python -m derivation.generate [--out DIR]``.
 
-Every topic module is rendered once per backend (NumPy, CasADi, and scalar code for numba).
+Every topic module is rendered once per backend: NumPy, CasADi, scalar Python for numba, and
+C header files (``generated/c/*.h``) that the compiled core includes.
 Run with ``PYTHONHASHSEED=0`` (``make generate`` does) so that set orderings are reproducible.
 """
 
@@ -19,7 +20,8 @@ TOPICS = {
     "bisector": (bisector, "Bisector-plane form of the equal-distance constraints."),
     "lagrange": (lagrange, "Evaluation function F of the Lagrange conditions."),
 }
-BACKENDS = ("numpy", "casadi", "scalar")
+BACKENDS = ("numpy", "casadi", "scalar")  # Python subpackages of formclosure.generated
+C_BACKEND = "c"  # header files for the compiled extension (not a Python package)
 
 
 def render_all() -> dict[str, str]:
@@ -44,6 +46,15 @@ def render_all() -> dict[str, str]:
                 constants=sorted(constants.items()),
                 kernels=[lower(k, backend) for k in kernels],
             )
+        files[f"{C_BACKEND}/{topic}.h"] = render_template(
+            "c/kernels.h.jinja",
+            title=title,
+            topic=topic,
+            script=f"derivation/{module.__name__.split('.')[-1]}.py",
+            template="templates/c/kernels.h.jinja",
+            constants=sorted(constants.items()),
+            kernels=[lower(k, C_BACKEND) for k in kernels],
+        )
     return files
 
 

@@ -13,8 +13,7 @@ from formclosure.edge.class_optimum import class_optima
 from formclosure.edge.closure_region import class_margins
 from formclosure.edge.edge_optimal import edge_optimal_contacts_many
 from formclosure.edge.interior_point import interior_point, interior_start
-from formclosure.edge.kernels.front import bounds_and_case as compiled_bounds_and_case
-from formclosure.edge.kernels.front import planes_and_margins
+from formclosure.edge.kernels import _front
 from formclosure.edge.structure_newton import identify, polish
 from formclosure.geometry.samples import random_edge_sets
 from formclosure.model.face_affine import ClassFaces, face_planes
@@ -167,11 +166,12 @@ def _with_degenerate_sets():
 
 
 def test_compiled_front_end_follows_the_numpy_reference():
-    """Stages 1-2 (force space, face planes, closure classes) compiled against NumPy."""
+    """Stages 1-2 (force space, face planes, closure classes) compiled ahead of time
+    (``_front.pyx``, the generated C kernels) against NumPy."""
     angles, lo, hi = _with_degenerate_sets()
-    for ref, fast in zip(bounds_and_case(angles), compiled_bounds_and_case(angles), strict=True):
+    for ref, fast in zip(bounds_and_case(angles), _front.bounds_and_case(angles), strict=True):
         np.testing.assert_allclose(fast, ref, atol=1e-15)
-    planes, margin, point = planes_and_margins(angles, lo, hi)
+    planes, margin, point = _front.planes_and_margins(angles, lo, hi)
     ref_planes = face_planes(angles)
     for name in ("det_rows", "normal_rows", "normal_z"):
         np.testing.assert_allclose(

@@ -12,10 +12,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def files(folder: Path) -> dict[str, str]:
+    """The generated Python modules and the C headers (``generated/c``) of the compiled core."""
+    paths = sorted([*folder.rglob("*.py"), *folder.rglob("*.h")])
     return {
-        str(p.relative_to(folder)): p.read_text()
-        for p in sorted(folder.rglob("*.py"))
-        if "__pycache__" not in p.parts
+        str(p.relative_to(folder)): p.read_text() for p in paths if "__pycache__" not in p.parts
     }
 
 

@@ -25,7 +25,13 @@ import formclosure as fc
 from formclosure.generated.numpy import faces
 from formclosure.base.backend import backend_in_use
 from formclosure.readers import read_part
+import numpy as np
+from formclosure.edge.kernels import _front
+from formclosure.model.force_space import bounds_and_case
 part, notes = read_part("paper_object.json")
+angles = np.random.default_rng(0).uniform(-7, 7, (50, 4))
+front = max(float(np.abs(a - b).max()) for a, b in zip(
+    bounds_and_case(angles), _front.bounds_and_case(angles)))
 grasp = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0)
 paper = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0, search="paper")
 try:
@@ -39,7 +45,7 @@ print(json.dumps({
     "q": grasp.quality, "status": grasp.status, "paper_q": paper.quality,
     "evaluated": paper.stats["evaluated"], "backend": backend_in_use(),
     "derivation": any(m.split(".")[0] in ("sympy", "jinja2", "derivation") for m in sys.modules),
-    "batch_extra": extra,
+    "batch_extra": extra, "front": front, "front_file": _front.__file__,
 }))
 """
 
@@ -99,6 +105,11 @@ def test_the_wheel_holds_every_package_of_the_source_tree(installed):
     want = {w.rstrip("/.") for w in want}
     assert want <= packages, sorted(want - packages)
     assert "formclosure/py.typed" in names
+    # the compiled core, built by pip (Cython from the build requirements, a C compiler)
+    assert any(
+        n.startswith("formclosure/edge/kernels/_front.") and n.endswith(".so") for n in names
+    )
+    assert not any(n.endswith((".pyx", ".c")) for n in names), "sources in the wheel"
 
 
 def test_the_api_in_a_new_venv(installed):
@@ -108,6 +119,7 @@ def test_the_api_in_a_new_venv(installed):
     assert info["pkg"].startswith(site) and info["faces"].startswith(site), info
     assert info["typed"], "py.typed is not installed"
     assert not info["derivation"], "the runtime imported the derivation tools"
+    assert info["front_file"].startswith(site) and info["front"] <= 1e-15, info
     assert info["backend"] == "numpy"  # no numba without the 'fast' extra
     assert abs(info["paper_q"] - 0.4040015) < 1e-6 and info["evaluated"] == 26
     assert info["status"] == "optimal" and info["q"] >= info["paper_q"] - 1e-12

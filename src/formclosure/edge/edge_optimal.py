@@ -17,7 +17,7 @@ Every stage works on a leading set axis; only the sets still undecided after a s
 
 ``edge_optimal`` is the batch of one.  ``method="enumeration"`` runs step 4 for every class
 (the paper's route, kept for reproduction and comparison).  With the compiled backend, steps
-1-2 run as one numba kernel (``front_compiled``; the NumPy functions are the reference).
+1-2 run as one compiled kernel (``kernels/_front.pyx``; the NumPy functions are the reference).
 """
 
 from __future__ import annotations
@@ -217,8 +217,8 @@ def edge_optimal_contacts_many(
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
     compiled = backend_in_use(backend) == "compiled"
-    if compiled:  # stages 1-2 compiled (the NumPy functions stay the reference)
-        from formclosure.edge.kernels import front
+    if compiled:  # stages 1-2 compiled ahead of time (the NumPy functions stay the reference)
+        from formclosure.edge.kernels import _front as front
     # 1. force space
     gap, q_f, case = front.bounds_and_case(angles) if compiled else bounds_and_case(angles)
     ordered = np.sort(edges, axis=1)
