@@ -44,7 +44,9 @@ def extensions() -> list[Extension]:
             )
         )
     # (the C that Cython writes goes to build/, not beside the sources)
-    return cythonize(modules, language_level=3, quiet=True, build_dir="build/cython")
+    return cythonize(
+        modules, language_level=3, quiet=True, build_dir="build/cython", include_path=["src"]
+    )
 
 
 setup(

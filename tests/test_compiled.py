@@ -56,15 +56,12 @@ def test_each_kernel_has_one_signature_so_install_compiles_them_all():
 import numpy as np, warnings
 import formclosure as fc
 from formclosure.search.kernels import bounds as bounds_compiled
-from formclosure.edge.kernels import class_optimum as class_optimum_compiled
 from formclosure.edge.kernels import front as front_compiled
-from formclosure.edge.kernels import interior_point as interior_point_compiled
 from formclosure.search.kernels import queue as search_compiled
 from formclosure.edge.edge_optimal import edge_optimal_contacts_many
 from formclosure.geometry.samples import random_edge_sets, random_polygon
 warnings.simplefilter("ignore")
-modules = (bounds_compiled, class_optimum_compiled, front_compiled, interior_point_compiled,
-           search_compiled)
+modules = (bounds_compiled, front_compiled, search_compiled)
 def counts():
     return {(m.__name__, name): len(getattr(m, name).signatures)
             for m in modules for name in dir(m) if hasattr(getattr(m, name), "signatures")}

@@ -45,11 +45,11 @@ def test_contracts_are_kept():
 @pytest.mark.parametrize(
     ("module", "line", "broken"),
     [
-        # a function-level import upwards: the warm-up's old place in a kernel module
+        # a function-level import upwards (the warm-up once sat in a kernel module)
         (
-            "edge/kernels/interior_point.py",
+            "edge/kernels/front.py",
             "\n\ndef _warm():\n    from formclosure.search import object_optimal  # noqa\n",
-            "formclosure.edge.kernels.interior_point -> formclosure.search.object_optimal",
+            "formclosure.edge.kernels.front -> formclosure.search.object_optimal",
         ),
         # a reference's constants read by its kernel and the kernel by the reference
         (

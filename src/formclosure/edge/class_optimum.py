@@ -14,7 +14,7 @@ and certified too, all failing problems together; the certified best is kept.  P
 are still not certified are reported as such: the caller hands them to the enumeration.
 
 With the compiled backend, stages 1-3 (the certificate from Newton's multipliers) run in one
-kernel for all problems (``class_optimum_compiled``); the few problems it leaves uncertified
+kernel for all problems (``kernels/_class_optimum.pyx``); the few problems it leaves uncertified
 take the NumPy path from their interior-point iterate on (:func:`_finish`).
 """
 
@@ -171,9 +171,9 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
 
 
 def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:
-    """``class_optima`` by ``class_optimum_compiled`` (the same steps); the problems that
+    """``class_optima`` by ``kernels/_class_optimum.pyx`` (the same steps); the problems that
     Newton's multipliers do not certify are finished by :func:`_finish`."""
-    from formclosure.edge.kernels import class_optimum as kernels
+    from formclosure.edge.kernels import _class_optimum as kernels
 
     n = lo.shape[0]
     lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)

@@ -172,9 +172,9 @@ _FIELDS = ("lo", "hi", "free", "tau", "t", "z", "nu_lo", "nu_hi", "mu", "damping
 
 @cache
 def _compiled():
-    """The numba kernels (``edge.kernels.interior_point``); an import error of the kernels
-    themselves is raised, not taken for a missing numba (``base.backend``)."""
-    from formclosure.edge.kernels import interior_point as kernels
+    """The compiled kernels (``edge/kernels/_interior_point.pyx``: the interior point and
+    Newton's steps of ``structure_newton``)."""
+    from formclosure.edge.kernels import _interior_point as kernels
 
     return kernels
 
