@@ -28,12 +28,17 @@ from formclosure.readers import read_part
 import numpy as np
 from formclosure.edge.kernels import _front
 from formclosure.model.force_space import bounds_and_case
+from formclosure.edge import class_optimum
+calls = []
+kernel = class_optimum._compiled_class_optima
+class_optimum._compiled_class_optima = lambda *a: calls.append(1) or kernel(*a)
 part, notes = read_part("paper_object.json")
 angles = np.random.default_rng(0).uniform(-7, 7, (50, 4))
 front = max(float(np.abs(a - b).max()) for a, b in zip(
     bounds_and_case(angles), _front.bounds_and_case(angles)))
 grasp = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0)
 paper = fc.optimal_grasp(part, margin=0.05, torque_scale=1.0, search="paper")
+compiled_edge = len(calls) > 0
 try:
     fc.solve_many(["paper_object.json"], workers=2)
     extra = None
@@ -44,6 +49,7 @@ print(json.dumps({
         fc.__file__).with_name("py.typed").is_file(),
     "q": grasp.quality, "status": grasp.status, "paper_q": paper.quality,
     "evaluated": paper.stats["evaluated"], "backend": backend_in_use(),
+    "edge_backend": backend_in_use(None, ahead_of_time=True), "compiled_edge": compiled_edge,
     "derivation": any(m.split(".")[0] in ("sympy", "jinja2", "derivation") for m in sys.modules),
     "batch_extra": extra, "front": front, "front_file": _front.__file__,
 }))
@@ -120,7 +126,9 @@ def test_the_api_in_a_new_venv(installed):
     assert info["typed"], "py.typed is not installed"
     assert not info["derivation"], "the runtime imported the derivation tools"
     assert info["front_file"].startswith(site) and info["front"] <= 1e-15, info
-    assert info["backend"] == "numpy"  # no numba without the 'fast' extra
+    assert info["backend"] == "numpy"  # no numba without the 'fast' extra: the search's bounds
+    # the edge stage is compiled ahead of time in every install, and the solve used it
+    assert info["edge_backend"] == "compiled" and info["compiled_edge"], info
     assert abs(info["paper_q"] - 0.4040015) < 1e-6 and info["evaluated"] == 26
     assert info["status"] == "optimal" and info["q"] >= info["paper_q"] - 1e-12
     assert "'batch' extra" in info["batch_extra"] and "formclosure[batch]" in info["batch_extra"]

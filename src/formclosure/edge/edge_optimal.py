@@ -204,7 +204,7 @@ def edge_optimal_contacts_many(
 
     ``edges (S, 4)`` names the contact edges (repeats: two contacts on one edge); by default
     every contact is on its own edge.  ``backend``: ``"numpy"``, ``"compiled"`` or ``None``
-    (``FORMCLOSURE_BACKEND``, default: compiled when numba is installed).  ``cutoff``
+    (``FORMCLOSURE_BACKEND``, default: compiled, which every install is).  ``cutoff``
     (scalar or ``(S,)``): a set proven unable to reach it is not solved further; its status
     says so, its quality is only a lower bound and ``gap`` reaches up to the cutoff (the
     whole-part search passes its incumbent).
@@ -216,7 +216,7 @@ def edge_optimal_contacts_many(
     hi = np.asarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
-    compiled = backend_in_use(backend) == "compiled"
+    compiled = backend_in_use(backend, ahead_of_time=True) == "compiled"
     if compiled:  # stages 1-2 compiled ahead of time (the NumPy functions stay the reference)
         from formclosure.edge.kernels import _front as front
     # 1. force space

@@ -223,7 +223,7 @@ def interior_point(
         np.zeros(n_all, dtype=int),
         np.zeros(n_all, dtype=bool),
     )
-    if backend_in_use(backend) == "compiled" and faces.nz.shape[1] == 4:
+    if backend_in_use(backend, ahead_of_time=True) == "compiled" and faces.nz.shape[1] == 4:
         params = (MAX_ITERATIONS, TOLERANCE, KAPPA, ARMIJO, BARRIER_TOL, MU_FACTOR, MU_MIN)
         params = tuple(float(x) for x in params + (MAX_DAMPING, DAMP0))
         tau, t, mu = tau.copy(), t.copy(), MU_START * mu
