@@ -281,6 +281,29 @@ def test_fixed_contacts_and_keep_out_with_friction():
         assert not (box[0] < x < box[2] and box[1] < y < box[3])
 
 
+def test_two_fingers_on_the_only_two_allowed_edges():
+    """Two frictional fingers hold a part on two pieces, where four frictionless contacts
+    need three: allowed edges (or a margin) that leave two usable edges are an answer."""
+    rect = fc.Polygon(RECT)
+    two = fc.optimal_grasp(rect, 0.05, friction=0.5, contacts=2, allowed_edges=["E1", "E3"])
+    assert two.status == "optimal" and two.quality > 0
+    assert {c.label for c in two.contacts} == {"E1", "E3"}
+    assert hull_q(contact_wrenches(rect, two, 0.5)) == pytest.approx(two.quality, rel=1e-9)
+    table = rect.edge_table(0.05, need=2)
+    alone = fc.edge_optimal(table, ["E1", "E3"], friction=0.5)
+    assert alone.quality == pytest.approx(two.quality, abs=1e-9)
+    frictionless = fc.optimal_grasp(rect, 0.05, allowed_edges=["E1", "E3"])
+    assert frictionless.quality == 0.0 and "at least three" in frictionless.status
+    one = fc.optimal_grasp(rect, 0.05, friction=0.5, contacts=2, allowed_edges=["E1"])
+    assert one.quality == 0.0 and "at least two, with friction" in one.status
+    # a margin that leaves the two long edges: a table for two fingers, none for four
+    assert len(rect.edge_table(1.9, need=2)) == 2
+    with pytest.raises(fc.InvalidPolygon, match="only 2 edges are usable.*needs three"):
+        rect.edge_table(1.9)
+    wide = fc.optimal_grasp(rect, 1.9, friction=0.5, contacts=2)
+    assert wide.status == "optimal" and wide.quality > 0
+
+
 # --- what is refused, and how ----------------------------------------------------------------
 
 

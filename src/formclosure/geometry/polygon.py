@@ -443,7 +443,9 @@ class Polygon:
         angle = np.arctan2(normal[1], normal[0])
         return float(faces_kernels.contact_torque(point, self.center, angle))
 
-    def edge_table(self, margin: float = 0.0, torque_scale: float | str = "radius") -> EdgeTable:
+    def edge_table(
+        self, margin: float = 0.0, torque_scale: float | str = "radius", *, need: int = 3
+    ) -> EdgeTable:
         """The Fig. 6 table: inward normal angle and real torque range R_i of every usable edge.
 
         Args:
@@ -453,6 +455,8 @@ class Polygon:
             torque_scale: the metric constant lambda; ``"radius"`` (the default) is 1 / the
                 largest distance from the centre of mass to the outline, which makes Q and the
                 optimal contacts independent of the drawing's unit; ``1.0`` is the paper's.
+            need: the usable edges a grasp needs: three without friction, two with (two
+                frictional fingers on two edges can hold a part).
         """
         lam = self.torque_scale(torque_scale)
         k, _, _, p0, p1 = self._spans(margin)
@@ -461,10 +465,10 @@ class Polygon:
         t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
         t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
         self.check_torques(t0, t1, lam)
-        if len(k) < 3:
+        if len(k) < need:
+            grasp = "a form-closure grasp needs three" if need == 3 else f"a grasp needs {need}"
             raise InvalidPolygon(
-                f"only {len(k)} edges are usable with margin {margin}: a form-closure "
-                "grasp needs three; lower the margin"
+                f"only {len(k)} edges are usable with margin {margin}: {grasp}; lower the margin"
             )
         labels = [self.labels[j] for j in k]
         distances = lam * self.line_distances()[k]

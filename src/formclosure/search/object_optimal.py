@@ -410,11 +410,13 @@ def optimal_grasp(
     if limits is not None:
         lam = part.torque_scale(torque_scale)
         table = fixture.piece_table(part, float(margin), torque_scale, limits)
-        if table is None or len(table) < 3:
+        need = 2 if frictional else 3  # distinct edges: two frictional fingers can hold a part
+        if table is None or len(table) < need:
             rows = 0 if table is None else len(table)
             status = (
                 f"{'no' if rows == 0 else f'only {rows}'} usable piece{'s' * (rows != 1)} of "
-                f"edges under {limits.describe()} (a grasp needs at least three)"
+                f"edges under {limits.describe()} (a grasp needs at least "
+                f"{'two, with friction' if frictional else 'three'})"
             )
             stats = dict.fromkeys(("edge_sets", "bounded", "solved", "nodes"), 0)
             if search == "paper":
@@ -423,7 +425,7 @@ def optimal_grasp(
             no = _no_grasp(table, stats, status, 0.0, margin, lam)
             return replace(no, constraints=limits)
     elif isinstance(part, Polygon):
-        table = part.edge_table(margin, torque_scale)
+        table = part.edge_table(margin, torque_scale, need=2 if frictional else 3)
         lam = part.torque_scale(torque_scale)
     elif isinstance(part, EdgeTable):
         table = _scaled_table(part, float(margin), torque_scale)
