@@ -14,8 +14,7 @@ CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard generate
 $(STAMP): pyproject.toml $(CORE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[derive,dev,plot,fast,batch]"
-	$(PY) -m formclosure.warmup  # compile and cache the numba kernels
+	$(PY) -m pip install -q -e ".[derive,dev,plot,batch]"  # (builds the compiled core)
 	touch $(STAMP)
 
 generate: $(STAMP)

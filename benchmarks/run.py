@@ -39,7 +39,18 @@ def machine() -> dict:
         "python": sys.version.split()[0],
         "numpy": np.__version__,
         "casadi": casadi.__version__,
+        "cython": _cython_version(),
     }
+
+
+def _cython_version() -> str:
+    """The Cython that built the compiled core (``pip show``-free: the build's own record)."""
+    try:
+        import Cython
+
+        return Cython.__version__
+    except ImportError:
+        return "not installed (the core was built in pip's build environment)"
 
 
 def spread(values) -> dict:
@@ -202,8 +213,8 @@ def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=F
     """
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
-    # load every compiled kernel (from numba's cache) before the clock starts: a search on a
-    # small random part runs each of them
+    # a search on a small random part first (every kernel's first call, the caches of NumPy
+    # and SciPy) before the clock starts
     warm = random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0)
     fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search)
     runs = []
@@ -638,11 +649,6 @@ def main() -> None:
     parser.add_argument("--parts", type=int, default=200, help="parts for the batch section")
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
-    # every kernel compiled (or loaded) before anything is timed: after a source edit the
-    # fresh processes below would otherwise compile (and report the compiler's memory)
-    from formclosure.warmup import warm
-
-    warm()
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),

@@ -21,7 +21,8 @@ TOPICS = {
     "lagrange": (lagrange, "Evaluation function F of the Lagrange conditions."),
 }
 BACKENDS = ("numpy", "casadi", "scalar")  # Python subpackages of formclosure.generated
-C_BACKEND = "c"  # header files for the compiled extension (not a Python package)
+C_BACKEND = "c"  # header files for the compiled extension (not a Python package) ...
+C_TOPICS = ("faces", "force_space")  # ... of the topics its kernels include
 
 
 def render_all() -> dict[str, str]:
@@ -46,6 +47,8 @@ def render_all() -> dict[str, str]:
                 constants=sorted(constants.items()),
                 kernels=[lower(k, backend) for k in kernels],
             )
+        if topic not in C_TOPICS:
+            continue
         files[f"{C_BACKEND}/{topic}.h"] = render_template(
             "c/kernels.h.jinja",
             title=title,

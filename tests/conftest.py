@@ -20,18 +20,6 @@ FIG6 = {
 }
 
 
-@pytest.fixture(scope="session", autouse=True)
-def compiled_kernels():
-    """Compile (or load) every kernel first: after a source edit they compile on first use,
-    and a test with a time limit would otherwise spend it compiling."""
-    from formclosure.base.backend import backend_in_use
-
-    if backend_in_use(None) == "compiled":
-        from formclosure.warmup import warm
-
-        warm()
-
-
 @pytest.fixture(scope="session")
 def fig6() -> fc.EdgeTable:
     return fc.EdgeTable(FIG6["angles"], FIG6["tau_min"], FIG6["tau_max"])

@@ -1,6 +1,6 @@
-"""The whole-part search under both backends: the NumPy reference (what a base install without
-the ``fast`` extra runs) solves every part the compiled backend solves, with the same optimum,
-the same edges and the same search statistics; a time limit gives a certified gap in both."""
+"""The whole-part search under both backends: the NumPy reference (``FORMCLOSURE_BACKEND=numpy``)
+solves every part the compiled core solves, with the same optimum, the same edges and the same
+search statistics; a time limit gives a certified gap in both."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ from formclosure.geometry.samples import random_polygon
 from formclosure.search import bands
 from formclosure.search import branch_and_bound as search
 from formclosure.search.bounds import hull_bound
-from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.kernels import _bounds as bounds_compiled
 from formclosure.search.object_optimal import _solver as make_solver
 
 

@@ -44,45 +44,6 @@ def test_make_install_provides_the_compiled_backend():
         backend_in_use("fortran")
 
 
-def test_each_kernel_has_one_signature_so_install_compiles_them_all():
-    """A call with other argument types (a read-only view, another layout) would compile a
-    kernel again in the middle of a user's solve (seconds) after ``make install`` compiled
-    them.  Run apart: after the install's warm-up, a one-set batch with a cutoff (a broadcast
-    cutoff was read-only) and whole-part searches compile nothing more."""
-    import subprocess
-    import sys
-
-    code = """
-import numpy as np, warnings
-import formclosure as fc
-from formclosure.search.kernels import bounds as bounds_compiled
-from formclosure.edge.kernels import front as front_compiled
-from formclosure.search.kernels import queue as search_compiled
-from formclosure.edge.edge_optimal import edge_optimal_contacts_many
-from formclosure.geometry.samples import random_edge_sets, random_polygon
-warnings.simplefilter("ignore")
-modules = (bounds_compiled, front_compiled, search_compiled)
-def counts():
-    return {(m.__name__, name): len(getattr(m, name).signatures)
-            for m in modules for name in dir(m) if hasattr(getattr(m, name), "signatures")}
-from formclosure.warmup import warm
-warm()
-before = counts()
-s = random_edge_sets(3, seed=2)
-a, lo, hi = (np.array([x[k] for x in s]) for k in (1, 2, 3))
-for n in (1, 2, 3):
-    edge_optimal_contacts_many(a[:n], lo[:n], hi[:n], cutoff=0.01)
-for n in (9, 40):
-    fc.optimal_grasp(fc.Polygon(random_polygon(np.random.default_rng(n), n, False, 1.0)), 0.005)
-for key, n in counts().items():
-    if n > before[key]:
-        print(*key, before[key], "->", n)
-"""
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout == "", done.stdout
-
-
 def test_compiled_iterates_follow_the_numpy_reference():
     sets, _, faces, start = problems()
     lo, hi = LO[sets], HI[sets]
@@ -218,33 +179,3 @@ def test_class_upper_bound_is_never_below_the_class_optimum():
         assert at_start[k] >= q_true - 1e-12, k
     # at converged optima the bound is tight
     assert np.median(at_optimum[ipm.converged] - q_ipm[ipm.converged]) < 1e-10
-
-
-def test_kernels_cache_under_the_digest_of_the_whole_source(tmp_path, monkeypatch):
-    """numba checks a cached kernel against its own file only; the cache directory follows
-    every source file, so a kernel calling another module's kernel is never stale."""
-    from formclosure.base import kernel_cache
-    from formclosure.search.kernels import bounds as bounds_compiled
-    from formclosure.search.kernels import queue as search_compiled
-
-    digest = kernel_cache.source_digest()
-    for kernel in (search_compiled.split_pending, bounds_compiled.hull_bounds):
-        assert f"numba-{digest}" in kernel._cache._cache_path
-    # the digest is that of the files: a copy has the same one, an edited copy another
-    import shutil
-
-    copies = tuple(tmp_path / str(k) for k in range(len(kernel_cache.SOURCES)))
-    for root, copy in zip(kernel_cache.SOURCES, copies, strict=True):
-        shutil.copytree(root, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(kernel_cache, "SOURCES", copies)
-    try:
-        kernel_cache.source_digest.cache_clear()
-        assert kernel_cache.source_digest() == digest
-        for edited in (copies[0] / "search" / "bounds.py", copies[1] / "scalar" / "faces.py"):
-            edited.write_text(edited.read_text() + "\n# edited\n")
-            kernel_cache.source_digest.cache_clear()
-            assert kernel_cache.source_digest() != digest
-            digest = kernel_cache.source_digest()
-    finally:
-        monkeypatch.undo()
-        kernel_cache.source_digest.cache_clear()

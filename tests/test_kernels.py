@@ -226,24 +226,20 @@ def test_casadi_matches_numpy_twin(np_fn, ca_fn, shapes):
     "np_fn, shapes", [(t[0], t[2]) for t in CASADI_TWINS], ids=lambda x: getattr(x, "__name__", "")
 )
 def test_scalar_matches_numpy_twin(np_fn, shapes):
-    """The scalar kernels (compiled by numba in the compiled stages), point by point, plain
-    Python and compiled, against the NumPy kernel of the same name."""
-    from numba import njit
-
+    """The scalar kernels (the C backend's expressions in plain Python, one point at a time)
+    against the NumPy kernel of the same name."""
     from formclosure.generated import scalar
 
     topic = np_fn.__module__.rsplit(".", 1)[-1]
     fn = getattr(getattr(scalar, topic), np_fn.__name__)
     assert list(inspect.signature(fn).parameters) == list(inspect.signature(np_fn).parameters)
-    compiled = njit(fn)
     m = 50
     args = [rng.uniform(-2, 2, (m,) + sh) for sh in shapes]
     want = np_fn(*args)
     want = want if isinstance(want, tuple) else (want,)
     for k in range(m):
         point = [x[k] if x.ndim == 1 else tuple(x[k]) for x in args]
-        for run in (fn, compiled):
-            got = run(*point)
-            got = got if len(want) > 1 else (got,)
-            for w, g in zip(want, got, strict=True):
-                np.testing.assert_allclose(np.asarray(g, dtype=float), w[k], rtol=1e-12, atol=1e-12)
+        got = fn(*point)
+        got = got if len(want) > 1 else (got,)
+        for w, g in zip(want, got, strict=True):
+            np.testing.assert_allclose(np.asarray(g, dtype=float), w[k], rtol=1e-12, atol=1e-12)

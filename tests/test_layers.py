@@ -47,15 +47,15 @@ def test_contracts_are_kept():
     [
         # a function-level import upwards (the warm-up once sat in a kernel module)
         (
-            "edge/kernels/front.py",
+            "edge/certificate.py",
             "\n\ndef _warm():\n    from formclosure.search import object_optimal  # noqa\n",
-            "formclosure.edge.kernels.front -> formclosure.search.object_optimal",
+            "formclosure.edge.certificate -> formclosure.search.object_optimal",
         ),
         # a reference's constants read by its kernel and the kernel by the reference
         (
             "search/constants.py",
-            "\nfrom formclosure.search.kernels import bounds  # noqa\n",
-            "formclosure.search.constants -> formclosure.search.kernels.bounds",
+            "\nfrom formclosure.search import bounds  # noqa\n",
+            "formclosure.search.constants -> formclosure.search.bounds",
         ),
         # the independent optimiser reaching into the analytic solver
         (

@@ -9,7 +9,7 @@ from formclosure.edge.edge_optimal import edge_optimal_contacts_many
 from formclosure.geometry.samples import random_edge_sets
 from formclosure.model.wrench import face_distances
 from formclosure.search.bounds import hull_bound
-from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.kernels import _bounds as bounds_compiled
 from formclosure.search.level_test import TIGHTEN_GAP, below_level, tightened
 
 SETS = random_edge_sets(1500, seed=21)

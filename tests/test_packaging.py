@@ -49,7 +49,7 @@ print(json.dumps({
         fc.__file__).with_name("py.typed").is_file(),
     "q": grasp.quality, "status": grasp.status, "paper_q": paper.quality,
     "evaluated": paper.stats["evaluated"], "backend": backend_in_use(),
-    "edge_backend": backend_in_use(None, ahead_of_time=True), "compiled_edge": compiled_edge,
+    "compiled_edge": compiled_edge, "numba": "numba" in sys.modules,
     "derivation": any(m.split(".")[0] in ("sympy", "jinja2", "derivation") for m in sys.modules),
     "batch_extra": extra, "front": front, "front_file": _front.__file__,
 }))
@@ -126,9 +126,8 @@ def test_the_api_in_a_new_venv(installed):
     assert info["typed"], "py.typed is not installed"
     assert not info["derivation"], "the runtime imported the derivation tools"
     assert info["front_file"].startswith(site) and info["front"] <= 1e-15, info
-    assert info["backend"] == "numpy"  # no numba without the 'fast' extra: the search's bounds
-    # the edge stage is compiled ahead of time in every install, and the solve used it
-    assert info["edge_backend"] == "compiled" and info["compiled_edge"], info
+    # the compiled core, built with the wheel, with no JIT compiler: the solve used it
+    assert info["backend"] == "compiled" and info["compiled_edge"] and not info["numba"], info
     assert abs(info["paper_q"] - 0.4040015) < 1e-6 and info["evaluated"] == 26
     assert info["status"] == "optimal" and info["q"] >= info["paper_q"] - 1e-12
     assert "'batch' extra" in info["batch_extra"] and "formclosure[batch]" in info["batch_extra"]
@@ -185,8 +184,9 @@ def test_without_extras_the_features_that_need_one_say_which(installed, tmp_path
     parts.mkdir()
     shutil.copy(work / "paper_object.json", parts)
     _one_line_error(_run([fc, "batch", parts, "--out", tmp_path / "r.csv"], work, False), "batch")
+    # the compiled backend needs no extra any more (the core is built with the wheel)
     env = ["env", "FORMCLOSURE_BACKEND=compiled"]
-    _one_line_error(_run(env + [fc, "solve", "paper_object.json"], work, False), "fast")
+    assert _run(env + [fc, "solve", "paper_object.json"], work).returncode == 0
 
 
 def test_an_extra_installed_gives_its_feature(installed):

@@ -15,7 +15,7 @@ from formclosure.edge.edge_optimal import edge_optimal_contacts_many
 from formclosure.geometry.samples import random_edge_sets, random_polygon
 from formclosure.search import branch_and_bound as search
 from formclosure.search.bounds import GroupBound, hull_bound, sphere_directions, torque_axis_bound
-from formclosure.search.kernels import bounds as bounds_compiled
+from formclosure.search.kernels import _bounds as bounds_compiled
 from formclosure.search.level_test import TIGHTEN_GAP
 
 SETS = random_edge_sets(800, seed=21)

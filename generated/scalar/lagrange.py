@@ -8,9 +8,9 @@
 """Evaluation function F of the Lagrange conditions.
 
 Scalar backend: one point at a time, plain Python on floats and small sequences, with no
-array operations, so that numba compiles these functions into the compiled kernels
-(the ``kernels/`` modules of ``formclosure.edge`` and ``formclosure.search``).  A vector
-output is a tuple.
+array operations: the expressions of the C backend (``generated/c``, which the compiled core
+includes) as Python, checked point by point against the NumPy kernels.  A vector output is a
+tuple.
 """
 
 import numpy as np

@@ -24,7 +24,6 @@ import warnings
 MOVED = {
     "errors": "base.errors",
     "extras": "base.extras",
-    "kernel_cache": "base.kernel_cache",
     "wrench": "model.wrench",
     "force_space": "model.force_space",
     "face_affine": "model.face_affine",
@@ -53,8 +52,8 @@ MOVED = {
     "level_test": "search.level_test",
     "bands": "search.bands",
     "object_optimal": "search.object_optimal",
-    "bounds_compiled": "search.kernels.bounds",
-    "search_compiled": "search.kernels.queue",
+    "bounds_compiled": "search.kernels._bounds",
+    "search_compiled": "search.kernels._queue",
     "cli": "app.cli",
     "document": "app.document",
     "batch": "app.batch",

@@ -1,2 +1,1 @@
-"""What every layer stands on: typed errors, optional extras, the backend switch and the
-kernels' cache directory."""
+"""What every layer stands on: typed errors, optional extras and the backend switch."""

@@ -5,6 +5,7 @@ orientation classes hold form closure), ``interior_point`` (the class optimum's 
 ``structure_newton`` (its Lagrange system, eq. 26-27), ``certificate`` (KKT proof),
 ``class_optimum`` (the three together), ``enumeration`` (every structure: the fallback and the
 paper's way, with ``candidates``, ``constraints`` eq. 32, ``polynomials``, ``lagrange_newton``),
-and ``edge_optimal`` (the public entry points).  ``kernels/`` holds the numba twins of
-``interior_point`` / ``structure_newton``, ``class_optimum`` and the first stages (``front``).
+and ``edge_optimal`` (the public entry points).  ``kernels/`` holds their compiled twins
+(Cython): ``_interior_point`` (``interior_point`` and ``structure_newton``),
+``_class_optimum`` and the first stages (``_front``).
 """

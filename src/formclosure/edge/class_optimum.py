@@ -83,7 +83,7 @@ def class_optima(
     only a lower bound (``below_cutoff``), not certified.
     """
     faces = ClassFaces.build(face_planes(angles) if planes is None else planes, orientation)
-    if backend_in_use(backend, ahead_of_time=True) == "compiled":
+    if backend_in_use(backend) == "compiled":
         return _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff)
     start = interior_start(faces, lo, hi, closure_point)
     ipm = interior_point(faces, lo, hi, start, backend, cutoff)

@@ -216,7 +216,7 @@ def edge_optimal_contacts_many(
     hi = np.asarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
-    compiled = backend_in_use(backend, ahead_of_time=True) == "compiled"
+    compiled = backend_in_use(backend) == "compiled"
     if compiled:  # stages 1-2 compiled ahead of time (the NumPy functions stay the reference)
         from formclosure.edge.kernels import _front as front
     # 1. force space

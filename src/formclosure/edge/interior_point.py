@@ -198,8 +198,7 @@ def interior_point(
     optimum is below its cutoff (``below_cutoff``); the default never stops.
     """
     n_all = lo.shape[0]
-    # a writable copy: a read-only view (broadcast) is another type to numba, which would
-    # compile the kernel again at the first such call
+    # a contiguous writable copy (a broadcast view is neither)
     cutoff = np.full(n_all, -np.inf) if cutoff is None else np.broadcast_to(cutoff, (n_all,))
     cutoff = np.array(cutoff, dtype=float)
     free = ~fixed_torques(lo, hi)
@@ -223,7 +222,7 @@ def interior_point(
         np.zeros(n_all, dtype=int),
         np.zeros(n_all, dtype=bool),
     )
-    if backend_in_use(backend, ahead_of_time=True) == "compiled" and faces.nz.shape[1] == 4:
+    if backend_in_use(backend) == "compiled" and faces.nz.shape[1] == 4:
         params = (MAX_ITERATIONS, TOLERANCE, KAPPA, ARMIJO, BARRIER_TOL, MU_FACTOR, MU_MIN)
         params = tuple(float(x) for x in params + (MAX_DAMPING, DAMP0))
         tau, t, mu = tau.copy(), t.copy(), MU_START * mu

@@ -153,7 +153,7 @@ def polish(
     bound = np.where(structure.at_upper, hi, np.where(in_active, lo, tau))
     x = np.concatenate([np.where(structure.fixed, bound, tau), mu, t[:, None]], axis=1)
     start_q = faces.distances(np.clip(tau, lo, hi)).min(axis=1)
-    if backend_in_use(backend, ahead_of_time=True) == "compiled":
+    if backend_in_use(backend) == "compiled":
         x = np.ascontiguousarray(x)
         with np.errstate(all="ignore"):
             _compiled().newton_all(

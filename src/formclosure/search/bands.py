@@ -116,7 +116,7 @@ class BandSearch:
         listing order), or None when it holds more than ``BAND_SETS`` sets."""
         self.bands += 1
         if self.bounds.compiled:
-            from formclosure.search.kernels.bounds import band_sets
+            from formclosure.search.kernels._bounds import band_sets
 
             while True:
                 band_sets(

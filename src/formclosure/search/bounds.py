@@ -113,7 +113,7 @@ class GroupBound:
         # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
         table = np.zeros((levels, n, u.shape[0]))
         if compiled:  # the same values, in one pass (bounds_compiled.support_table)
-            from formclosure.search.kernels.bounds import support_table
+            from formclosure.search.kernels._bounds import support_table
 
             support_table(np.cos(angles), np.sin(angles), lo, hi, u, table)
         else:

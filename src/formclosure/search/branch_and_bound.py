@@ -26,7 +26,7 @@ from the best nodes in turn) and, once after the first dives, the datum sets (tw
 the edge of widest torque range, ``datum_sets``), solved where their bounds are well above
 the incumbent: on a flat among short arc chords the dives find
 poor sets for most of the search. The queue is a ``heapq`` list (``_HeapQueue``, the
-reference) or, with the compiled backend, an array heap in numba (``_ArrayQueue``,
+reference) or, with the compiled backend, an array heap in compiled code (``_ArrayQueue``,
 ``search_compiled``); both take the same steps in the same order.
 Entries whose bound does not exceed the incumbent are dropped. The search ends with a proof:
 nothing left has a bound above the incumbent; otherwise (time limit) it reports the largest
@@ -173,7 +173,7 @@ def cluster_order(
     features = np.column_stack([np.cos(angles), np.sin(angles), lo, hi])
     order = np.arange(len(angles))
     if compiled:  # the same order (search_compiled.cluster_order)
-        from formclosure.search.kernels.queue import cluster_order as kernel
+        from formclosure.search.kernels._queue import cluster_order as kernel
 
         kernel(features, order)
         return order
@@ -204,7 +204,7 @@ class Bounds:
         # (``ranges=False``: single sets and the band search only, no nodes)
         self.groups = GroupBound(angles, lo, hi, _DIRECTIONS, self.compiled, ranges)
         if self.compiled:
-            from formclosure.search.kernels import bounds as bounds_compiled
+            from formclosure.search.kernels import _bounds as bounds_compiled
 
             self.kernels = bounds_compiled
             self.table, self.lengths = self.groups.table, self.groups.lengths
@@ -402,7 +402,7 @@ class _ArrayQueue:
     doubling, the bounds of ``Bounds``' compiled kernels."""
 
     def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats) -> None:
-        from formclosure.search.kernels import queue as search_compiled
+        from formclosure.search.kernels import _queue as search_compiled
 
         self.kernels, self.stats = search_compiled, stats
         g = bounds.groups

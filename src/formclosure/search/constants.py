@@ -1,8 +1,5 @@
-"""The bounds' constants, below both ``bounds`` (the NumPy reference) and ``kernels.bounds``.
-
-numba freezes a kernel's globals when it compiles, so both read them from here and
-``base.kernel_cache`` recompiles every kernel when this file changes.
-"""
+"""The bounds' constants, below both ``bounds`` (the NumPy reference) and ``kernels/_bounds.pyx``
+(which copies them when it is imported)."""
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The edge stage's compiled kernels (numba), each the twin of a NumPy reference one level up:
-``interior_point`` (``edge.interior_point`` and ``edge.structure_newton``), ``class_optimum``
-(``edge.class_optimum``), ``front`` (the force-space bounds and closure classes of
-``edge.edge_optimal``).  ``FORMCLOSURE_BACKEND=numpy`` runs the references instead."""
+"""The edge stage's compiled kernels (Cython, built by pip), each the twin of a NumPy reference
+one level up: ``_interior_point`` (``edge.interior_point`` and ``edge.structure_newton``),
+``_class_optimum`` (``edge.class_optimum``), ``_front`` (the force-space bounds and closure
+classes of ``edge.edge_optimal``).  ``FORMCLOSURE_BACKEND=numpy`` runs the references instead."""

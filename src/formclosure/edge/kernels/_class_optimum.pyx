@@ -4,8 +4,7 @@
 interior point, the structure, Newton's polish and the certificate from Newton's multipliers
 in one call for all problems.
 
-The twin of ``class_optimum`` (numba), with the same steps, constants and tolerances as the
-NumPy functions, which stay the reference (``tests/test_compiled.py`` compares them).  Where
+The same steps, constants and tolerances as the NumPy functions, which stay the reference (``tests/test_compiled.py`` compares them).  Where
 the multipliers do not certify a problem the kernel says so (``settled`` False) and the caller
 finishes that problem with the NumPy steps.
 """
@@ -27,7 +26,7 @@ START_FRACTIONS[:] = [0.02, 0.1, 0.25, 0.5, 0.75]  # interior_start's moves
 
 
 cdef inline double _div(double a, double b) noexcept nogil:
-    """``a / b`` with IEEE results where ``b`` is zero (as numba's twin)."""
+    """``a / b`` with IEEE results where ``b`` is zero, NaN for 0 / 0."""
     if b != 0.0:
         return a / b
     if a == 0.0 or a != a:

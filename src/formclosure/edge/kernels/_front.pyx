@@ -2,7 +2,7 @@
 # cython: initializedcheck=False
 """The first two stages of the batched Algorithm 2 compiled ahead of time (Cython, no GIL).
 
-The twin of ``front`` (numba) and of the NumPy reference in ``edge_optimal``: stage 1 (force
+The twin of the NumPy reference in ``edge_optimal``: stage 1 (force
 space: the largest gap, Q_f of eq. 6 and the case s of Prop. 2), the face planes of eq. 5
 (``face_affine.face_planes``) and stage 2 (``closure_region.class_margins``: the 16 box
 vertices and the 32 bounding-pair points per set), one edge set at a time, with the same
@@ -87,6 +87,13 @@ cdef double _sorted_angles(const double *a, double *w) noexcept nogil:
     _swap_if(w, 1, 3)
     _swap_if(w, 1, 2)
     return max(w[0] + 2.0 * M_PI - w[3], w[1] - w[0], w[2] - w[1], w[3] - w[2])
+
+
+cdef double q_f(double gap) noexcept nogil:
+    """Q_f (eq. 6) of the largest gap, the generated ``upper_bound`` (any gap)."""
+    cdef double q
+    force_space_upper_bound(gap, &q)
+    return q
 
 
 cdef void _force_space(const double *a, double *gap, double *q_f, int64_t *case) noexcept nogil:

@@ -3,9 +3,8 @@
 """The interior-point iteration of ``edge.interior_point`` and the Newton steps of
 ``edge.structure_newton`` compiled ahead of time (Cython, no GIL), one problem at a time.
 
-The twin of ``interior_point`` (numba): the same algorithm, constants and order of
-operations as the NumPy reference, which ``tests/test_compiled.py`` compares with it.  The
-eigen-decomposition of the damped Newton system and the pseudo-inverse of Newton's
+The same algorithm, constants and order of operations as the NumPy reference, which
+``tests/test_compiled.py`` compares with it.  The eigen-decomposition of the damped Newton system and the pseudo-inverse of Newton's
 Jacobian are LAPACK's (``dsyevd``, ``dgesdd``, as NumPy's), through SciPy's ``cython_lapack``.
 """
 
@@ -16,7 +15,7 @@ import numpy as np
 
 from scipy.linalg.cython_lapack cimport dgesdd, dsyevd
 
-# structure_newton.BACKWARD_TOL and PINV_RCOND (the reference's constants, as numba's twin)
+# structure_newton.BACKWARD_TOL and PINV_RCOND (the reference's constants)
 cdef double BACKWARD_TOL = 1e-10
 cdef double PINV_RCOND = 1e-12
 
@@ -334,7 +333,7 @@ cdef void solve_one(
                 ms[6 * i] -= damping
             if not _eigh5(ms, lam, vec):
                 for i in range(5):
-                    x[i] = 0.0  # (NaN input: numba's eigh raises; the step is void)
+                    x[i] = 0.0  # (LAPACK failed: NaN input; the step is void)
             else:
                 for j in range(5):
                     coef = 0.0
