@@ -5,7 +5,9 @@
 
 The same algorithm, constants and order of operations as the NumPy reference, which
 ``tests/test_compiled.py`` compares with it.  The eigen-decomposition of the damped Newton system and the pseudo-inverse of Newton's
-Jacobian are LAPACK's (``dsyevd``, ``dgesdd``, as NumPy's), through SciPy's ``cython_lapack``.
+Jacobian are LAPACK's (``dsyevd``, ``dgesdd``, as NumPy's), through SciPy's ``cython_lapack``,
+loaded the first time a problem needs one (rarely: importing ``scipy.linalg`` costs a fresh
+process a few hundred milliseconds).
 """
 
 from libc.math cimport INFINITY, fabs, isfinite, log, pow, sqrt
@@ -13,7 +15,7 @@ from libc.stdint cimport int64_t
 
 import numpy as np
 
-from scipy.linalg.cython_lapack cimport dgesdd, dsyevd
+from cpython.pycapsule cimport PyCapsule_GetName, PyCapsule_GetPointer
 
 # structure_newton.BACKWARD_TOL and PINV_RCOND (the reference's constants)
 cdef double BACKWARD_TOL = 1e-10
@@ -139,12 +141,48 @@ cdef bint _lu_solve_n(double *a, double *b, double *x, int n) noexcept nogil:
     return True
 
 
+ctypedef void (*dsyevd_t)(
+    char *jobz, char *uplo, int *n, double *a, int *lda, double *w, double *work, int *lwork,
+    int *iwork, int *liwork, int *info,
+) noexcept nogil
+ctypedef void (*dgesdd_t)(
+    char *jobz, int *m, int *n, double *a, int *lda, double *s, double *u, int *ldu, double *vt,
+    int *ldvt, double *work, int *lwork, int *iwork, int *info,
+) noexcept nogil
+cdef dsyevd_t dsyevd = NULL
+cdef dgesdd_t dgesdd = NULL
+
+
+cdef bint _lapack() noexcept nogil:
+    """SciPy's LAPACK routines, loaded once (with the GIL); False if they cannot be."""
+    global dsyevd, dgesdd
+    if dsyevd != NULL and dgesdd != NULL:
+        return True
+    with gil:
+        try:
+            from scipy.linalg import cython_lapack
+
+            capi = cython_lapack.__pyx_capi__
+            dsyevd = <dsyevd_t>PyCapsule_GetPointer(
+                capi["dsyevd"], PyCapsule_GetName(capi["dsyevd"])
+            )
+            dgesdd = <dgesdd_t>PyCapsule_GetPointer(
+                capi["dgesdd"], PyCapsule_GetName(capi["dgesdd"])
+            )
+        except Exception:
+            dsyevd = NULL
+            dgesdd = NULL
+    return dsyevd != NULL and dgesdd != NULL
+
+
 cdef bint _eigh5(const double *ms, double *lam, double *vec) noexcept nogil:
     """Eigenvalues (ascending) and eigenvectors of the symmetric 5 x 5 ``ms`` (its lower
     triangle, as NumPy's ``eigh``): ``vec[i + 5 j]`` is component i of vector j."""
     cdef int n = 5, lwork = 200, liwork = 64, info = 0, i, j
     cdef double work[200]
     cdef int iwork[64]
+    if not _lapack():
+        return False
     for i in range(5):
         for j in range(5):
             vec[i + 5 * j] = ms[5 * i + j]  # column-major
@@ -163,6 +201,8 @@ cdef bint _pinv_times9(const double *jac, const double *res, double rcond, doubl
     cdef int iwork[72]
     cdef double coef[9]
     cdef double cut
+    if not _lapack():
+        return False
     for i in range(9):
         for j in range(9):
             a[i + 9 * j] = jac[9 * i + j]
@@ -505,7 +545,7 @@ cdef void newton_one(
             err = max(err, fabs(r))
             smax = max(smax, fabs(step[i]))
         if not ok or not err <= BACKWARD_TOL * (jmax * smax + biggest):
-            _pinv_times9(jac, res, PINV_RCOND, step)
+            _pinv_times9(jac, res, PINV_RCOND, step)  # (keeps the LU step if LAPACK is absent)
         for i in range(9):
             x[i] -= step[i]
 
