@@ -13,6 +13,7 @@ import sysconfig
 from pathlib import Path
 
 from setuptools import Extension, find_packages, setup
+from setuptools.command.build_ext import build_ext
 
 GENERATED = ["formclosure." + p for p in find_packages(".", include=["generated", "generated.*"])]
 ROOT = Path(__file__).resolve().parent
@@ -45,11 +46,26 @@ def extensions() -> list[Extension]:
         )
     # (the C that Cython writes goes to build/, not beside the sources)
     return cythonize(
-        modules, language_level=3, quiet=True, build_dir="build/cython", include_path=["src"]
+        modules,
+        language_level=3,
+        quiet=True,
+        build_dir="build/cython",
+        include_path=["src"],
+        nthreads=os.cpu_count() or 1,
     )
 
 
+class ParallelBuildExt(build_ext):
+    """The extensions compiled in parallel, one per core (unless ``-j`` says otherwise)."""
+
+    def finalize_options(self) -> None:
+        super().finalize_options()
+        if not self.parallel:
+            self.parallel = os.cpu_count() or 1
+
+
 setup(
+    cmdclass={"build_ext": ParallelBuildExt},
     packages=find_packages("src") + GENERATED,
     package_dir={"": "src", "formclosure.generated": "generated"},
     ext_modules=extensions(),

@@ -473,6 +473,58 @@ def batch_section(parts: int) -> dict:
     return out
 
 
+STARTUP_PROBE = """
+import time
+t0 = time.perf_counter()
+import formclosure as fc
+t1 = time.perf_counter()
+from formclosure.readers import read_part
+part = read_part("examples/paper_object.json")[0]
+t2 = time.perf_counter()
+fc.optimal_grasp(part, 0.05, 1.0)
+print(t1 - t0, time.perf_counter() - t2)
+"""
+
+
+def startup_section(runs: int = 5) -> dict:
+    """What a new process pays (issue 26): ``formclosure solve`` on the paper's part, whole
+    process, and in a fresh interpreter ``import formclosure`` and the first ``optimal_grasp``
+    (medians of ``runs``; bytecode caches written by a first run)."""
+    import subprocess
+
+    exe = str(Path(sys.executable).with_name("formclosure"))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    solve, imports, first = [], [], []
+    for k in range(runs + 1):
+        t = time.perf_counter()
+        subprocess.run(
+            [exe, "solve", "examples/paper_object.json"],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            check=True,
+        )
+        if k:  # (the first run writes the bytecode caches)
+            solve.append(time.perf_counter() - t)
+        done = subprocess.run(
+            [sys.executable, "-c", STARTUP_PROBE],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        a, b = (float(x) for x in done.stdout.split())
+        if k:
+            imports.append(a)
+            first.append(b)
+    return {
+        "solve_process_s": statistics.median(solve),
+        "import_s": statistics.median(imports),
+        "first_grasp_ms": 1e3 * statistics.median(first),
+    }
+
+
 def markdown(rep: dict) -> str:
     e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
     bf = e["brute_force_50"]
@@ -588,6 +640,18 @@ def markdown(rep: dict) -> str:
             "and a fixed contact change the problem (more rows; a search over three contacts)",
             "",
         ]
+    s = rep.get("startup")
+    if s:
+        lines += [
+            "## A new process (the compiled core, no JIT)",
+            "",
+            f"- `formclosure solve examples/paper_object.json`: {s['solve_process_s']:.2f} s, "
+            "whole process (median of 5; target <= 0.5 s)",
+            f"- in a fresh interpreter: `import formclosure` {s['import_s']:.2f} s (target "
+            f"<= 0.3 s), then the first `optimal_grasp` {s['first_grasp_ms']:.1f} ms (target "
+            "<= 50 ms)",
+            "",
+        ]
     fr = rep.get("friction")
     if fr:
         lines += [
@@ -653,6 +717,7 @@ def main() -> None:
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),
         "paper_object": paper_section(5),
+        "startup": startup_section(),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
