@@ -26,6 +26,7 @@ from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
 from formclosure.edge.edge_optimal import edge_optimal_contacts, edge_optimal_contacts_many
 from formclosure.geometry.samples import random_edge_sets, random_polygon
 from formclosure.model.force_space import force_space
+from formclosure.search.object_optimal import edge_sets
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "bench"
@@ -141,7 +142,7 @@ def paper_section(repeats: int) -> dict:
     t = time.perf_counter()
     best = 0.0
     samples = 16
-    for s in fc.object_optimal.edge_sets(len(table)):
+    for s in edge_sets(len(table)):
         sel = list(s)
         if force_space(table.angles[sel]).closure_possible:
             q, _ = brute_force_contacts(
