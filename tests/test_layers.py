@@ -92,11 +92,11 @@ def _imports_of_the_top(path: Path) -> list[int]:
 
 def test_no_layer_imports_the_top_of_the_package():
     """The contracts ignore imports of ``formclosure`` itself (grimp counts the generated
-    kernels' imports so), so this checks them: only the warm-up, above every layer, does."""
+    kernels' imports so), so this checks them: only the package's own __init__ and __main__ do."""
     found = {}
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()
-        if rel in ("__init__.py", "__main__.py", "warmup.py"):
+        if rel in ("__init__.py", "__main__.py"):
             continue
         if lines := _imports_of_the_top(path):
             found[rel] = lines
