@@ -157,15 +157,6 @@ def hull_bounds(angles, points, sets, out):
         _hull_bounds_above(a, p, s, -INFINITY, o)
 
 
-def hull_bounds_above(angles, points, sets, double level, out):
-    cdef const double[::1] a = angles
-    cdef const double[:, :, ::1] p = points
-    cdef const int64_t[:, ::1] s = sets
-    cdef double[::1] o = out
-    with nogil:
-        _hull_bounds_above(a, p, s, level, o)
-
-
 cdef inline void _level_value(
     const double *c, const double *d, const double *mu, const double *lo, const double *hi,
     double *value, double *tol,
