@@ -9,7 +9,9 @@ installs (``pyproject.toml``).
 
 import os
 import shutil
+import subprocess
 import sysconfig
+import tempfile
 from pathlib import Path
 
 from setuptools import Extension, find_packages, setup
@@ -17,6 +19,23 @@ from setuptools.command.build_ext import build_ext
 
 GENERATED = ["formclosure." + p for p in find_packages(".", include=["generated", "generated.*"])]
 ROOT = Path(__file__).resolve().parent
+
+
+def openmp_flags(cc: str) -> list[str]:
+    """``-fopenmp`` when the compiler takes it (the search's rounds on several threads);
+    otherwise the core is built for one thread, and says so."""
+    with tempfile.TemporaryDirectory() as folder:
+        probe = Path(folder, "probe.c")
+        probe.write_text("#include <omp.h>\nint main(void) { return omp_get_max_threads() < 1; }\n")
+        done = subprocess.run(
+            [cc, "-fopenmp", str(probe), "-o", str(Path(folder, "probe"))],
+            capture_output=True,
+            check=False,
+        )
+    if done.returncode == 0:
+        return ["-fopenmp"]
+    print(f"formclosure: {cc} does not build OpenMP; the search will run on one thread")
+    return []
 
 
 def extensions() -> list[Extension]:
@@ -33,6 +52,7 @@ def extensions() -> list[Extension]:
             f"formclosure's compiled core needs a C compiler: {cc!r} was not found "
             "(install gcc or clang, or set CC)"
         )
+    openmp = openmp_flags(cc)
     modules = []
     for pyx in sorted((ROOT / "src").rglob("*.pyx")):
         rel = pyx.relative_to(ROOT / "src").with_suffix("")
@@ -41,7 +61,8 @@ def extensions() -> list[Extension]:
                 ".".join(rel.parts),
                 [str(pyx.relative_to(ROOT))],
                 include_dirs=["generated/c"],
-                extra_compile_args=["-O3"],
+                extra_compile_args=["-O3", *openmp],
+                extra_link_args=openmp,
             )
         )
     # (the C that Cython writes goes to build/, not beside the sources)

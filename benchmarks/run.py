@@ -206,22 +206,28 @@ def _peak_rss() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
 
 
-def _search_run(vertices, margin, search, budget, torque_scale="radius", proof=False) -> dict:
+def _search_run(
+    vertices, margin, search, budget, torque_scale="radius", proof=False, threads=1
+) -> dict:
     """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS.
 
     A search that takes less than ``REPEAT_BELOW_S`` is timed as the median of ``REPEATS``
     runs (both searches alike); ``proof``: also time the proof alone (``_proof_seconds``).
+    ``threads``: the best-first search's (one, unless the threads section says otherwise:
+    the tables compare searches, not cores).
     """
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
     # a search on a small random part first (every kernel's first call, the caches of NumPy
     # and SciPy) before the clock starts
     warm = random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0)
-    fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search)
+    fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search, threads=threads)
     runs = []
     while not runs or (runs[0] < REPEAT_BELOW_S and len(runs) < REPEATS):
         start = time.perf_counter()
-        r = fc.optimal_grasp(part, margin, torque_scale, search=search, time_limit=budget)
+        r = fc.optimal_grasp(
+            part, margin, torque_scale, search=search, time_limit=budget, threads=threads
+        )
         runs.append(time.perf_counter() - start)
     seconds = statistics.median(runs)
     extra = {}
@@ -291,6 +297,38 @@ def polygons_section(sizes, paper_sizes, budget: float) -> dict:
         "paper_over_proof": proof,
         "budget_s": budget,
     }
+
+
+def threads_section(sizes=(256, 1000), pairs=(3, 2)) -> dict:
+    """The best-first search on 1 and 2 threads (issue 26: >= 1.6x on the 1,000-edge star),
+    the random stars of the whole-part table, each run in a fresh process, the thread counts
+    alternating; the median process of each counts.  Both take the same steps (checked)."""
+    rng = np.random.default_rng(5)
+    stars = {}
+    for n in (8, 16, 32, 64, 256, 1000, 80):  # (drawn as polygons_section draws them)
+        stars[n] = random_polygon(rng, n, convex=False, scale=1.0).tolist()
+    out = {}
+    for n, count in zip(sizes, pairs, strict=True):
+        runs: dict[int, list[dict]] = {1: [], 2: []}
+        for _ in range(count):
+            for threads in (1, 2):
+                runs[threads].append(
+                    _in_fresh_process(
+                        stars[n], 0.005, "best-first", 600.0, "radius", False, threads
+                    )
+                )
+        one, two = (_median_process(runs[t]) for t in (1, 2))
+        same = all(
+            r[k] == one[k] for r in runs[1] + runs[2] for k in ("bounded", "solved", "quality")
+        )
+        out[str(n)] = {
+            "one_thread_s": one["seconds"],
+            "two_threads_s": two["seconds"],
+            "speedup": one["seconds"] / two["seconds"],
+            "seconds_each": {t: [r["seconds"] for r in runs[t]] for t in (1, 2)},
+            "same_steps": same,
+        }
+    return out
 
 
 def file_section(name: str, budget: float) -> dict:
@@ -444,6 +482,9 @@ def batch_section(parts: int) -> dict:
         v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
         (folder / f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
     exe = str(Path(sys.executable).with_name("formclosure"))
+    # as a user's shell runs it: bytecode caches written (a first run writes them)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    subprocess.run([exe, "solve", str(folder / "part000.json")], env=env, capture_output=True)
     out = {"parts": parts, "edges_median": float(np.median(edges)), "edges_max": max(edges)}
     for workers in (1, 2):
         results = folder / f"results{workers}.parquet"
@@ -452,21 +493,20 @@ def batch_section(parts: int) -> dict:
             [exe, "batch", str(folder), "--out", str(results), "--workers", str(workers)],
             check=False,
             capture_output=True,
+            env=env,
         )
         out[f"batch_{workers}_workers_parts_per_s"] = parts / (time.perf_counter() - t)
-    t = time.perf_counter()
-    subprocess.run(
-        [
-            "bash",
-            "-c",
-            'for f in "$1"/*.json; do "$2" solve "$f" --json > /dev/null; done',
-            "-",
-            str(folder),
-            exe,
-        ],
-        check=False,
-    )
-    out["shell_loop_parts_per_s"] = parts / (time.perf_counter() - t)
+    loops = {
+        "shell_loop_parts_per_s": 'for f in "$1"/*.json; do "$2" solve "$f" --json >/dev/null;done',
+        # the floor: an interpreter that imports NumPy and nothing of ours, as often
+        "numpy_loop_per_s": 'for f in "$1"/*.json; do "$3" -c "import numpy"; done',
+    }
+    for key, loop in loops.items():
+        t = time.perf_counter()
+        subprocess.run(
+            ["bash", "-c", loop, "-", str(folder), exe, sys.executable], check=False, env=env
+        )
+        out[key] = parts / (time.perf_counter() - t)
     out["batch_2_over_shell_loop"] = (
         out["batch_2_workers_parts_per_s"] / out["shell_loop_parts_per_s"]
     )
@@ -694,11 +734,30 @@ def markdown(rep: dict) -> str:
             f"| `formclosure batch`, 1 worker | {b['batch_1_workers_parts_per_s']:.1f} |",
             f"| `formclosure batch`, 2 workers | {b['batch_2_workers_parts_per_s']:.1f} |",
             f"| shell loop of `formclosure solve --json` | {b['shell_loop_parts_per_s']:.1f} |",
+            f"| the floor: a shell loop of `python -c 'import numpy'` | "
+            f"{b['numpy_loop_per_s']:.1f} |",
             "",
             f"- batch with 2 workers / shell loop: {b['batch_2_over_shell_loop']:.1f} (cluster "
-            "start included)",
+            "start included); shell loop 1.2 parts per second with numba (the run of "
+            f"2026-12-17): {b['shell_loop_parts_per_s'] / 1.2:.1f}x that (target 5x); a "
+            f"process is {1 / b['shell_loop_parts_per_s'] - 1 / b['numpy_loop_per_s']:.3f} s "
+            "more than an interpreter that imports NumPy",
             "",
         ]
+    t = rep.get("threads")
+    if t:
+        lines += [
+            "## Threads (the best-first search, random stars as above, fresh processes)",
+            "",
+            "| edges | 1 thread s | 2 threads s | speed-up | same steps |",
+            "|---|---|---|---|---|",
+        ]
+        for n, r in t.items():
+            lines.append(
+                f"| {n} | {_seconds(r['one_thread_s'])} | {_seconds(r['two_threads_s'])} | "
+                f"{r['speedup']:.2f}x | {'yes' if r['same_steps'] else 'NO'} |"
+            )
+        lines += ["", "- target: the 1,000-edge star >= 1.6x on 2 threads", ""]
     return "\n".join(lines)
 
 
@@ -720,6 +779,7 @@ def main() -> None:
         "paper_object": paper_section(5),
         "startup": startup_section(),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
+        "threads": threads_section(),
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
         "constraints": constraints_section(),

@@ -346,6 +346,27 @@ def test_import_is_light():
     heavy_modules = ("casadi", "scipy", "numba", "matplotlib", "ezdxf", "shapely", "svgelements")
     for heavy in heavy_modules + ("dask", "distributed", "pyarrow"):
         assert heavy not in mods, heavy
+    # nor what a solve does not need: the batch runner, the tolerance analysis (imported when
+    # first named), importlib's abstract classes
+    for later in ("formclosure.app.batch", "formclosure.tolerance", "socket", "importlib.abc"):
+        assert later not in mods, later
+
+
+def test_what_the_top_imports_when_named_is_there():
+    code = (
+        "import formclosure as fc; from formclosure import solve_many, WorstCase; "
+        "print(solve_many.__module__, WorstCase.__module__, fc.contact_regions.__module__, "
+        "'solve_many' in dir(fc), hasattr(fc, 'no_such_name'))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == [
+        "formclosure.app.batch",
+        "formclosure.tolerance.worst_case",
+        "formclosure.tolerance.worst_case",
+        "True",
+        "False",
+    ]
 
 
 # --- files crafted to exhaust a reader -----------------------------------------------------

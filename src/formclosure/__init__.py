@@ -8,7 +8,6 @@ into ``formclosure.generated``; the runtime needs only NumPy, SciPy and CasADi.
 import sys
 
 from formclosure import _moved
-from formclosure.app.batch import solve_many
 from formclosure.base.errors import (
     BatchError,
     FormClosureError,
@@ -33,14 +32,32 @@ from formclosure.geometry.polygon import GeometryWarning, Polygon
 from formclosure.model.force_space import force_space
 from formclosure.model.wrench import quality
 from formclosure.search.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
-from formclosure.tolerance.worst_case import (
-    ContactRegions,
-    WorstCase,
-    contact_regions,
-    worst_case_quality,
-)
 
 _moved.install(sys.modules[__name__])  # the module paths of version 0.1, for one more version
+
+# imported when first named: a process that solves a part does not pay for them
+LAZY = {
+    "solve_many": "formclosure.app.batch",
+    "ContactRegions": "formclosure.tolerance.worst_case",
+    "WorstCase": "formclosure.tolerance.worst_case",
+    "contact_regions": "formclosure.tolerance.worst_case",
+    "worst_case_quality": "formclosure.tolerance.worst_case",
+}
+
+
+def __getattr__(name: str):
+    if name in LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'formclosure' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(LAZY))
+
 
 __all__ = [
     "Contact",

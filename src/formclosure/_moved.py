@@ -15,8 +15,7 @@ keeps those two functions when their old module paths are imported (``_Top``).
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.util
+import importlib.machinery
 import sys
 import types
 import warnings
@@ -62,13 +61,15 @@ MOVED = {
 }
 
 
-class _Moved(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Finds ``formclosure.<old name>`` and loads it as the module at its new path."""
+class _Moved:
+    """Finds ``formclosure.<old name>`` and loads it as the module at its new path (a meta
+    path finder and loader; not derived from ``importlib.abc``, whose import costs a new
+    process 20 ms)."""
 
     def find_spec(self, name, path=None, target=None):
         old = name.removeprefix("formclosure.")
         if name.startswith("formclosure.") and old in MOVED:
-            return importlib.util.spec_from_loader(name, self)
+            return importlib.machinery.ModuleSpec(name, self)
         return None
 
     def create_module(self, spec):

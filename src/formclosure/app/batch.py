@@ -33,6 +33,7 @@ from formclosure.app.document import (
     solve_document,
     solve_file,
 )
+from formclosure.base.backend import check_threads, cores
 from formclosure.base.errors import BatchError, FormClosureError
 from formclosure.base.extras import require
 from formclosure.geometry.polygon import Polygon
@@ -152,15 +153,20 @@ def _base_row(path: str, digest: str | None, options: SolveOptions) -> dict:
 
 
 def solve_row(
-    path: str, digest: str | None, options: SolveOptions, report: str | None = None
+    path: str,
+    digest: str | None,
+    options: SolveOptions,
+    report: str | None = None,
+    threads: int | None = None,
 ) -> dict:
     """One part's row (runs on a worker).  Never raises: a bad file is a row with its error.
     ``report``: the command line to name in the part's HTML report, which the row then
-    carries as ``_report`` (the client writes it and drops the key)."""
+    carries as ``_report`` (the client writes it and drops the key).  ``threads``: the
+    search's (``optimal_grasp``; the row does not depend on it)."""
     start = time.perf_counter()
     row = _base_row(path, digest, options)
     try:
-        solved = solve_file(path, options)
+        solved = solve_file(path, options, threads=threads)
     except FormClosureError as exc:
         row.update(status="error", error=file_error(path, str(exc)))
     except OSError as exc:
@@ -420,6 +426,7 @@ def solve_many(
     table: bool = False,
     reports: str | os.PathLike | None = None,
     command: str = "formclosure.solve_many",
+    threads: int | None = None,
     **options,
 ) -> list[dict] | object:
     """Solve many part files; one flat row per part (``COLUMNS``).
@@ -436,6 +443,10 @@ def solve_many(
         reports: a folder for one HTML report per part solved in this run (``<file name>-
             <hash of its path>.html``) and ``index.html`` listing every part (linking the
             reports there); ``command`` is the command line they name.
+        threads: each part's search runs on this many threads (``optimal_grasp``; the rows
+            do not depend on it).  Default: every core in this process; on a local cluster
+            the cores shared among its workers; on a given ``client``, one per part (its
+            workers are the parallelism).
         options: as ``formclosure solve``: ``margin``, ``torque_scale``, ``chord_tolerance``,
             ``join_tolerance``, ``layer``, ``path_id``, ``search``, ``time_limit``,
             ``tolerance``, ``boxes``.
@@ -448,6 +459,10 @@ def solve_many(
     except TypeError as exc:
         known = ", ".join(f.name for f in fields(SolveOptions))
         raise BatchError(f"solve_many: {exc} (options: {known})") from None
+    try:
+        threads = None if threads is None else check_threads(threads)
+    except ValueError as exc:
+        raise BatchError(f"solve_many: {exc}") from None
     files = expand_parts(paths)
     sink = ResultsFile(out) if out is not None else None
     previous = sink.load() if sink is not None else []
@@ -489,10 +504,12 @@ def solve_many(
             pass
         elif client is None and workers is None:
             for f in todo:
-                record(solve_row(f, digests[f], opts, command if folder else None))
+                record(solve_row(f, digests[f], opts, command if folder else None, threads))
         else:
             report = command if folder else None
-            _run_distributed(todo, digests, opts, client, workers, record, report)
+            if threads is None:  # the workers are the parallelism
+                threads = 1 if client is not None else max(1, cores() // int(workers))
+            _run_distributed(todo, digests, opts, client, workers, record, report, threads)
     finally:
         if sink is not None:
             done = {r["file"] for r in rows.values()}
@@ -533,7 +550,7 @@ def _latest(rows: list[dict]) -> list[dict]:
     return list({r["file"]: r for r in rows}.values())
 
 
-def _run_distributed(todo, digests, opts, client, workers, record, report=None) -> None:
+def _run_distributed(todo, digests, opts, client, workers, record, report=None, threads=1) -> None:
     require("distributed", "batch", "a batch on Dask workers")
     from distributed import Client, LocalCluster, as_completed
 
@@ -545,7 +562,8 @@ def _run_distributed(todo, digests, opts, client, workers, record, report=None) 
             client = Client(cluster)
             own.append(client)
         futures = {
-            client.submit(solve_row, f, digests[f], opts, report, pure=False): f for f in todo
+            client.submit(solve_row, f, digests[f], opts, report, threads, pure=False): f
+            for f in todo
         }
         try:
             for future in as_completed(futures):

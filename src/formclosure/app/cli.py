@@ -96,6 +96,16 @@ def _count(text: str) -> int:
     return value
 
 
+def _threads(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= value <= 1024:
+        raise argparse.ArgumentTypeError(f"expected 1 to 1024 threads, got {text!r}")
+    return value
+
+
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
     parts = [p.strip() for p in text.split(",")]
     try:
@@ -210,6 +220,14 @@ def build_parser() -> Parser:
         default=None,
         metavar="S",
         help="stop after about S seconds with the best grasp found and its certified gap",
+    )
+    whole.add_argument(
+        "--threads",
+        type=_threads,
+        default=None,
+        metavar="N",
+        help="threads of the best-first search (default: every core; batch: the cores shared "
+        "among the workers); any count gives the same answer",
     )
     whole.add_argument(
         "--tolerance",
@@ -576,7 +594,7 @@ def _solve(args) -> int:
     else:
         progress = Progress(not args.quiet)
         try:
-            solved = solve_file(args.part, _options(args), progress)
+            solved = solve_file(args.part, _options(args), progress, args.threads)
         finally:
             progress.close()
     part, result, notes = solved.part, solved.result, solved.notes
@@ -731,6 +749,7 @@ def _batch(args) -> int:
             progress=track,
             reports=args.html,
             command=args.command_line,
+            threads=args.threads,
             **{f: getattr(options, f) for f in options.__dataclass_fields__},
         )
     except KeyboardInterrupt:

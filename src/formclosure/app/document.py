@@ -174,8 +174,9 @@ def constraints_of(path, options: SolveOptions) -> tuple[dict, list[str]]:
     }, notes
 
 
-def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
-    """Read a part file and solve it for its optimal (or robust-optimal) grasp."""
+def solve_file(path, options: SolveOptions, progress=None, threads=None) -> PartSolution:
+    """Read a part file and solve it for its optimal (or robust-optimal) grasp (the search
+    on ``threads`` threads, ``optimal_grasp``'s default: every core)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         start = time.perf_counter()
@@ -201,6 +202,7 @@ def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
             boxes=options.boxes,
             friction=options.friction,
             contacts=options.contacts,
+            threads=threads,
             **limits,
         )
         robust = None
@@ -211,6 +213,7 @@ def solve_file(path, options: SolveOptions, progress=None) -> PartSolution:
                 scale,
                 search=options.search,
                 time_limit=options.time_limit,
+                threads=threads,
                 **limits,
             )
             robust = robust_document(part, result, nominal, options.tolerance)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
+import operator
 import os
 from functools import cache
 
@@ -11,8 +12,16 @@ BACKENDS = ("auto", "numpy", "compiled")
 
 @cache
 def compiled_available() -> bool:
-    """Whether the compiled core (the extension modules pip builds) is there."""
-    return importlib.util.find_spec("formclosure.search.kernels._queue") is not None
+    """Whether the compiled core (the extension modules pip builds) is there; one that is
+    there but does not load is an error that says why."""
+    name = "formclosure.search.kernels._queue"  # (by name: the base layer names no layer above)
+    try:
+        importlib.import_module(name)
+    except ModuleNotFoundError as error:
+        if error.name != name:
+            raise
+        return False
+    return True
 
 
 def backend_in_use(backend: str | None = None) -> str:
@@ -33,3 +42,24 @@ def backend_in_use(backend: str | None = None) -> str:
             "pip install . builds it, or set FORMCLOSURE_BACKEND=numpy"
         )
     return "compiled"
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system says)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # (not on every system)
+        return max(1, os.cpu_count() or 1)
+
+
+def check_threads(threads: int | None) -> int:
+    """``threads`` for a search: a whole number from 1 to 1024; ``None``: every core."""
+    if threads is None:
+        return cores()
+    try:
+        count = operator.index(threads)  # (int, NumPy integers; not floats)
+    except TypeError:
+        count = None
+    if count is None or isinstance(threads, bool) or not 1 <= count <= 1024:
+        raise ValueError(f"threads must be a whole number from 1 to 1024, got {threads!r}")
+    return count

@@ -292,8 +292,8 @@ class _HeapQueue:
     """The queue on ``heapq``: nodes and sets as tuples ``(-bound, seq, kind, item, direction)``
     (kind 0: a node, ``item`` its ranges; kind 1: a set), bounded by ``Bounds``."""
 
-    def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats) -> None:
-        self.bounds, self.stats = bounds, stats
+    def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats, threads: int = 1) -> None:
+        self.bounds, self.stats = bounds, stats  # (the reference: one thread)
         self.heap: list = [(-np.inf, 0, 0, top, (0.0, 0.0, 1.0))]
         self.seq = 1
         self.pending: list = []
@@ -401,10 +401,12 @@ class _ArrayQueue:
     """The same queue compiled (``search_compiled``): the heap in arrays that grow by
     doubling, the bounds of ``Bounds``' compiled kernels."""
 
-    def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats) -> None:
+    def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats, threads: int = 1) -> None:
         from formclosure.search.kernels import _queue as search_compiled
 
-        self.kernels, self.stats = search_compiled, stats
+        self.kernels, self.stats, self.threads = search_compiled, stats, threads
+        # a round's nodes bounded side by side on ``threads`` threads, queued in order
+        self.split = search_compiled.Split(ROUND_NODES, LEAF_SETS) if threads > 1 else None
         g = bounds.groups
         self.bounds = (bounds.table, bounds.lengths, g.directions, g.points) + (
             bounds.angles,
@@ -473,7 +475,9 @@ class _ArrayQueue:
         return self.out_sets[:k].copy(), self.out_bounds[:k].copy()
 
     def split_pending(self, prune: float) -> None:
-        self.kernels.split_pending(self.heap, self.counters, self.bounds, prune, LEAF_SETS)
+        self.kernels.split_pending(
+            self.heap, self.counters, self.bounds, prune, LEAF_SETS, self.threads, self.split
+        )
         self._sync()
 
     def dive(self, prune: float, dive_sets: int):
@@ -654,7 +658,7 @@ class BranchAndBound:
     and the level test are its strategies.  :meth:`run` is the loop the module describes."""
 
     def __init__(
-        self, table: EdgeTable, solve, time_limit, progress, backend, known, bands
+        self, table: EdgeTable, solve, time_limit, progress, backend, known, bands, threads=1
     ) -> None:
         n, fixed = len(table), np.array(table.fixed, dtype=np.int64)
         if bands and n > MAX_EDGES:
@@ -662,6 +666,7 @@ class BranchAndBound:
         if bands and fixed.size:
             raise ValueError("the band search does not take fixed rows; use bands=False")
         self.table, self.n, self.fixed, self.backend = table, n, fixed, backend
+        self.threads = threads
         self.progress = progress
         self.stats = SearchStats()
         self.incumbent = Incumbent(solve, known, self.stats)
@@ -705,7 +710,7 @@ class BranchAndBound:
         self.bounds = Bounds(angles, lo, hi, self.backend)
         top = root(self.n, fixed.size)
         queue = _ArrayQueue if self.bounds.compiled else _HeapQueue
-        self.queue = queue(self.bounds, top, self.stats)
+        self.queue = queue(self.bounds, top, self.stats, self.threads)
 
     # -- the loop ----------------------------------------------------------------------------
 
@@ -796,6 +801,7 @@ def best_first(
     backend: str | None = None,
     known: float = 0.0,
     bands: bool | None = None,
+    threads: int = 1,
 ) -> SearchResult:
     """The best edge set of ``table`` by best-first branch and bound (``BranchAndBound``).
 
@@ -809,5 +815,9 @@ def best_first(
     ``BAND_EDGES`` edges, ``True`` takes up to ``MAX_EDGES``); the branch and bound takes over
     from it when a band is too large.  The table's ``fixed`` rows (fixed contacts) are in
     every set: the branch and bound alone, from a root whose ranges hold them one each.
+    ``threads``: the nodes of a round are split and bounded on this many threads (the
+    compiled queue; the NumPy reference runs one), and queued in the order one thread
+    queues them: every thread count takes the same steps to the same result.
     """
-    return BranchAndBound(table, solve, time_limit, progress, backend, known, bands).run()
+    search = BranchAndBound(table, solve, time_limit, progress, backend, known, bands, threads)
+    return search.run()

@@ -28,6 +28,7 @@ from itertools import combinations
 
 import numpy as np
 
+from formclosure.base.backend import check_threads
 from formclosure.base.errors import (
     InvalidConstraint,
     InvalidEdgeTable,
@@ -247,8 +248,9 @@ def _robust_solver(table: EdgeTable, shift: float, boxes: str):
     return solve
 
 
-def _paper_search(table: EdgeTable, solve, time_limit, progress):
-    """Algorithm 1: every set, ordered by Q_f, evaluated until the best reaches the next Q_f."""
+def _paper_search(table: EdgeTable, solve, time_limit, progress, threads=1):
+    """Algorithm 1: every set, ordered by Q_f, evaluated until the best reaches the next Q_f
+    (on one thread, as the paper runs it, whatever ``threads`` says)."""
     if len(table) > MAX_EDGES:
         raise LimitExceeded(
             f"the part has {len(table)} usable edges; search='paper' lists every edge set and "
@@ -309,14 +311,14 @@ def _gap(result) -> float:
     return float(getattr(result, "gap", 0.0))
 
 
-def _best_first_search(table: EdgeTable, solve, time_limit, progress):
+def _best_first_search(table: EdgeTable, solve, time_limit, progress, threads=1):
     if len(table) > MAX_SEARCH_EDGES:
         raise LimitExceeded(
             f"the part has {len(table)} usable edges; the best-first search takes at most "
             f"{MAX_SEARCH_EDGES} (its group bounds need about 70 kB per edge; coarsen the chord "
             "tolerance or simplify the outline)"
         )
-    r = search.best_first(table, solve, time_limit, progress)
+    r = search.best_first(table, solve, time_limit, progress, threads=threads)
     stats = {
         "search": "best-first",
         "edge_sets": search.set_count(len(table), len(table.fixed)),
@@ -345,6 +347,7 @@ def optimal_grasp(
     fixed=None,
     friction: float = 0.0,
     contacts: int = 4,
+    threads: int | None = None,
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
 
@@ -386,6 +389,12 @@ def optimal_grasp(
         contacts: how many contacts, 2, 3 or 4 (fewer than four need friction).  A grasp
             with friction, or with fewer contacts, is found by a best-first branch and bound
             over boxes of placements (``friction.best_first``), proven to ``friction.GAP``.
+        threads: the best-first search bounds each round's nodes on this many threads
+            (default: every core of the process); any count takes the same steps to the same
+            result (``threads=1`` is the single-threaded search).  Algorithm 1
+            (``search="paper"``), the NumPy reference backend and the frictional search run
+            on one thread, as does a process forked from one that ran threads (GNU OpenMP's
+            threads do not survive ``fork``).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -393,6 +402,7 @@ def optimal_grasp(
         raise ValueError(f"search must be one of {SEARCHES}, got {search!r}")
     if time_limit is not None and not time_limit > 0:
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    threads = check_threads(threads)
     mu = cones.check_friction(friction)
     k = cones.check_contacts(contacts)
     frictional = mu > 0.0 or k != 4
@@ -449,10 +459,11 @@ def optimal_grasp(
             time_limit,
             progress,
             boxes,
+            threads,
         )
     else:
         result = _nominal_grasp(
-            part, table, margin, torque_scale, lam, method, search, time_limit, progress
+            part, table, margin, torque_scale, lam, method, search, time_limit, progress, threads
         )
     if isinstance(part, Polygon):
         result = replace(result, part=part)
@@ -465,12 +476,12 @@ def optimal_grasp(
 
 
 def _nominal_grasp(
-    part, table, margin, torque_scale, lam, method, search, time_limit, progress
+    part, table, margin, torque_scale, lam, method, search, time_limit, progress, threads=1
 ) -> ObjectOptimalResult:
     """The object-optimal grasp on the table (its rows edges or pieces of them)."""
     run = _paper_search if search == "paper" else _best_first_search
     best_q, best, best_set, upper, finished, stats = run(
-        table, _solver(table, method), time_limit, progress
+        table, _solver(table, method), time_limit, progress, threads
     )
     stopped = stats.get("stopped", "time limit")
     if best is None:
@@ -593,7 +604,18 @@ def _no_grasp(table, stats, status, upper, margin, lam, **robust) -> ObjectOptim
 
 
 def _robust_grasp(
-    part, table, margin, torque_scale, lam, tolerance, search, method, time_limit, progress, boxes
+    part,
+    table,
+    margin,
+    torque_scale,
+    lam,
+    tolerance,
+    search,
+    method,
+    time_limit,
+    progress,
+    boxes,
+    threads=1,
 ) -> ObjectOptimalResult:
     """The robust-optimal grasp (``optimal_grasp(..., tolerance=r)``)."""
     from formclosure.model.wrench import quality as nominal_quality
@@ -611,7 +633,7 @@ def _robust_grasp(
     # the search runs on the usable table and prunes with its nominal bounds
     # (worst case <= nominal Q <= every bound)
     best_q, best, best_set, upper, finished, stats = _best_first_search(
-        table, _robust_solver(table, lam * r, boxes), time_limit, progress
+        table, _robust_solver(table, lam * r, boxes), time_limit, progress, threads
     )
     stats["search"] = f"best-first, robust ({boxes} boxes)"
     if best is None:

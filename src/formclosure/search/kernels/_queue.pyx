@@ -19,6 +19,10 @@ from libc.math cimport INFINITY
 from libc.stdint cimport int8_t, int64_t, uint64_t
 from libc.stdlib cimport free as c_free, malloc
 
+from cython.parallel cimport prange, threadid
+
+import os
+
 import numpy as np
 
 from formclosure.search.constants import COVER_EDGES as _COVER_EDGES
@@ -37,6 +41,36 @@ SIZE, SEQ, NODES, BOUNDED, PENDING, USED, FREE = range(7)
 cdef enum:
     C_SIZE, C_SEQ, C_NODES, C_BOUNDED, C_PENDING, C_USED, C_FREE
 cdef int COVER_EDGES = _COVER_EDGES
+
+cdef extern from *:
+    """
+    #ifdef _OPENMP
+    #define FC_OPENMP 1
+    #else
+    #define FC_OPENMP 0
+    #endif
+    """
+    int FC_OPENMP
+
+OPENMP = bool(FC_OPENMP)  # built with OpenMP: ``threads > 1`` bounds a round's nodes side by side
+
+# GNU OpenMP's threads do not survive fork(): a child that starts a parallel region after its
+# parent ran one waits forever.  A forked child (multiprocessing's default on Linux) bounds on
+# one thread, which takes the same steps.
+cdef bint FORKED = False
+
+
+def _forked() -> None:
+    global FORKED
+    FORKED = True
+
+
+os.register_at_fork(after_in_child=_forked)
+
+
+def parallel() -> bool:
+    """Whether ``threads > 1`` runs threads here: built with OpenMP, not a forked child."""
+    return FC_OPENMP and not FORKED
 
 
 cdef struct Heap:
@@ -283,7 +317,7 @@ cdef inline int64_t _distinct_edges(const int64_t *r) noexcept nogil:
 
 
 cdef class Work:
-    """The bounds' arrays and the work space of one call."""
+    """The bounds' arrays and the work space of one call (the cover test's, one per thread)."""
     cdef const double[:, :, ::1] table
     cdef const double[:, ::1] directions
     cdef const double[:, :, ::1] points
@@ -293,20 +327,21 @@ cdef class Work:
     cdef const uint64_t[::1] full
     cdef int64_t[:, ::1] cand
     cdef double[::1] cand_ub
+    cdef Py_ssize_t words
     cdef uint64_t *buf
     cdef uint64_t *rest
     cdef uint64_t *need
 
-    def __init__(self, bounds, int64_t leaf_sets):
+    def __init__(self, bounds, int64_t leaf_sets, int threads=1):
         table, lengths, directions, points, angles, lo, hi, masks, mask_level, full = bounds
         self.table, self.directions, self.points, self.angles = table, directions, points, angles
         self.masks, self.mask_level, self.full = masks, mask_level, full
         self.cand = np.empty((5 * leaf_sets, 4), dtype=np.int64)
         self.cand_ub = np.empty(5 * leaf_sets)
-        words = self.full.shape[0]
-        self.buf = <uint64_t *>malloc(4 * COVER_EDGES * words * sizeof(uint64_t))
-        self.rest = <uint64_t *>malloc(5 * words * sizeof(uint64_t))
-        self.need = <uint64_t *>malloc(5 * words * sizeof(uint64_t))
+        self.words = self.full.shape[0]
+        self.buf = <uint64_t *>malloc(threads * 4 * COVER_EDGES * self.words * sizeof(uint64_t))
+        self.rest = <uint64_t *>malloc(threads * 5 * self.words * sizeof(uint64_t))
+        self.need = <uint64_t *>malloc(threads * 5 * self.words * sizeof(uint64_t))
         if self.buf == NULL or self.rest == NULL or self.need == NULL:
             raise MemoryError()
 
@@ -316,6 +351,44 @@ cdef class Work:
         c_free(self.need)
 
 
+cdef class Split:
+    """What the nodes of one round give when they are bounded side by side (``threads > 1``):
+    per node its children, their bounds and directions, its small children's sets."""
+    cdef int64_t[:, ::1] node
+    cdef double[:, ::1] direction
+    cdef int64_t[:, ::1] children
+    cdef double[:, ::1] ub
+    cdef double[:, ::1] out_dir
+    cdef int64_t[:, ::1] cand
+    cdef double[::1] cand_ub
+    cdef int64_t[::1] bounded
+    cdef Py_ssize_t[::1] n_sets
+    cdef int[::1] count
+    cdef int[::1] chosen
+    cdef bint *large
+    cdef Py_ssize_t nodes, per_node
+
+    def __init__(self, int64_t max_nodes, int64_t leaf_sets):
+        self.nodes, self.per_node = max_nodes, 5 * leaf_sets
+        self.node = np.empty((max_nodes, 8), dtype=np.int64)
+        self.direction = np.empty((max_nodes, 3))
+        self.children = np.empty((max_nodes, 40), dtype=np.int64)
+        self.ub = np.empty((max_nodes, 5))
+        self.out_dir = np.empty((max_nodes, 15))
+        self.cand = np.empty((max_nodes * self.per_node, 4), dtype=np.int64)
+        self.cand_ub = np.empty(max_nodes * self.per_node)
+        self.bounded = np.empty(max_nodes, dtype=np.int64)
+        self.n_sets = np.empty(max_nodes, dtype=np.intp)
+        self.count = np.empty(max_nodes, dtype=np.intc)
+        self.chosen = np.empty(max_nodes, dtype=np.intc)
+        self.large = <bint *>malloc(5 * max_nodes * sizeof(bint))
+        if self.large == NULL:
+            raise MemoryError()
+
+    def __dealloc__(self):
+        c_free(self.large)
+
+
 cdef inline void _masks_at(Work w, double level) noexcept nogil:
     """The edges' cover masks at ``level``, recomputed only when the level changed."""
     if w.mask_level[0] != level:
@@ -323,19 +396,18 @@ cdef inline void _masks_at(Work w, double level) noexcept nogil:
         w.mask_level[0] = level
 
 
-cdef int _children(
-    Heap *h, Work w, const int64_t *node, const double *direction, double prune,
-    int64_t leaf_sets, bint follow, int64_t *children, bint *large, double *out_dir,
-    int *chosen_out,
+cdef int _bound_children(
+    Work w, const int64_t *node, const double *direction, double prune, int64_t leaf_sets,
+    bint follow, int64_t *children, bint *large, double *ub, double *out_dir, int *chosen_out,
+    int64_t *bounded, uint64_t *buf, uint64_t *rest, uint64_t *need,
 ) noexcept nogil:
-    """Split ``node``: queue its large children above ``prune``; returns how many children
-    (``children (5, 4, 2)``, ``large``, their directions).  With ``follow`` the best large
-    child is not queued but named in ``chosen_out`` (-1 if none or if there are small
-    children), for a dive."""
+    """Split ``node`` and bound its large children (``children (5, 4, 2)``, ``large``, their
+    bounds ``ub`` and directions); returns how many children.  With ``follow`` the best large
+    child above ``prune`` is named in ``chosen_out`` (-1 if none or if there are small
+    children), for a dive.  Nothing is queued: it touches only its outputs (and the cover
+    masks when their level changed), so nodes can be bounded side by side."""
     cdef int count, c, n_small = 0, chosen = -1
-    cdef double ub[5]
     cdef double best
-    h.counters[C_NODES] += 1
     count = split(node, children)
     for c in range(count):
         large[c] = node_sets(children + 8 * c) > leaf_sets
@@ -346,11 +418,11 @@ cdef int _children(
             continue
         group_bound_one(w.table, w.directions, w.points, children + 8 * c, direction, prune,
                         &ub[c], out_dir + 3 * c)
-        h.counters[C_BOUNDED] += 1
+        bounded[0] += 1
     for c in range(count):  # the cover test, where the hull's bound does not exclude them
         if large[c] and ub[c] > prune:
             _masks_at(w, prune)
-            if excluded_one(w.masks, w.full, children + 8 * c, w.buf, w.rest, w.need):
+            if excluded_one(w.masks, w.full, children + 8 * c, buf, rest, need):
                 ub[c] = prune
     if follow and n_small == 0:
         best = -INFINITY
@@ -359,19 +431,44 @@ cdef int _children(
                 best, chosen = ub[c], c
         if not best > prune:
             chosen = -1
-    for c in range(count):
-        if large[c] and ub[c] > prune and c != chosen:
-            push(h, ub[c], 0, children + 8 * c, out_dir + 3 * c)
     chosen_out[0] = chosen
     return count
 
 
-cdef Py_ssize_t _leaf_sets(
-    Heap *h, Work w, const int64_t *children, int count, const bint *large,
-    const double *direction, double prune,
+cdef void _push_children(
+    Heap *h, int count, const int64_t *children, const bint *large, const double *ub,
+    const double *out_dir, double prune, int chosen,
 ) noexcept nogil:
-    """The sets of the small children whose bound exceeds ``prune`` into ``w.cand`` (their
-    bounds into ``w.cand_ub``); returns how many."""
+    """Queue the large children above ``prune`` but ``chosen``."""
+    cdef int c
+    for c in range(count):
+        if large[c] and ub[c] > prune and c != chosen:
+            push(h, ub[c], 0, children + 8 * c, out_dir + 3 * c)
+
+
+cdef int _children(
+    Heap *h, Work w, const int64_t *node, const double *direction, double prune,
+    int64_t leaf_sets, bint follow, int64_t *children, bint *large, double *out_dir,
+    int *chosen_out,
+) noexcept nogil:
+    """Split ``node`` and queue its large children above ``prune`` (``_bound_children``);
+    with ``follow`` the chosen child is not queued."""
+    cdef double ub[5]
+    cdef int count
+    h.counters[C_NODES] += 1
+    count = _bound_children(w, node, direction, prune, leaf_sets, follow, children, large, ub,
+                            out_dir, chosen_out, &h.counters[C_BOUNDED], w.buf, w.rest, w.need)
+    _push_children(h, count, children, large, ub, out_dir, prune, chosen_out[0])
+    return count
+
+
+cdef Py_ssize_t _small_sets(
+    Work w, const int64_t *children, int count, const bint *large, const double *direction,
+    double prune, int64_t[:, ::1] cand, double[::1] cand_ub, int64_t *bounded, uint64_t *buf,
+    uint64_t *rest, uint64_t *need,
+) noexcept nogil:
+    """The sets of the small children that pass the cover test into ``cand``, their bounds
+    (r(H) and the level test) into ``cand_ub``; returns how many."""
     cdef int c
     cdef Py_ssize_t n = 0
     cdef bint any_small = False
@@ -386,19 +483,30 @@ cdef Py_ssize_t _leaf_sets(
     for c in range(count):  # the cover test
         if large[c]:
             continue
-        keep[c] = not excluded_one(w.masks, w.full, children + 8 * c, w.buf, w.rest, w.need)
-        h.counters[C_BOUNDED] += _distinct_edges(children + 8 * c) <= COVER_EDGES
+        keep[c] = not excluded_one(w.masks, w.full, children + 8 * c, buf, rest, need)
+        bounded[0] += _distinct_edges(children + 8 * c) <= COVER_EDGES
     for c in range(count):
         if keep[c]:
-            n = expand_one(children + 8 * c, w.cand, n, w.points, direction, prune)
+            n = expand_one(children + 8 * c, cand, n, w.points, direction, prune)
     if n == 0:
         return 0
-    _hull_level_bounds(w.angles, w.points, w.cand[:n], prune, w.cand_ub[:n])
-    h.counters[C_BOUNDED] += n
+    _hull_level_bounds(w.angles, w.points, cand[:n], prune, cand_ub[:n])
+    bounded[0] += n
     return n
 
 
-cdef void _queue_sets(Heap *h, Work w, Py_ssize_t n, double prune) noexcept nogil:
+cdef Py_ssize_t _leaf_sets(
+    Heap *h, Work w, const int64_t *children, int count, const bint *large,
+    const double *direction, double prune,
+) noexcept nogil:
+    """``_small_sets`` into ``w.cand`` and ``w.cand_ub``."""
+    return _small_sets(w, children, count, large, direction, prune, w.cand, w.cand_ub,
+                       &h.counters[C_BOUNDED], w.buf, w.rest, w.need)
+
+
+cdef void _queue_sets(
+    Heap *h, Py_ssize_t n, const int64_t[:, ::1] cand, const double[::1] cand_ub, double prune
+) noexcept nogil:
     cdef int64_t ranges[8]
     cdef double none[3]
     cdef Py_ssize_t s
@@ -407,10 +515,10 @@ cdef void _queue_sets(Heap *h, Work w, Py_ssize_t n, double prune) noexcept nogi
         ranges[a] = 0
     none[0] = none[1] = none[2] = 0.0
     for s in range(n):
-        if w.cand_ub[s] > prune:
+        if cand_ub[s] > prune:
             for a in range(4):
-                ranges[2 * a] = w.cand[s, a]
-            push(h, w.cand_ub[s], 1, ranges, none)
+                ranges[2 * a] = cand[s, a]
+            push(h, cand_ub[s], 1, ranges, none)
 
 
 def pop_round(heap, counters, double prune, int64_t max_nodes, int64_t max_sets, out_sets, out_bounds):
@@ -443,21 +551,31 @@ def pop_round(heap, counters, double prune, int64_t max_nodes, int64_t max_sets,
     return n_sets
 
 
-def split_pending(heap, counters, bounds, double prune, int64_t leaf_sets):
+def split_pending(heap, counters, bounds, double prune, int64_t leaf_sets, int threads=1,
+                  Split split=None):
     """Split the nodes :func:`pop_round` popped, in the order popped, and queue what beats
-    ``prune``."""
+    ``prune``.  With ``threads > 1`` (and ``split``, room for the round) the nodes are split
+    and bounded side by side (``_split_parallel``), then queued in the same order: the same
+    queue as one thread makes."""
     cdef Heap h = _heap(heap, counters)
-    cdef Work w = Work(bounds, leaf_sets)
+    cdef Work w
     cdef int64_t node[8]
     cdef double direction[3]
     cdef int64_t children[40]
     cdef bint large[5]
     cdef double out_dir[15]
     cdef int count, chosen, a
-    cdef int64_t r, s
+    cdef int64_t r, s, pending = h.counters[C_PENDING]
     cdef Py_ssize_t n
+    if threads > 1 and pending > 1 and FC_OPENMP and not FORKED and split is not None:
+        if pending > split.nodes:
+            raise ValueError(f"{pending} nodes pending, room for {split.nodes}")
+        w = Work(bounds, leaf_sets, min(threads, pending))
+        _split_parallel(&h, w, split, prune, leaf_sets, min(threads, pending))
+        return
+    w = Work(bounds, leaf_sets)
     with nogil:
-        for r in range(h.counters[C_PENDING]):
+        for r in range(pending):
             s = h.pending[r]
             for a in range(8):
                 node[a] = h.item[8 * s + a]
@@ -467,7 +585,51 @@ def split_pending(heap, counters, bounds, double prune, int64_t leaf_sets):
             count = _children(&h, w, node, direction, prune, leaf_sets, False, children, large,
                               out_dir, &chosen)
             n = _leaf_sets(&h, w, children, count, large, direction, prune)
-            _queue_sets(&h, w, n, prune)
+            _queue_sets(&h, n, w.cand, w.cand_ub, prune)
+        h.counters[C_PENDING] = 0
+
+
+cdef void _split_parallel(
+    Heap *h, Work w, Split sp, double prune, int64_t leaf_sets, int threads
+) noexcept:
+    """``split_pending`` on ``threads`` threads: each node popped is split and bounded on its
+    own (``_bound_children``, ``_small_sets``: they write only the node's row of ``sp``),
+    then, in the order popped, its slot is freed and what beats ``prune`` is queued, as the
+    single-threaded loop does node by node."""
+    cdef Py_ssize_t pending = h.counters[C_PENDING], k = sp.per_node, r, t
+    cdef Py_ssize_t cover = 4 * COVER_EDGES * w.words, words = 5 * w.words
+    cdef int64_t s
+    cdef int a
+    with nogil:
+        for r in range(pending):
+            s = h.pending[r]
+            for a in range(8):
+                sp.node[r, a] = h.item[8 * s + a]
+            for a in range(3):
+                sp.direction[r, a] = h.dirs[3 * s + a]
+        _masks_at(w, prune)  # (once, before the threads; each node would make the same)
+        for r in prange(pending, num_threads=threads, schedule="dynamic", chunksize=1):
+            t = threadid()
+            sp.bounded[r] = 0
+            sp.count[r] = _bound_children(
+                w, &sp.node[r, 0], &sp.direction[r, 0], prune, leaf_sets, False,
+                &sp.children[r, 0], sp.large + 5 * r, &sp.ub[r, 0], &sp.out_dir[r, 0],
+                &sp.chosen[r], &sp.bounded[r], w.buf + t * cover, w.rest + t * words,
+                w.need + t * words,
+            )
+            sp.n_sets[r] = _small_sets(
+                w, &sp.children[r, 0], sp.count[r], sp.large + 5 * r, &sp.direction[r, 0],
+                prune, sp.cand[r * k:(r + 1) * k], sp.cand_ub[r * k:(r + 1) * k],
+                &sp.bounded[r], w.buf + t * cover, w.rest + t * words, w.need + t * words,
+            )
+        for r in range(pending):
+            _free(h, h.pending[r])
+            h.counters[C_NODES] += 1
+            h.counters[C_BOUNDED] += sp.bounded[r]
+            _push_children(h, sp.count[r], &sp.children[r, 0], sp.large + 5 * r, &sp.ub[r, 0],
+                           &sp.out_dir[r, 0], prune, -1)
+            _queue_sets(h, sp.n_sets[r], sp.cand[r * k:(r + 1) * k],
+                        sp.cand_ub[r * k:(r + 1) * k], prune)
         h.counters[C_PENDING] = 0
 
 
