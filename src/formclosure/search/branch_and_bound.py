@@ -44,7 +44,7 @@ from math import comb
 
 import numpy as np
 
-from formclosure.base.backend import backend_in_use
+from formclosure.base.backend import backend_in_use, cores
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.search.bands import BAND_EDGES, MAX_EDGES, BandSearch
 from formclosure.search.bounds import GroupBound, distinct_sizes, hull_bound, sphere_directions
@@ -404,11 +404,10 @@ class _ArrayQueue:
     def __init__(self, bounds: Bounds, top: tuple, stats: SearchStats, threads: int = 1) -> None:
         from formclosure.search.kernels import _queue as search_compiled
 
-        self.kernels, self.stats, self.threads = search_compiled, stats, threads
-        # a round's nodes bounded side by side on ``threads`` threads, queued in order
-        self.split = search_compiled.Split(ROUND_NODES, LEAF_SETS) if threads > 1 else None
+        self.kernels, self.stats = search_compiled, stats
+        self.threads = min(threads, cores())  # (more threads than cores only wait for them)
         g = bounds.groups
-        self.bounds = (bounds.table, bounds.lengths, g.directions, g.points) + (
+        arrays = (bounds.table, bounds.lengths, g.directions, g.points) + (
             bounds.angles,
             bounds.lo,
             bounds.hi,
@@ -416,6 +415,9 @@ class _ArrayQueue:
             bounds.mask_level,
             bounds.full,
         )
+        self.work = search_compiled.Work(arrays, LEAF_SETS, self.threads)
+        # a round's nodes bounded side by side on ``threads`` threads, queued in order
+        self.split = search_compiled.Split(ROUND_NODES, LEAF_SETS) if self.threads > 1 else None
         self.counters = np.zeros(7, dtype=np.int64)
         self.counters[search_compiled.NODES] = stats.nodes  # (the band search's, if any)
         self.counters[search_compiled.BOUNDED] = stats.bounded
@@ -476,7 +478,7 @@ class _ArrayQueue:
 
     def split_pending(self, prune: float) -> None:
         self.kernels.split_pending(
-            self.heap, self.counters, self.bounds, prune, LEAF_SETS, self.threads, self.split
+            self.heap, self.counters, self.work, prune, LEAF_SETS, self.threads, self.split
         )
         self._sync()
 
@@ -485,7 +487,7 @@ class _ArrayQueue:
         k = self.kernels.dive(
             self.heap,
             self.counters,
-            self.bounds,
+            self.work,
             prune,
             LEAF_SETS,
             dive_sets,

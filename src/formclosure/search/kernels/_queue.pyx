@@ -317,7 +317,8 @@ cdef inline int64_t _distinct_edges(const int64_t *r) noexcept nogil:
 
 
 cdef class Work:
-    """The bounds' arrays and the work space of one call (the cover test's, one per thread)."""
+    """The bounds' arrays and the work space of the queue's calls (the cover test's, one per
+    thread), made once per search."""
     cdef const double[:, :, ::1] table
     cdef const double[:, ::1] directions
     cdef const double[:, :, ::1] points
@@ -328,6 +329,7 @@ cdef class Work:
     cdef int64_t[:, ::1] cand
     cdef double[::1] cand_ub
     cdef Py_ssize_t words
+    cdef readonly int threads
     cdef uint64_t *buf
     cdef uint64_t *rest
     cdef uint64_t *need
@@ -339,6 +341,7 @@ cdef class Work:
         self.cand = np.empty((5 * leaf_sets, 4), dtype=np.int64)
         self.cand_ub = np.empty(5 * leaf_sets)
         self.words = self.full.shape[0]
+        self.threads = threads
         self.buf = <uint64_t *>malloc(threads * 4 * COVER_EDGES * self.words * sizeof(uint64_t))
         self.rest = <uint64_t *>malloc(threads * 5 * self.words * sizeof(uint64_t))
         self.need = <uint64_t *>malloc(threads * 5 * self.words * sizeof(uint64_t))
@@ -551,14 +554,13 @@ def pop_round(heap, counters, double prune, int64_t max_nodes, int64_t max_sets,
     return n_sets
 
 
-def split_pending(heap, counters, bounds, double prune, int64_t leaf_sets, int threads=1,
+def split_pending(heap, counters, Work w, double prune, int64_t leaf_sets, int threads=1,
                   Split split=None):
     """Split the nodes :func:`pop_round` popped, in the order popped, and queue what beats
     ``prune``.  With ``threads > 1`` (and ``split``, room for the round) the nodes are split
     and bounded side by side (``_split_parallel``), then queued in the same order: the same
     queue as one thread makes."""
     cdef Heap h = _heap(heap, counters)
-    cdef Work w
     cdef int64_t node[8]
     cdef double direction[3]
     cdef int64_t children[40]
@@ -568,12 +570,11 @@ def split_pending(heap, counters, bounds, double prune, int64_t leaf_sets, int t
     cdef int64_t r, s, pending = h.counters[C_PENDING]
     cdef Py_ssize_t n
     if threads > 1 and pending > 1 and FC_OPENMP and not FORKED and split is not None:
-        if pending > split.nodes:
-            raise ValueError(f"{pending} nodes pending, room for {split.nodes}")
-        w = Work(bounds, leaf_sets, min(threads, pending))
+        if pending > split.nodes or min(threads, pending) > w.threads:
+            raise ValueError(f"{pending} nodes on {threads} threads: room for {split.nodes} "
+                             f"on {w.threads}")
         _split_parallel(&h, w, split, prune, leaf_sets, min(threads, pending))
         return
-    w = Work(bounds, leaf_sets)
     with nogil:
         for r in range(pending):
             s = h.pending[r]
@@ -633,12 +634,11 @@ cdef void _split_parallel(
         h.counters[C_PENDING] = 0
 
 
-def dive(heap, counters, bounds, double prune, int64_t leaf_sets, int64_t dive_sets, out_sets, out_bounds):
+def dive(heap, counters, Work w, double prune, int64_t leaf_sets, int64_t dive_sets, out_sets, out_bounds):
     """``branch_and_bound._HeapQueue.dive``: follow the best child of the top node (which
     must be a node) down to its leaves; queue every sibling and every set beyond the best
     ``dive_sets``, which go into the outputs (returns how many)."""
     cdef Heap h = _heap(heap, counters)
-    cdef Work w = Work(bounds, leaf_sets)
     cdef int64_t[:, ::1] os = out_sets
     cdef double[::1] ob = out_bounds
     cdef int64_t node[8]
