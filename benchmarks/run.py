@@ -331,6 +331,38 @@ def threads_section(sizes=(256, 1000), pairs=(3, 2)) -> dict:
     return out
 
 
+def _large_run(n: int, limit: float) -> dict:
+    """One search on a large random star (``large_section``) in this (fresh) process."""
+    warnings.simplefilter("ignore")
+    part = fc.Polygon(random_polygon(np.random.default_rng(n), n, convex=False, scale=1.0))
+    start = time.perf_counter()
+    r = fc.optimal_grasp(part, 0.0005, time_limit=limit)
+    seconds = time.perf_counter() - start
+    from formclosure.search.branch_and_bound import search_directions
+
+    return {
+        "edges": n,
+        "usable_edges": len(r.table),
+        "directions": len(search_directions(len(r.table))),
+        "seconds": seconds,
+        "quality": r.quality,
+        "gap": r.gap,
+        "status": r.status,
+        "peak_mib": _peak_rss() / 2**20,
+        "nodes": r.stats["nodes"],
+    }
+
+
+def large_section(sizes=(4000, 10_000, 100_000), limit: float = 60.0) -> list[dict]:
+    """Random stars beyond the full grid's comfort (issue 28): each answered within the
+    time limit with a certified gap, and its peak RSS, in a fresh process (every core)."""
+    out = []
+    for n in sizes:
+        with multiprocessing.get_context("spawn").Pool(1) as pool:
+            out.append(pool.apply(_large_run, (n, limit)))
+    return out
+
+
 def file_section(name: str, budget: float) -> dict:
     """The best-first search on an example part file (default reader options, margin 0)."""
     from formclosure.readers import read_part
@@ -744,6 +776,20 @@ def markdown(rep: dict) -> str:
             "more than an interpreter that imports NumPy",
             "",
         ]
+    big = rep.get("large")
+    if big:
+        lines += [
+            "## Large parts (random stars, margin 0.0005, --time-limit 60, every core)",
+            "",
+            "| edges | directions | seconds | Q | certified gap | status | nodes | peak RSS MiB |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in big:
+            lines.append(
+                f"| {r['edges']} | {r['directions']} | {r['seconds']:.1f} | {r['quality']:.6f} "
+                f"| {r['gap']:.3g} | {r['status']} | {r['nodes']} | {r['peak_mib']:.0f} |"
+            )
+        lines += ["", "- target: answered within the limit, a certified gap, peak RSS <= 4 GiB", ""]
     t = rep.get("threads")
     if t:
         lines += [
@@ -780,6 +826,7 @@ def main() -> None:
         "startup": startup_section(),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "threads": threads_section(),
+        "large": large_section(),
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
         "constraints": constraints_section(),

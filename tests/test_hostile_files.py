@@ -70,7 +70,7 @@ def test_a_million_vertices_are_read_and_validated_and_more_refused_quickly(tmp_
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     np.savetxt(path, np.column_stack([np.cos(t), np.sin(t)]), delimiter=",", fmt="%.9f")
     done = solve_within_a_minute(path)  # read, merged (9 digits), validated by GEOS
-    assert done.returncode == 2 and "usable edges; the best-first search takes at most" in (
+    assert done.returncode == 2 and "usable edges; the best-first search's group-bound" in (
         done.stderr
     ), done.stderr
     assert len(done.stderr.strip().splitlines()) == 1

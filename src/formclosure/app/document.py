@@ -240,6 +240,11 @@ def no_grasp_message(result: ObjectOptimalResult, time_limit: float | None) -> s
             f"no grasp found within --time-limit {time_limit:g} s (the search had not "
             "finished; give it more time)"
         )
+    if result.status.startswith("memory limit"):
+        return (
+            "no grasp found before the search's queue reached its memory limit (the search "
+            "had not finished; simplify the outline or coarsen the chord tolerance)"
+        )
     return f"no form-closure grasp is possible: {result.status}"
 
 

@@ -64,6 +64,45 @@ DATUM_CHUNK = 1 << 18  # ... the incumbent (bounded in chunks of this many sets)
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
 _DIRECTIONS = sphere_directions(DIRECTIONS)
 _DIRECTIONS.flags.writeable = False
+# memory (issue 28): the group bounds' table (levels x edges x directions doubles) gets a
+# coarser lattice where the full one would not fit in TABLE_BYTES (about 21,000 edges and
+# more), down to COARSEST; the compiled queue stops growing at QUEUE_BYTES and the search
+# ends there with its certified gap, like a time limit
+TABLE_BYTES = 3 << 29  # 1.5 GiB
+COARSEST = 64
+QUEUE_BYTES = 2 << 30  # 2 GiB: ~16 million entries
+_ENTRY_BYTES = 8 + 8 + 8 + 1 + 64 + 24 + 8 + 8  # heap, payload, free and pending slots
+
+
+def directions_count(lattice: int) -> int:
+    """The group bound's directions for a lattice of ``lattice`` (``sphere_directions``)."""
+    return lattice + lattice // 4 + 2
+
+
+def table_bytes(edges: int, lattice: int) -> int:
+    """The group bounds' table for ``edges`` edges and a lattice of ``lattice`` directions."""
+    return max(edges, 1).bit_length() * edges * directions_count(lattice) * 8
+
+
+def max_search_edges() -> int:
+    """The most usable edges whose table fits ``TABLE_BYTES`` on the coarsest lattice."""
+    lo, hi = 1, 1 << 24
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if table_bytes(mid, COARSEST) <= TABLE_BYTES else (lo, mid - 1)
+    return lo
+
+
+def search_directions(edges: int) -> np.ndarray | None:
+    """The group bound's directions for a part of ``edges`` usable edges: the full lattice,
+    or the finest coarser one (halving) whose table fits ``TABLE_BYTES``; None when not even
+    ``COARSEST`` does."""
+    lattice = DIRECTIONS
+    while table_bytes(edges, lattice) > TABLE_BYTES:
+        lattice //= 2
+        if lattice < COARSEST:
+            return None
+    return _DIRECTIONS if lattice == DIRECTIONS else sphere_directions(lattice)
 
 
 @dataclass
@@ -198,11 +237,12 @@ def cluster_order(
 class Bounds:
     """The bounds of nodes and sets in the search's edge order, NumPy or compiled."""
 
-    def __init__(self, angles, lo, hi, backend, ranges: bool = True) -> None:
+    def __init__(self, angles, lo, hi, backend, ranges: bool = True, directions=None) -> None:
         self.angles, self.lo, self.hi = angles, lo, hi
         self.compiled = backend_in_use(backend) == "compiled"
         # (``ranges=False``: single sets and the band search only, no nodes)
-        self.groups = GroupBound(angles, lo, hi, _DIRECTIONS, self.compiled, ranges)
+        u = _DIRECTIONS if directions is None else directions
+        self.groups = GroupBound(angles, lo, hi, u, self.compiled, ranges)
         if self.compiled:
             from formclosure.search.kernels import _bounds as bounds_compiled
 
@@ -300,6 +340,9 @@ class _HeapQueue:
 
     def __len__(self) -> int:
         return len(self.heap)
+
+    def room(self) -> bool:
+        return True  # (the reference: no memory limit)
 
     def top(self) -> float:
         return -self.heap[0][0] if self.heap else -np.inf
@@ -442,15 +485,26 @@ class _ArrayQueue:
             np.empty(cap, dtype=np.int64),
         )
 
-    def _reserve(self, entries: int) -> None:
-        """Room for ``entries`` more pushes (every slot in use may be a new one)."""
+    def _reserve(self, entries: int) -> bool:
+        """Room for ``entries`` more pushes (every slot in use may be a new one); False when
+        that would take the queue beyond ``QUEUE_BYTES``."""
         used, cap = int(self.counters[self.kernels.USED]), self.heap[0].shape[0]
         if used + entries < cap:
-            return
-        new = self._arrays(max(2 * cap, used + 2 * entries))
+            return True
+        size = max(2 * cap, used + 2 * entries)
+        if size * _ENTRY_BYTES > QUEUE_BYTES:
+            size = QUEUE_BYTES // _ENTRY_BYTES
+            if used + entries >= size:
+                return False
+        new = self._arrays(size)
         for old, grown in zip(self.heap, new, strict=True):
             grown[:used] = old[:used]
         self.heap = new
+        return True
+
+    def room(self) -> bool:
+        """Room for a round or a dive within ``QUEUE_BYTES``."""
+        return self._reserve(ROUND_NODES * (5 * LEAF_SETS + 5) + ROUND_NODES)
 
     def _sync(self) -> None:
         self.stats.nodes = int(self.counters[self.kernels.NODES])
@@ -709,7 +763,10 @@ class BranchAndBound:
         self.incumbent.order = order
         angles, lo, hi = t.angles[order], t.tau_min[order], t.tau_max[order]
         self.datum.lo, self.datum.hi = lo, hi
-        self.bounds = Bounds(angles, lo, hi, self.backend)
+        directions = search_directions(len(angles))
+        if directions is None:
+            raise ValueError(f"{len(angles)} edges: the group bounds' table does not fit")
+        self.bounds = Bounds(angles, lo, hi, self.backend, directions=directions)
         top = root(self.n, fixed.size)
         queue = _ArrayQueue if self.bounds.compiled else _HeapQueue
         self.queue = queue(self.bounds, top, self.stats, self.threads)
@@ -729,6 +786,9 @@ class BranchAndBound:
                     break  # proved
                 if self.clock.expired():
                     self.stopped = "time limit"
+                    break
+                if not self.queue.room():
+                    self.stopped = "memory limit"
                     break
                 self.stats.rounds += 1
                 self.in_flight = self.queue.top()

@@ -48,7 +48,6 @@ from formclosure.search import branch_and_bound as search
 METHODS = ("analytic", "ipopt")
 SEARCHES = ("best-first", "paper")
 MAX_EDGES = 80  # search="paper": C(80, 4) + 3 C(80, 3) = 1.8 million edge sets, ~200 MB to rank
-MAX_SEARCH_EDGES = 4096  # best-first: group-bound tables of ~70 kB per edge (~290 MB)
 OPTIMAL_GAP = 1e-9  # the search's proven bound is this close to Q: optimal
 FIRST_BLOCK = 16
 
@@ -312,11 +311,13 @@ def _gap(result) -> float:
 
 
 def _best_first_search(table: EdgeTable, solve, time_limit, progress, threads=1):
-    if len(table) > MAX_SEARCH_EDGES:
+    if search.search_directions(len(table)) is None:
+        gib = search.TABLE_BYTES / 2**30
         raise LimitExceeded(
-            f"the part has {len(table)} usable edges; the best-first search takes at most "
-            f"{MAX_SEARCH_EDGES} (its group bounds need about 70 kB per edge; coarsen the chord "
-            "tolerance or simplify the outline)"
+            f"the part has {len(table)} usable edges; the best-first search's group-bound "
+            f"tables would not fit in {gib:g} GiB even on its coarsest grid of directions "
+            f"(up to {search.max_search_edges():,} edges fit; coarsen the chord tolerance or "
+            "simplify the outline)"
         )
     r = search.best_first(table, solve, time_limit, progress, threads=threads)
     stats = {
