@@ -24,6 +24,26 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = np.array(json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"])
 
 
+def test_the_derived_cone_wrenches_are_the_forces_and_torques_at_the_contact_point():
+    """``generated/numpy/cones.py`` against the contact's point: ``f = n +- mu t`` and its
+    torque ``(p - c) x f`` about the centre, for points given by their torque and distance."""
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-np.pi, np.pi, 200)
+    p = rng.normal(size=(200, 2)) * 3.0  # contact points, the centre at the origin
+    n = np.column_stack([np.cos(a), np.sin(a)])
+    t = np.column_stack([-np.sin(a), np.cos(a)])
+    tau = p[:, 0] * n[:, 1] - p[:, 1] * n[:, 0]  # (p - c) x n
+    d = -(p * n).sum(axis=1)
+    for mu in (0.0, 0.3, 2.0):
+        w = friction.wrenches(a[:, None], d[:, None], tau[:, None], mu)  # (200, 2, 3)
+        for k, sign in enumerate((1.0, -1.0)):
+            f = n + sign * mu * t
+            np.testing.assert_allclose(w[:, k, :2], f, atol=1e-14)
+            torque = p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]
+            np.testing.assert_allclose(w[:, k, 2], torque, atol=1e-12)
+        np.testing.assert_allclose(friction.cone_forces(a, mu), w[:, :, :2], atol=0)
+
+
 def hull_q(points: np.ndarray) -> float:
     """The ball radius of the hull of ``points (m, 3)`` by Qhull: 0 without the origin inside."""
     try:

@@ -7,6 +7,6 @@
 
 """Generated numpy kernels."""
 
-from . import bisector, faces, force_space, lagrange
+from . import bisector, cones, faces, force_space, lagrange
 
-__all__ = ["faces", "force_space", "bisector", "lagrange"]
+__all__ = ["faces", "force_space", "bisector", "lagrange", "cones"]

@@ -10,6 +10,7 @@ contact moves both along the torque axis: one parameter per contact, as without 
 The bound of a box of placements (each contact's torque in an interval) is the ball of the hull
 of every wrench at both ends of its interval: each wrench of a placement in the box is a convex
 combination of those two, so no placement in the box has a larger ball (``box_bound``).
+The wrenches come from the derivation (``derivation/friction_cones.py``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from functools import cache
 import numpy as np
 
 from formclosure.base.errors import InvalidFriction, InvalidTolerance
+from formclosure.generated.numpy import cones as cone_kernels
 
 CONTACTS = (2, 3, 4)
 SUPPORT_TOL = 1e-11  # a point this far (relative) beyond a plane still lies on it
@@ -65,20 +67,19 @@ def check_options(search: str, method: str, tolerance) -> None:
 
 def cone_forces(angles: np.ndarray, mu: float) -> np.ndarray:
     """``(..., 2, 2)``: the unit-normal-force cone edges ``n + mu t`` and ``n - mu t``."""
-    c, s = np.cos(angles), np.sin(angles)
-    plus = np.stack([c - mu * s, s + mu * c], axis=-1)
-    minus = np.stack([c + mu * s, s - mu * c], axis=-1)
-    return np.stack([plus, minus], axis=-2)
+    return _cone_wrenches(angles, 0.0, 0.0, mu)[..., :2]
+
+
+def _cone_wrenches(angles, torques, distances, mu: float) -> np.ndarray:
+    """``(..., 2, 3)``: ``w+`` and ``w-`` of each contact (``generated/numpy/cones.py``)."""
+    plus, minus = cone_kernels.cone_wrenches(angles, torques, distances, mu)
+    return np.stack(np.broadcast_arrays(plus, minus), axis=-2)
 
 
 def wrenches(angles, distances, torques, mu: float) -> np.ndarray:
     """``(..., 2k, 3)``: the primitive wrenches of contacts ``(..., k)``, ``w+`` then ``w-`` of
     each contact in turn."""
-    f = cone_forces(np.asarray(angles, dtype=float), mu)  # (..., k, 2, 2)
-    tau = np.asarray(torques, dtype=float)[..., None] + mu * np.stack(
-        [-distances, distances], axis=-1
-    )  # (..., k, 2)
-    w = np.concatenate([f, tau[..., None]], axis=-1)  # (..., k, 2, 3)
+    w = _cone_wrenches(angles, torques, distances, mu)  # (..., k, 2, 3)
     return w.reshape(*w.shape[:-3], -1, 3)
 
 
