@@ -67,10 +67,11 @@ _DIRECTIONS.flags.writeable = False
 # memory (issue 28): the group bounds' table (levels x edges x directions doubles) gets a
 # coarser lattice where the full one would not fit in TABLE_BYTES (about 21,000 edges and
 # more), down to COARSEST; the compiled queue stops growing at QUEUE_BYTES and the search
-# ends there with its certified gap, like a time limit
+# ends there with its certified gap, like a time limit (with the queue's growth, one array
+# at a time, the search stays within about 3.5 GiB)
 TABLE_BYTES = 3 << 29  # 1.5 GiB
 COARSEST = 64
-QUEUE_BYTES = 2 << 30  # 2 GiB: ~16 million entries
+QUEUE_BYTES = 3 << 29  # 1.5 GiB: ~12 million entries
 _ENTRY_BYTES = 8 + 8 + 8 + 1 + 64 + 24 + 8 + 8  # heap, payload, free and pending slots
 
 
@@ -496,10 +497,13 @@ class _ArrayQueue:
             size = QUEUE_BYTES // _ENTRY_BYTES
             if used + entries >= size:
                 return False
-        new = self._arrays(size)
-        for old, grown in zip(self.heap, new, strict=True):
+        heap, self.heap = list(self.heap), ()
+        for k, old in enumerate(heap):  # one array at a time: each old one goes as it is copied
+            grown = np.empty((size, *old.shape[1:]), dtype=old.dtype)
             grown[:used] = old[:used]
-        self.heap = new
+            heap[k] = grown
+            del old
+        self.heap = tuple(heap)
         return True
 
     def room(self) -> bool:
