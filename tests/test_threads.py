@@ -138,11 +138,12 @@ import formclosure as fc
 from formclosure.geometry.samples import random_polygon
 warnings.simplefilter("ignore")
 part = fc.Polygon(random_polygon(np.random.default_rng(3), 130, convex=False, scale=1.0))
+from formclosure.search.kernels import _queue
 def nodes(_):
-    return fc.optimal_grasp(part, 0.005, threads=2).stats["nodes"]
+    return fc.optimal_grasp(part, 0.005, threads=2).stats["nodes"], _queue.parallel()
 here = nodes(0)  # (the parent's threads start)
 with multiprocessing.get_context("fork").Pool(2) as pool:
-    print(here, *pool.map(nodes, range(2)))
+    print(*here, *(x for pair in pool.map(nodes, range(2)) for x in pair))
 """
 
 
@@ -153,5 +154,6 @@ def test_a_forked_child_solves_after_its_parent_ran_threads():
         [sys.executable, "-c", FORKED_CHILD], capture_output=True, text=True, timeout=120
     )
     assert done.returncode == 0, done.stderr
-    here, *children = done.stdout.split()
-    assert int(here) > 100 and children == [here, here]
+    here, threaded, *children = done.stdout.split()
+    assert threaded == "True"  # the parent ran threads
+    assert int(here) > 100 and children == [here, "False", here, "False"]
