@@ -86,24 +86,19 @@ def _fraction(text: str) -> float:
     return value
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 1 <= value <= 1024:
-        raise argparse.ArgumentTypeError(f"expected 1 to 1024 workers, got {text!r}")
-    return value
+def _count(what: str):
+    """An argument type: a whole number of ``what`` from 1 to 1024."""
 
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not 1 <= value <= 1024:
+            raise argparse.ArgumentTypeError(f"expected 1 to 1024 {what}, got {text!r}")
+        return value
 
-def _threads(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 1 <= value <= 1024:
-        raise argparse.ArgumentTypeError(f"expected 1 to 1024 threads, got {text!r}")
-    return value
+    return parse
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -223,7 +218,7 @@ def build_parser() -> Parser:
     )
     whole.add_argument(
         "--threads",
-        type=_threads,
+        type=_count("threads"),
         default=None,
         metavar="N",
         help="threads of the best-first search (default: every core; batch: the cores shared "
@@ -373,7 +368,7 @@ def build_parser() -> Parser:
     )
     batch.add_argument(
         "--workers",
-        type=_count,
+        type=_count("workers"),
         default=None,
         metavar="N",
         help="local worker processes (default: the machine's cores)",
