@@ -136,3 +136,66 @@ def test_subnormal_and_overflowing_coordinates_are_one_line(tmp_path):
         assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1
         assert message in done.stderr, done.stderr
+
+
+def _single_outline_files(folder: Path, vertices) -> dict[str, Path]:
+    """``vertices`` as the only outline in each format: JSON, CSV, WKT and GeoJSON written
+    here, the DXF by ezdxf, the SVG path with its own y axis (down)."""
+    import ezdxf
+
+    files = {"json": folder / "p.json", "csv": folder / "p.csv", "wkt": folder / "p.wkt"}
+    files["json"].write_text(json.dumps({"vertices": vertices}))
+    files["csv"].write_text("x,y\n" + "\n".join(f"{x!r},{y!r}" for x, y in vertices) + "\n")
+    ring = vertices + [vertices[0]]
+    files["wkt"].write_text("POLYGON ((" + ", ".join(f"{x!r} {y!r}" for x, y in ring) + "))")
+    files["geojson"] = folder / "p.geojson"
+    files["geojson"].write_text(json.dumps({"type": "Polygon", "coordinates": [ring]}))
+    doc = ezdxf.new()
+    doc.modelspace().add_lwpolyline(vertices, close=True)
+    files["dxf"] = folder / "p.dxf"
+    doc.saveas(files["dxf"])
+    d = " ".join(f"{'M' if i == 0 else 'L'} {x!r} {-y!r}" for i, (x, y) in enumerate(vertices))
+    files["svg"] = folder / "p.svg"
+    files["svg"].write_text(f'<svg xmlns="http://www.w3.org/2000/svg"><path d="{d} Z"/></svg>')
+    return files
+
+
+_FINITE = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def _extreme_outlines(draw):
+    """The paper's part at any scale from subnormal to near overflow, moved by an offset of
+    another magnitude (mixed magnitudes), or three to six arbitrary finite points."""
+    if draw(st.booleans()):
+        return draw(st.lists(st.tuples(_FINITE, _FINITE), min_size=3, max_size=6))
+    scale = draw(st.floats(1.0, 9.99)) * 10.0 ** draw(st.integers(-320, 307))
+    shift = draw(st.floats(-1.0, 1.0)) * 10.0 ** draw(st.integers(-320, 307))
+    with np.errstate(over="ignore", under="ignore"):
+        v = PAPER * scale + shift
+    return [tuple(map(float, p)) for p in v if np.all(np.isfinite(p))]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(vertices=_extreme_outlines())
+def test_every_reader_takes_any_finite_outline_or_says_why_in_one_line(tmp_path_factory, vertices):
+    """Whatever finite coordinates a file holds, each reader gives the outline (the same
+    polygon as the vertices given directly: the same Q) or one typed one-line error, and the
+    search on what was read gives a result or a typed error: never another exception."""
+    folder = tmp_path_factory.mktemp("extreme")
+    direct = attempt(lambda: fc.optimal_grasp(fc.Polygon(vertices), 0.0, time_limit=5.0))
+    for fmt, path in _single_outline_files(folder, vertices).items():
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", fc.GeometryWarning)
+                part, _ = read_part(path)
+        except fc.FormClosureError as exc:
+            assert str(exc) and "\n" not in str(exc), (fmt, str(exc))
+            # (the SVG reader merges points closer than its join tolerance, and says so)
+            if not (fmt == "svg" and "join tolerance" in str(exc)):
+                assert isinstance(direct, fc.FormClosureError), (fmt, str(exc), direct)
+            continue
+        got = attempt(lambda p=part: fc.optimal_grasp(p, 0.0, time_limit=5.0))
+        if isinstance(direct, fc.FormClosureError) or isinstance(got, fc.FormClosureError):
+            continue  # (a file may lose or merge what the direct polygon refuses, or the reverse)
+        assert got.quality == pytest.approx(direct.quality, abs=1e-9), (fmt, vertices)

@@ -33,14 +33,28 @@ class Outline:
         self.vertices.append((float(point[0]), float(point[1])))
         self.sources.append(source)
 
-    def area(self) -> float:
+    def _scaled_area(self) -> tuple[float, float]:
+        """The area in units of the outline's size ``s`` (so that coordinates near the float
+        limits neither overflow nor underflow), and ``s``."""
         v = np.asarray(self.vertices, dtype=float)
         if len(v) < 3:
-            return 0.0
+            return 0.0, 0.0
         v = v - v[0]
-        return abs(
-            0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
-        )
+        s = float(np.abs(v).max())
+        if not 0.0 < s < np.inf:
+            return 0.0, 0.0
+        v = v / s
+        a = 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+        return abs(a), s
+
+    def area(self) -> float:
+        a, s = self._scaled_area()
+        return a * s * s  # (inf beyond the float range: use log_area to compare)
+
+    def log_area(self) -> float:
+        """The area's logarithm (-inf for none): comparable at any coordinate scale."""
+        a, s = self._scaled_area()
+        return math.log(a) + 2.0 * math.log(s) if a > 0.0 else -math.inf
 
 
 def polygon(path: Path, vertices, center=None, sources=None) -> Polygon:

@@ -209,7 +209,7 @@ def _outline_from(points, sources, name: str) -> Outline:
 
 def _read(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclude=None):
     loops = _loops(path, doc, chord_tolerance, layer, join_tolerance, exclude)
-    loops.sort(key=lambda x: -x[0].area())
+    loops.sort(key=lambda x: -x[0].log_area())
     outer, outer_layers = loops[0]
     part = polygon(path, outer.vertices, sources=outer.sources)
     return part, [_note(outer, outer_layers, loops[1:], part, doc)]
@@ -262,7 +262,7 @@ def _loops(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclu
                 for p, s in zip(points[:-1], sources, strict=True):
                     out.add(p, s)
             joined.append((out, loop_layers))
-    loops = [x for x in closed_loops + joined if x[0].area() > 0.0]
+    loops = [x for x in closed_loops + joined if x[0].log_area() > -math.inf]
     if not loops:
         raise fail(path, _open_message(open_edges, tol, layer))
     return loops

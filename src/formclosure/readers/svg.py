@@ -119,11 +119,23 @@ def coordinate_unit(el) -> float:
     return 10.0 ** -min(decimals, 15) * scale
 
 
-def default_snap(el, extent: float) -> float:
+def default_snap(el, extent: float, factor: float = 1.0) -> float:
     """Points this close are one (SVG's ``--join-tolerance`` default): one and a half units of
     the coordinates' last digit (a designer's rounding leaves 0.001 gaps at 3 decimals),
-    between 1e-9 and ``SNAP_MAX`` of the drawing's extent."""
-    return min(max(SNAP_UNITS * coordinate_unit(el), 1e-9 * extent), SNAP_MAX * extent)
+    between 1e-9 and ``SNAP_MAX`` of the drawing's extent (both in the page's units times
+    ``factor``, ``_exact_factor``)."""
+    unit = coordinate_unit(el) * factor
+    return min(max(SNAP_UNITS * unit, 1e-9 * extent), SNAP_MAX * extent)
+
+
+def _exact_factor(points) -> float:
+    """A power of two that brings coordinates so large or small that GEOS's areas and
+    distances would overflow or underflow (beyond 1e±100) to about 1, else 1: multiplying by
+    it is exact, so the outline read is the one in the file."""
+    m = float(np.abs(np.asarray(points, dtype=float)).max(initial=0.0))
+    if m == 0.0 or 1e-100 <= m <= 1e100:
+        return 1.0
+    return math.ldexp(1.0, -math.frexp(m)[1])
 
 
 def _subpaths(el, name: str, chord_tolerance: float) -> list[tuple[Outline, bool]]:
@@ -197,7 +209,7 @@ class Region:
         return shapely.union_all([poly for poly, _ in self.pieces])
 
 
-def _region(shape: _Shape, snap: float) -> Region:
+def _region(shape: _Shape, snap: float, factor: float = 1.0) -> Region:
     """The shape's subpaths snapped and closed, and the region they fill: under the shape's
     fill rule when it is filled; each closed subpath alone when it is only stroked."""
     import shapely
@@ -226,8 +238,8 @@ def _region(shape: _Shape, snap: float) -> Region:
     if merged:
         first = f", {at_start} at the start" if at_start else ""
         merges = (
-            f"{merged} point{'s' * (merged > 1)} merged{first} (up to {largest:.3g} apart; "
-            f"snap {snap:.3g})"
+            f"{merged} point{'s' * (merged > 1)} merged{first} (up to {largest / factor:.3g} "
+            f"apart; snap {snap / factor:.3g})"
         )
     return Region(shape.name, pieces, filled_from, merges)
 
@@ -242,7 +254,8 @@ def _enclosed(poly) -> float:
 
 def _shapes(path: Path, text: str, chord_tolerance: float, path_id):
     """The visible shapes (with ``path_id``: that element only), the number not drawn, the
-    page's area and the drawing's extent."""
+    page's area, the drawing's extent and the exact factor its coordinates were multiplied
+    by (``_exact_factor``; the area and the extent are in those units)."""
     import svgelements as se
 
     check_xml(path, text)
@@ -264,8 +277,25 @@ def _shapes(path: Path, text: str, chord_tolerance: float, path_id):
         if subpaths:
             found.append(_Shape(el, name, subpaths, _painted(el.fill)))
     points = [v for s in found for o, _ in s.subpaths for v in o.vertices]
+    factor = _exact_factor(points)
+    if factor != 1.0:
+        for s in found:
+            for outline, _ in s.subpaths:
+                outline.vertices = [(x * factor, y * factor) for x, y in outline.vertices]
+        points = [(x * factor, y * factor) for x, y in points]
     extent = float(np.ptp(np.asarray(points), axis=0).max()) if points else 0.0
-    return found, hidden, page, extent
+    return found, hidden, page * factor * factor, extent, factor
+
+
+def _snap(shape: _Shape, snap, extent: float, factor: float) -> float:
+    """The given snap distance, or the default, in the units ``_shapes`` works in."""
+    return snap * factor if snap is not None else default_snap(shape.el, extent, factor)
+
+
+def _unscaled(geometry, factor: float):
+    import shapely
+
+    return geometry if factor == 1.0 else shapely.transform(geometry, lambda c: c / factor)
 
 
 def _guarded(path: Path, work):
@@ -287,8 +317,17 @@ def regions(path, chord_tolerance: float = 1e-3, snap: float | None = None) -> l
     text = path.read_text(encoding="utf-8")
 
     def work():
-        found, _, _, extent = _shapes(path, text, chord_tolerance, None)
-        return [_region(s, snap if snap is not None else default_snap(s.el, extent)) for s in found]
+        found, _, _, extent, factor = _shapes(path, text, chord_tolerance, None)
+        out = []
+        for s in found:
+            region = _region(s, _snap(s, snap, extent, factor), factor)
+            if factor != 1.0:
+                for _, rings in region.pieces:
+                    for ring in rings:
+                        ring.vertices = [(x / factor, y / factor) for x, y in ring.vertices]
+                region.pieces = [(_unscaled(p, factor), rings) for p, rings in region.pieces]
+            out.append(region)
+        return out
 
     return _guarded(path, work)
 
@@ -298,19 +337,17 @@ def read_svg_zones(path: Path, text: str, ids, chord_tolerance: float, snap=None
     import shapely
 
     def work():
-        found, _, _, extent = _shapes(path, text, chord_tolerance, None)
+        found, _, _, extent, factor = _shapes(path, text, chord_tolerance, None)
         chosen = [s for s in found if s.el.id in ids]
         missing = sorted(set(ids) - {s.el.id for s in chosen})
         if missing:
             raise fail(path, f"no visible shape with id {missing[0]!r} for a keep-out zone")
         geometry = shapely.union_all(
-            [
-                _region(s, snap if snap is not None else default_snap(s.el, extent)).geometry
-                for s in chosen
-            ]
+            [_region(s, _snap(s, snap, extent, factor), factor).geometry for s in chosen]
         )
         if geometry.is_empty:
             raise fail(path, f"the keep-out shapes {', '.join(ids)} enclose no area")
+        geometry = _unscaled(geometry, factor)
         return geometry, f"keep-out zones from {', '.join(repr(i) for i in ids)}"
 
     return _guarded(path, work)
@@ -320,11 +357,13 @@ def read_svg(
     path: Path, text: str, chord_tolerance: float, path_id=None, snap=None, exclude_ids=()
 ):
     def work():
-        found, hidden, page, extent = _shapes(path, text, chord_tolerance, path_id)
+        found, hidden, page, extent, factor = _shapes(path, text, chord_tolerance, path_id)
         found = [s for s in found if s.el.id is None or s.el.id not in exclude_ids]
-        candidates, backgrounds = [], 0
+        candidates, backgrounds, collapsed = [], 0, []
         for shape in found:
-            region = _region(shape, snap if snap is not None else default_snap(shape.el, extent))
+            region = _region(shape, _snap(shape, snap, extent, factor), factor)
+            if not region.pieces:
+                collapsed.append(_snap(shape, snap, extent, factor) / factor)
             for poly, rings in region.pieces:
                 if path_id is None and _background(shape.el, poly, page):
                     backgrounds += 1
@@ -337,11 +376,18 @@ def read_svg(
             skipped += (
                 f"; {backgrounds} page background{'s' * (backgrounds > 1)}" if backgrounds else ""
             )
+            if collapsed:
+                skipped += (
+                    f"; {len(collapsed)} shape{'s' * (len(collapsed) > 1)} enclose no area once "
+                    f"points closer than the join tolerance ({max(collapsed):.3g}) are merged "
+                    "(give a smaller --join-tolerance)"
+                )
             raise fail(path, f"no visible closed outline{skipped}")
         candidates.sort(key=lambda c: -c[0])
         _, poly, rings, region = candidates[0]
         outline = region_outline(poly, rings, region.name)
-        part = polygon(path, outline.vertices, sources=outline.sources)
+        vertices = [(x / factor, y / factor) for x, y in outline.vertices]
+        part = polygon(path, vertices, sources=outline.sources)
         if len(candidates) > 1:
             note = f"{region.name}: the largest of {len(candidates)} visible closed outlines"
         else:
