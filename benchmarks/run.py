@@ -363,6 +363,40 @@ def large_section(sizes=(4000, 10_000, 100_000), limit: float = 60.0) -> list[di
     return out
 
 
+def _outline_run(name: str, limit: float) -> dict:
+    """Read a real-world outline (``benchmarks/data``) and search it, in this (fresh) process."""
+    from formclosure.readers import read_part
+
+    warnings.simplefilter("ignore")
+    start = time.perf_counter()
+    part, _ = read_part(ROOT / "benchmarks" / "data" / name)
+    read_s = time.perf_counter() - start
+    start = time.perf_counter()
+    r = fc.optimal_grasp(part, 0.0, time_limit=limit)
+    return {
+        "file": f"benchmarks/data/{name}",
+        "vertices": len(part.vertices),
+        "usable_edges": len(r.table),
+        "read_s": read_s,
+        "seconds": time.perf_counter() - start,
+        "quality": r.quality,
+        "gap": r.gap,
+        "status": r.status,
+        "peak_mib": _peak_rss() / 2**20,
+        "nodes": r.stats["nodes"],
+    }
+
+
+def real_world_section(names=("brooklyn.geojson",), limit: float = 60.0) -> list[dict]:
+    """Real-world outlines written by other programs (issue 28's 10,000-edge target): read and
+    proven within ``--time-limit``, in a fresh process each (every core)."""
+    out = []
+    for name in names:
+        with multiprocessing.get_context("spawn").Pool(1) as pool:
+            out.append(pool.apply(_outline_run, (name, limit)))
+    return out
+
+
 def file_section(name: str, budget: float) -> dict:
     """The best-first search on an example part file (default reader options, margin 0)."""
     from formclosure.readers import read_part
@@ -790,6 +824,21 @@ def markdown(rep: dict) -> str:
                 f"| {r['gap']:.3g} | {r['status']} | {r['nodes']} | {r['peak_mib']:.0f} |"
             )
         lines += ["", "- target: answered within the limit, a certified gap, peak RSS <= 4 GiB", ""]
+    real = rep.get("real_world")
+    if real:
+        lines += [
+            "## Real-world outlines (margin 0, --time-limit 60, every core)",
+            "",
+            "| file | vertices | usable edges | read s | search s | Q | gap | status | peak RSS MiB |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in real:
+            lines.append(
+                f"| {r['file']} | {r['vertices']} | {r['usable_edges']} | {r['read_s']:.2f} | "
+                f"{r['seconds']:.1f} | {r['quality']:.6f} | {r['gap']:.3g} | {r['status']} | "
+                f"{r['peak_mib']:.0f} |"
+            )
+        lines += ["", "- target: a 10,000-edge real-world outline proven optimal in <= 60 s", ""]
     t = rep.get("threads")
     if t:
         lines += [
@@ -827,6 +876,7 @@ def main() -> None:
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "threads": threads_section(),
         "large": large_section(),
+        "real_world": real_world_section(),
         "bracket": file_section("bracket.dxf", args.budget),
         "d_shaft": file_section("d_shaft.dxf", args.budget),
         "constraints": constraints_section(),
