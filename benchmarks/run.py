@@ -829,7 +829,8 @@ def markdown(rep: dict) -> str:
         lines += [
             "## Real-world outlines (margin 0, --time-limit 60, every core)",
             "",
-            "| file | vertices | usable edges | read s | search s | Q | gap | status | peak RSS MiB |",
+            "| file | vertices | usable edges | read s | search s | Q | gap | status "
+            "| peak RSS MiB |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in real:

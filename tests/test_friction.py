@@ -16,8 +16,10 @@ from scipy.spatial import ConvexHull, QhullError
 
 import formclosure as fc
 from conftest import run
+from formclosure.friction import certificate as friction_certificate
 from formclosure.friction import cones as friction
 from formclosure.friction import search as friction_search
+from formclosure.friction.local import local_maximum
 from formclosure.search.object_optimal import edge_sets as frictionless_sets
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -125,6 +127,60 @@ def test_a_box_bound_is_never_below_a_placement_in_the_box():
             tau = a_lo + (a_hi - a_lo) * rng.uniform(size=sets.shape)
             q = friction.quality(table.angles[sets], table.distances[sets], tau, 0.4)
             assert np.all(q <= bound + 1e-12)
+
+
+def _climbed_sets(table, k: int, mu: float, count: int, seed: int):
+    """Random ``k``-sets of the table, each with the local maximum climbed from its centre."""
+    rng = np.random.default_rng(seed)
+    sets = rng.integers(0, len(table), size=(count, k))
+    a, d = table.angles[sets], table.distances[sets]
+    lo, hi = table.tau_min[sets], table.tau_max[sets]
+    out = []
+    for s in range(count):
+        q, tau = local_maximum(a[s], d[s], lo[s], hi[s], mu, 0.5 * (lo[s] + hi[s]))
+        out.append((a[s], d[s], lo[s], hi[s], q, tau))
+    return out
+
+
+def test_the_structure_certificate_holds_and_can_fail():
+    """Boxes the batched certificate proves below a level hold no placement reaching it
+    (dense samples); a box around a set's local maximum is proven below a level just above
+    that maximum and never below one under it."""
+    table = star(9, 2).edge_table()
+    rng = np.random.default_rng(5)
+    for k in (2, 3, 4):
+        mu = 0.4
+        climbed = [c for c in _climbed_sets(table, k, mu, 200, k) if c[4] > 1e-3]
+        a, d, t_lo, t_hi, q, tau = (np.array([c[i] for c in climbed]) for i in range(6))
+        width = 1e-3 * (t_hi - t_lo)
+        lo, hi = np.maximum(tau - width, t_lo), np.minimum(tau + width, t_hi)
+        above = friction_certificate.structure_bounds_below(a, d, lo, hi, mu, q + 1e-6)
+        below = friction_certificate.structure_bounds_below(a, d, lo, hi, mu, q - 1e-6)
+        assert not below.any(), k  # the maximum itself reaches the lower level
+        assert above.mean() > 0.5, (k, above.mean())  # and the certificate does its work
+        # random boxes and levels: wherever it certifies, no sample reaches the level
+        sets = rng.integers(0, len(table), size=(400, k))
+        a, d = table.angles[sets], table.distances[sets]
+        t_lo, t_hi = table.tau_min[sets], table.tau_max[sets]
+        u = rng.uniform(size=(2, *sets.shape)) ** np.array([1.0, 8.0])[:, None, None]
+        b_lo = t_lo + (t_hi - t_lo) * u[0]
+        b_hi = b_lo + (t_hi - b_lo) * u[1]
+        centre_q = friction.quality(a, d, 0.5 * (b_lo + b_hi), mu)
+        level = centre_q + rng.uniform(0.0, 0.02, len(sets))
+        done = friction_certificate.structure_bounds_below(a, d, b_lo, b_hi, mu, level)
+        assert done.any(), k
+        for _ in range(200):
+            t = b_lo + (b_hi - b_lo) * rng.uniform(size=sets.shape)
+            assert np.all(friction.quality(a[done], d[done], t[done], mu) < level[done]), k
+
+
+def test_the_local_climb_only_improves_and_reports_its_own_q():
+    table = star(11, 4).edge_table()
+    for k in (2, 3, 4):
+        for a, d, lo, hi, q, tau in _climbed_sets(table, k, 0.3, 20, 10 + k):
+            assert np.all(lo <= tau) and np.all(tau <= hi)
+            assert q == friction.quality(a[None], d[None], tau[None], 0.3)[0]
+            assert q >= friction.quality(a[None], d[None], (0.5 * (lo + hi))[None], 0.3)[0]
 
 
 # --- the optimum -----------------------------------------------------------------------------

@@ -1,7 +1,8 @@
-"""The structure certificate of a box of one set (MATH.md, "Friction"): for a fixed facet
+"""The structure certificate of boxes of placements (MATH.md, "Friction"): for a fixed facet
 structure the facet constraints ``det >= q |N|`` are second-order cones, so facets that stay
-supporting over the box, and a linear programme's dual multipliers over them, prove that no
-placement in the box reaches a level.
+supporting over a box, and a linear programme's dual multipliers over them, prove that no
+placement in the box reaches a level.  Boxes are certified in batches: the facets of every
+box at once, and one linear programme whose blocks are the boxes' own.
 """
 
 from __future__ import annotations
@@ -10,108 +11,146 @@ import numpy as np
 
 from formclosure.friction.cones import SUPPORT_TOL, _triples, wrenches
 
+RELATIVE = 1e-12  # of the wrenches' cubed scale: what a certificate must clear
 
-def _facets_at(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The supporting planes through three of ``points (m, 3)``: triples ``(F, 3)`` and the
-    orientation ``(F,)`` (+1: the hull on the side ``N . x <= N . w_i``)."""
-    tri = _triples(len(points))
-    a = points[tri[:, 0]]
-    normal = np.cross(points[tri[:, 1]] - a, points[tri[:, 2]] - a)
-    norm = np.sqrt((normal * normal).sum(axis=1))
-    side = normal @ points.T - (normal * a).sum(axis=1)[:, None]
-    scale = np.abs(points).max()
+
+def _facets(w: np.ndarray, half: np.ndarray):
+    """Per box, the triples of its centre's wrenches ``w (B, m, 3)`` that are facets and stay
+    supporting planes over the whole box: ``valid (B, T)``, the oriented normals ``N (B, T, 3)``
+    (the hull on the side ``N . x <= N . w_i``) and their torque derivatives ``(B, T, k, 3)``."""
+    b, m, _ = w.shape
+    k = m // 2
+    tri = _triples(m)
+    i, j, l_ = tri.T
+    a, bv = w[:, j] - w[:, i], w[:, l_] - w[:, i]  # (B, T, 3)
+    normal = np.cross(a, bv)
+    norm = np.sqrt((normal * normal).sum(axis=2))
+    side = np.einsum("btc,bmc->btm", normal, w) - (normal * w[:, i]).sum(axis=2)[..., None]
+    scale = np.abs(w).max(axis=(1, 2))[:, None]
     eps = SUPPORT_TOL * norm * scale
     plane = norm > 1e-13 * scale * scale
-    below = plane & (side.max(axis=1) <= eps[:, None].ravel())
-    above = plane & (side.min(axis=1) >= -eps)
-    keep = below | above
-    return tri[keep], np.where(below[keep], 1.0, -1.0)
+    below = plane & (side.max(axis=2) <= eps)
+    above = plane & (side.min(axis=2) >= -eps)
+    orient = np.where(below, 1.0, -1.0)
+    dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k): d torque_p / d tau_r (each point's contact)
+    da, db = dz[j] - dz[i], dz[l_] - dz[i]  # (T, k): the z-derivatives of a and b
+    normal = orient[..., None] * normal
+    # dN / dtau_r = da_r e_z x b + a x db_r e_z = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0)
+    dn = orient[..., None, None] * np.stack(
+        [
+            -da * bv[..., 1:2] + db * a[..., 1:2],
+            da * bv[..., 0:1] - db * a[..., 0:1],
+            np.zeros((b, len(tri), k)),
+        ],
+        axis=3,
+    )  # (B, T, k, 3)
+    # every other point stays behind the plane on the whole box: D = N . (w_m - w_i) <= 0
+    v = w[:, None, :, :] - w[:, i][:, :, None, :]  # (B, T, m, 3)
+    dv = dz[None, :, :] - dz[i][:, None, :]  # (T, m, k): z-derivative of w_m - w_i
+    d0 = np.einsum("btc,btmc->btm", normal, v)
+    grad = np.einsum("btkc,btmc->btmk", dn, v) + normal[:, :, None, None, 2] * dv[None]
+    reach = d0 + np.einsum("btmk,bk->btm", np.abs(grad), half)
+    cubed = np.abs(w).max(axis=(1, 2)) ** 3
+    valid = (below | above) & np.all(reach <= RELATIVE * cubed[:, None, None], axis=2)
+    return valid, normal, dn, cubed
 
 
-def structure_bound_below(
-    angles, distances, lo, hi, mu: float, level: float, combine: bool = True
-) -> bool:
-    """True when no placement in the box ``lo <= tau <= hi`` of one set has Q above ``level``,
-    proven from the facet structure at the box's centre (MATH.md, "Friction": for a fixed
-    structure the facet constraints ``det >= q |N|`` are second-order cones).
+def structure_bounds_below(angles, distances, lo, hi, mu: float, level, anchor=None) -> np.ndarray:
+    """``(B,)``: True where no placement in the box ``lo <= tau <= hi`` (rows of ``(B, k)``)
+    has Q above ``level (B,)``, proven from the facet structure at the box's centre
+    (MATH.md, "Friction": for a fixed structure the facet constraints ``det >= q |N|`` are
+    second-order cones).
 
     The facets at the centre that stay supporting planes over the whole box bound Q there
     (``Q <= dist_f``; each ``N . (w_m - w_i)`` is affine in the torques, so its largest value
     on the box is exact).  ``dist_f >= level`` asks ``g_f - level |N_f| >= 0`` with ``g_f``
-    and ``N_f`` affine; replacing ``|N_f|`` by ``u_f . N_f`` (``u_f`` the unit normal at the
-    centre) only raises the left side, so multipliers ``y >= 0`` (sum 1) whose combination
-    of these affine functions is negative all over the box (a linear programme) prove that
-    some facet is nearer than ``level`` at every placement: a dual certificate.  One facet
-    alone is tried first; ``combine=False`` stops there.
+    and ``N_f`` affine; replacing ``|N_f|`` by ``u_f . N_f`` (``u_f`` the unit normal at
+    ``anchor``, moved into the box; the centre unless given) only raises the left side and
+    leaves it exact at the anchor, so multipliers ``y >= 0`` (sum 1) whose combination of
+    these affine functions is negative all over the box prove that some facet is nearer
+    than ``level`` at every placement: a dual certificate (a box around a local maximum,
+    anchored there, closes whole while its structure holds on it: the maximum's KKT
+    multipliers are such ``y``).  One linear programme finds the multipliers of every box
+    (its blocks are the boxes'); each certificate is then evaluated
+    again in plain arithmetic, so the programme's tolerances cannot make a wrong one.
     """
-    from scipy.optimize import linprog
+    lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+    b, k = lo.shape
+    level = np.broadcast_to(np.asarray(level, dtype=float), (b,))
+    out = np.zeros(b, dtype=bool)
+    if b == 0:
+        return out
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    w = wrenches(angles, distances, centre, mu)  # (B, m, 3)
+    valid, normal, dn, cubed = _facets(w, half)
+    tri = _triples(2 * k)
+    wi = w[:, tri[:, 0]]  # (B, T, 3)
+    dzi = np.repeat(np.eye(k), 2, axis=0)[tri[:, 0]]  # (T, k)
+    norm = np.sqrt((normal * normal).sum(axis=2))
+    at = normal
+    if anchor is not None:  # N is affine in the torques: its value at the anchor
+        at = normal + np.einsum("btkc,bk->btc", dn, np.clip(anchor, lo, hi) - centre)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = at / np.sqrt((at * at).sum(axis=2))[..., None]
+    u = np.where(np.isfinite(u), u, 0.0)
+    g0 = (normal * wi).sum(axis=2)  # N . w_i (oriented: the distance times |N|)
+    dg = np.einsum("btkc,btc->btk", dn, wi) + normal[..., 2:3] * dzi[None]
+    a_f = g0 - level[:, None] * norm  # L_f(centre)   (B, T)
+    c_f = dg - level[:, None, None] * np.einsum("btkc,btc->btk", dn, u)  # its gradient
+    a_f, c_f = np.where(valid, a_f, np.inf), np.where(valid[..., None], c_f, 0.0)
+    tol = RELATIVE * cubed
+    # one facet nearer everywhere
+    out = np.any(a_f + np.einsum("btk,bk->bt", np.abs(c_f), half) < -tol[:, None], axis=1)
+    rest = np.flatnonzero(~out & valid.any(axis=1))
+    if len(rest):
+        y = _multipliers(a_f[rest], c_f[rest], half[rest], valid[rest])
+        combo = np.einsum("btk,bt->bk", c_f[rest], y)
+        value = np.where(valid[rest], a_f[rest], 0.0) * y
+        value = value.sum(axis=1) + (np.abs(combo) * half[rest]).sum(axis=1)
+        out[rest] = value < -tol[rest]
+    return out
 
-    k = len(angles)
-    centre = 0.5 * (lo + hi)
-    w = wrenches(angles, distances, centre, mu)  # (m, 3)
-    contact = np.repeat(np.arange(k), 2)  # each point's contact
-    tri, orient = _facets_at(w)
-    if not len(tri):
-        return False
-    dz = (contact[:, None] == np.arange(k)[None, :]).astype(float)  # d torque_p / d tau_r
-    i, j, l_ = tri.T
-    a, b = w[j] - w[i], w[l_] - w[i]
-    da, db = dz[j] - dz[i], dz[l_] - dz[i]  # (F, k): the z-derivatives of a and b
-    normal = orient[:, None] * np.cross(a, b)  # (F, 3)
-    # dN / dtau_r = da_r e_z x b + a x db_r e_z = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0)
-    dn = orient[:, None, None] * np.stack(
-        [-da * b[:, 1:2] + db * a[:, 1:2], da * b[:, 0:1] - db * a[:, 0:1], np.zeros_like(da)],
-        axis=2,
-    )  # (F, k, 3)
-    # every other point stays behind the plane on the whole box: D = N . (w_m - w_i) <= 0
-    v = w[None, :, :] - w[i][:, None, :]  # (F, m, 3)
-    dv = dz[None, :, :] - dz[i][:, None, :]  # (F, m, k): z-derivative of w_m - w_i
-    d0 = np.einsum("fc,fmc->fm", normal, v)
-    grad = np.einsum("fkc,fmc->fmk", dn, v) + normal[:, None, None, 2] * dv
-    half = 0.5 * (hi - lo)
-    reach = d0 + np.abs(grad) @ half
-    scale = float(np.abs(w).max()) ** 3
-    valid = np.all(reach <= 1e-12 * scale, axis=1)
-    if not valid.any():
-        return False
-    normal, dn, tri = normal[valid], dn[valid], tri[valid]
-    wi, dzi = w[tri[:, 0]], dz[tri[:, 0]]
-    norm = np.sqrt((normal * normal).sum(axis=1))
-    u = normal / norm[:, None]
-    g0 = (normal * wi).sum(axis=1)  # N . w_i (oriented: the distance times |N|)
-    dg = np.einsum("fkc,fc->fk", dn, wi) + normal[:, 2:3] * dzi
-    a_f = g0 - level * norm  # L_f(centre)
-    c_f = dg - level * np.einsum("fkc,fc->fk", dn, u)  # (F, k): the gradient of L_f
-    if np.any(a_f + np.abs(c_f) @ half < -1e-12 * scale):  # one facet is nearer everywhere
-        return True
-    if not combine:
-        return False
-    # minimise sum_f y_f a_f + sum_r s_r,  s_r >= (c^T y)_r (lo_r - c_r), (c^T y)_r (hi_r - c_r)
-    n_f = len(a_f)
-    cost = np.concatenate([a_f, np.ones(k)])
-    rows = []
-    for r in range(k):
-        for end in (-half[r], half[r]):
-            row = np.zeros(n_f + k)
-            row[:n_f] = c_f[:, r] * end
-            row[n_f + r] = -1.0
-            rows.append(row)
-    eq = np.concatenate([np.ones(n_f), np.zeros(k)])[None, :]
-    bounds = [(0, None)] * n_f + [(None, None)] * k
+
+def _multipliers(a_f, c_f, half, valid) -> np.ndarray:
+    """``(B, T)``: per box the multipliers ``y`` (valid facets, ``y >= 0``, sum 1) that
+    minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``, all boxes in one linear programme
+    (``s_r >= +-half_r (c^T y)_r`` per box; the blocks share nothing)."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_array
+
+    b, t, k = c_f.shape
+    box, facet = np.nonzero(valid)  # the y variables, box by box
+    n_y = len(box)
+    col_s = n_y + np.arange(b * k).reshape(b, k)  # the s variables
+    # rows: box, r, end (2k per box); y's coefficient c_fr * end, s_r's -1
+    end = np.array([-1.0, 1.0])
+    rows_y = (box[:, None, None] * 2 * k + np.arange(k)[None, :, None] * 2 + np.arange(2)).ravel()
+    vals_y = (c_f[box, facet][:, :, None] * half[box][:, :, None] * end).ravel()
+    cols_y = np.repeat(np.arange(n_y), 2 * k)
+    rows_s = np.arange(b)[:, None, None] * 2 * k + np.arange(k)[None, :, None] * 2 + np.arange(2)
+    cols_s = np.repeat(col_s[:, :, None], 2, axis=2)
+    a_ub = coo_array(
+        (
+            np.concatenate([vals_y, -np.ones(2 * k * b)]),
+            (np.concatenate([rows_y, rows_s.ravel()]), np.concatenate([cols_y, cols_s.ravel()])),
+        ),
+        shape=(2 * k * b, n_y + b * k),
+    ).tocsr()
+    a_eq = coo_array((np.ones(n_y), (box, np.arange(n_y))), shape=(b, n_y + b * k)).tocsr()
+    cost = np.concatenate([a_f[box, facet], np.ones(b * k)])
+    bounds = np.array([(0.0, np.inf)] * n_y + [(-np.inf, np.inf)] * (b * k))
     res = linprog(
         cost,
-        A_ub=np.array(rows),
-        b_ub=np.zeros(2 * k),
-        A_eq=eq,
-        b_eq=[1.0],
+        A_ub=a_ub,
+        b_ub=np.zeros(2 * k * b),
+        A_eq=a_eq,
+        b_eq=np.ones(b),
         bounds=bounds,
         method="highs",
     )
-    if res.status != 0:
-        return False
-    y = np.maximum(res.x[:n_f], 0.0)
-    y /= y.sum()
-    # re-evaluate the certificate in plain arithmetic: the largest value on the box
-    combo = c_f.T @ y
-    value = float(a_f @ y + np.abs(combo) @ half)
-    return value < -1e-12 * scale
+    y = np.zeros((b, t))
+    if res.status != 0:  # (no multipliers: nothing is certified)
+        return y
+    y[box, facet] = np.maximum(res.x[:n_y], 0.0)
+    total = y.sum(axis=1, keepdims=True)
+    return np.divide(y, total, out=np.zeros_like(y), where=total > 0.0)

@@ -26,6 +26,7 @@ from formclosure.generated.numpy import cones as cone_kernels
 CONTACTS = (2, 3, 4)
 SUPPORT_TOL = 1e-11  # a point this far (relative) beyond a plane still lies on it
 CHUNK = 2048  # sets or boxes bounded per kernel call (memory: CHUNK x triples x points)
+SPLIT_RATIO = 4.0  # a box's widest interval this many times the nearest facet's is split first
 
 
 def check_friction(mu) -> float:
@@ -152,6 +153,7 @@ def box_bound(angles, distances, lo, hi, mu: float) -> tuple[np.ndarray, np.ndar
     pick = np.take_along_axis(contacts, np.argmax(width, axis=1)[:, None], axis=1)[:, 0]
     widest = np.argmax(hi - lo, axis=1)
     top = (hi - lo).max(axis=1)
-    # a facet whose contacts are (nearly) placed already: split the widest interval instead
-    pick = np.where(width.max(axis=1) >= 1e-3 * top, pick, widest)
+    # a facet whose contacts' intervals are much narrower than the widest (the contact it
+    # leaves out can stay unsplit for ever, along a ridge of the others): split the widest
+    pick = np.where(width.max(axis=1) >= top / SPLIT_RATIO, pick, widest)
     return bound, np.where(top > 0.0, pick, -1)

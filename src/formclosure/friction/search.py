@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formclosure.base.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, LimitExceeded
-from formclosure.friction.certificate import structure_bound_below
+from formclosure.friction.certificate import structure_bounds_below
 from formclosure.friction.cones import CONTACTS, box_bound, quality
+from formclosure.friction.local import local_maximum
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
 
 GAP = 1e-9  # a node whose bound exceeds the incumbent by at most this is proven
@@ -75,6 +76,7 @@ class FrictionSearch:
     nodes: int = 0
     certificates: int = 0  # structure certificates tried (on nodes split deep enough)
     certified: int = 0  # nodes it closed
+    climbs: int = 0  # local maxima climbed (``_climb``)
     _count: itertools.count = field(default_factory=itertools.count)
 
     def __post_init__(self):
@@ -85,6 +87,7 @@ class FrictionSearch:
         self.best_q = np.zeros(n)  # per set: the best centre's Q
         self.best_torques = 0.5 * (self.lo + self.hi)
         self.pruned = np.zeros(n)  # per set: the largest bound of a node dropped
+        self._climbed = np.full(n, -np.inf)  # per set: the Q its last climb reached
         self._add(np.arange(n), self.lo, self.hi)
 
     def level(self, sets) -> np.ndarray:
@@ -105,6 +108,7 @@ class FrictionSearch:
         better = first[q[first] > self.best_q[sets[first]]]
         self.best_q[sets[better]] = q[better]
         self.best_torques[sets[better]] = centre[better]
+        self._climb(sets[better])
         keep = bound > self.level(sets) + self.gap
         depth = np.zeros(len(sets), dtype=np.int64) if depth is None else depth
         np.maximum.at(self.pruned, sets[~keep], bound[~keep])
@@ -120,17 +124,33 @@ class FrictionSearch:
             )
             heapq.heappush(self.queue, entry)
 
-    def _certified(self, node) -> bool:
-        """The node's box proven below the level by its facet structure (then dropped)."""
-        s, lo, hi = node[2], node[3], node[4]
-        level = float(self.level([s])[0]) + self.gap
-        self.certificates += 1
-        combine = node[6] % len(lo) == 0  # (the linear programme on every k-th level)
-        if structure_bound_below(self.a[s], self.d[s], lo, hi, self.mu, level, combine):
-            self.pruned[s] = max(self.pruned[s], level)
-            self.certified += 1
-            return True
-        return False
+    def _climb(self, improved) -> None:
+        """A set whose best centre improved on what its last climb reached, and that leads
+        (``shared``; otherwise every such set), is climbed to its structure's local maximum
+        (``local.local_maximum``): its incumbent then needs no splitting to converge."""
+        if self.shared and len(improved):
+            lead = int(self.best_q.argmax())
+            improved = np.array([lead]) if lead in set(improved.tolist()) else improved[:0]
+        for s in improved[self.best_q[improved] > self._climbed[improved] + self.gap].tolist():
+            q, tau = local_maximum(
+                self.a[s], self.d[s], self.lo[s], self.hi[s], self.mu, self.best_torques[s]
+            )
+            self.climbs += 1
+            if q > self.best_q[s]:
+                self.best_q[s], self.best_torques[s] = q, tau
+            self._climbed[s] = self.best_q[s]
+
+    def _certified(self, nodes) -> np.ndarray:
+        """Per node, its box proven below the level by its facet structure (then dropped)."""
+        sets = np.array([p[2] for p in nodes], dtype=np.int64)
+        lo, hi = np.array([p[3] for p in nodes]), np.array([p[4] for p in nodes])
+        level = self.level(sets) + self.gap
+        anchor = self.best_torques[sets]  # (the box's point nearest each set's best placement)
+        done = structure_bounds_below(self.a[sets], self.d[sets], lo, hi, self.mu, level, anchor)
+        np.maximum.at(self.pruned, sets[done], level[done])
+        self.certificates += len(nodes)
+        self.certified += int(done.sum())
+        return done
 
     def upper_bound(self) -> np.ndarray:
         """Per set: no placement has Q above this (the largest bound open or dropped)."""
@@ -152,11 +172,15 @@ class FrictionSearch:
                         self.pruned[other[2]] = max(self.pruned[other[2]], -other[0])
                     self.queue.clear()
                 continue
-            if node[6] >= CERTIFY_DEPTH * len(node[3]) and self._certified(node):
-                continue
             popped.append(node)
         if not popped:
             return False
+        deep = [i for i, p in enumerate(popped) if p[6] >= CERTIFY_DEPTH * len(p[3])]
+        if deep:
+            done = set(np.array(deep)[self._certified([popped[i] for i in deep])].tolist())
+            popped = [p for i, p in enumerate(popped) if i not in done]
+            if not popped:
+                return True
         self.nodes += len(popped)
         sets = np.array([p[2] for p in popped] * 2)
         lo = np.array([p[3] for p in popped] * 2)
@@ -235,6 +259,7 @@ def best_first(
         "nodes": state.nodes,
         "certificates": state.certificates,
         "certified": state.certified,
+        "climbs": state.climbs,
     }
     return FrictionOutcome(
         state.best_q, state.best_torques, state.upper_bound(), finished, stopped, stats

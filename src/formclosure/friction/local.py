@@ -1,0 +1,98 @@
+"""The local maximum of one set's Q (MATH.md, "Friction"): with the facet structure at a
+placement held fixed, Q is the least of the facets' distances ``dist_f = g_f / |N_f|`` (``g_f``
+and ``N_f`` affine in the torques), whose superlevel sets are convex, so a local solver
+(SLSQP on ``max t, dist_f(tau) >= t``) climbs to the structure's maximum.  The point it
+returns is only a candidate: its Q is evaluated again (``cones.quality``) and becomes the
+search's incumbent only when it is better, so the solver's tolerances never reach a bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formclosure.friction.cones import SUPPORT_TOL, _triples, quality, wrenches
+
+ROUNDS = 3  # structures followed (the structure at the solver's answer, when it changed)
+
+
+def _structure(w: np.ndarray):
+    """The facets of the hull of ``w (m, 3)``: triples ``(F, 3)`` and orientations ``(F,)``."""
+    tri = _triples(len(w))
+    a = w[tri[:, 0]]
+    normal = np.cross(w[tri[:, 1]] - a, w[tri[:, 2]] - a)
+    norm = np.sqrt((normal * normal).sum(axis=1))
+    side = normal @ w.T - (normal * a).sum(axis=1)[:, None]
+    scale = np.abs(w).max()
+    eps = (SUPPORT_TOL * norm * scale)[:, None]
+    plane = norm > 1e-13 * scale * scale
+    below = plane & (side <= eps).all(axis=1)
+    above = plane & (side >= -eps).all(axis=1)
+    keep = below | above
+    return tri[keep], np.where(below[keep], 1.0, -1.0)
+
+
+def _distances(angles, distances, mu, tri, orient):
+    """``dist(tau) (F,)`` and its Jacobian ``(F, k)`` for the facets ``tri`` (oriented)."""
+    k = len(angles)
+    dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k)
+    i, j, l_ = tri.T
+    da, db = dz[j] - dz[i], dz[l_] - dz[i]
+
+    def fun(tau):
+        w = wrenches(angles, distances, tau, mu)
+        a, b = w[j] - w[i], w[l_] - w[i]
+        n = orient[:, None] * np.cross(a, b)
+        dn = orient[:, None, None] * np.stack(
+            [-da * b[:, 1:2] + db * a[:, 1:2], da * b[:, 0:1] - db * a[:, 0:1], 0.0 * da],
+            axis=2,
+        )  # (F, k, 3)
+        norm = np.sqrt((n * n).sum(axis=1))
+        g = (n * w[i]).sum(axis=1)
+        dg = np.einsum("fkc,fc->fk", dn, w[i]) + n[:, 2:3] * dz[i]
+        dnorm = np.einsum("fkc,fc->fk", dn, n) / norm[:, None]
+        dist = g / norm
+        return dist, (dg - dist[:, None] * dnorm) / norm[:, None]
+
+    return fun
+
+
+def local_maximum(angles, distances, lo, hi, mu: float, start) -> tuple[float, np.ndarray]:
+    """A placement of one set (``lo <= tau <= hi``) at least as good as ``start``, and its Q
+    (evaluated exactly): SLSQP on the facet structure at the current point, followed for up
+    to ``ROUNDS`` structures."""
+    from scipy.optimize import minimize
+
+    best = np.asarray(start, dtype=float)
+    best_q = float(quality(angles[None], distances[None], best[None], mu)[0])
+    k = len(best)
+    bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)] + [(None, None)]
+    for _ in range(ROUNDS):
+        tri, orient = _structure(wrenches(angles, distances, best, mu))
+        if not len(tri):
+            break
+        fun = _distances(angles, distances, mu, tri, orient)
+        column = -np.ones((len(tri), 1))
+        cons = {
+            "type": "ineq",
+            "fun": lambda x, fun=fun: fun(x[:k])[0] - x[k],
+            "jac": lambda x, fun=fun, column=column: np.hstack([fun(x[:k])[1], column]),
+        }
+        x0 = np.append(best, best_q)
+        with np.errstate(all="ignore"):
+            res = minimize(
+                lambda x: -x[k],
+                x0,
+                jac=lambda x: np.append(np.zeros(k), -1.0),
+                bounds=bounds,
+                constraints=[cons],
+                method="SLSQP",
+                options={"maxiter": 50, "ftol": 1e-15},
+            )
+        tau = np.clip(res.x[:k], lo, hi)
+        if not np.all(np.isfinite(tau)):
+            break
+        q = float(quality(angles[None], distances[None], tau[None], mu)[0])
+        if q <= best_q:
+            break
+        best, best_q = tau, q
+    return best_q, best
