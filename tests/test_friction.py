@@ -129,6 +129,33 @@ def test_a_box_bound_is_never_below_a_placement_in_the_box():
             assert np.all(q <= bound + 1e-12)
 
 
+def test_a_set_support_bound_is_never_below_a_placement_and_near_the_root_box_bound():
+    from formclosure.model.wrench import sphere_directions
+
+    table = star(9, 3).edge_table()
+    rng = np.random.default_rng(2)
+    mu = 0.4
+    for k in (2, 3, 4):
+        sets = rng.integers(0, len(table), size=(200, k))
+        lo, hi = table.tau_min[sets], table.tau_max[sets]
+        supports = friction.edge_supports(
+            table.angles,
+            table.distances,
+            table.tau_min,
+            table.tau_max,
+            mu,
+            sphere_directions(256),
+        )
+        bound = friction.set_bounds(supports, sets)
+        root, _ = friction.box_bound(table.angles[sets], table.distances[sets], lo, hi, mu)
+        assert np.all(bound >= root - 1e-12)  # (the box bound is the same over every direction)
+        assert np.median(bound - root) <= 0.05 and (bound > 0).any()  # (the grid's looseness)
+        for _ in range(50):
+            tau = lo + (hi - lo) * rng.uniform(size=sets.shape)
+            q = friction.quality(table.angles[sets], table.distances[sets], tau, mu)
+            assert np.all(q <= bound + 1e-12)
+
+
 def _climbed_sets(table, k: int, mu: float, count: int, seed: int):
     """Random ``k``-sets of the table, each with the local maximum climbed from its centre."""
     rng = np.random.default_rng(seed)

@@ -13,8 +13,9 @@ import formclosure as fc
 from formclosure.crosscheck import ipopt_contacts
 from formclosure.edge.edge_optimal import edge_optimal_contacts_many
 from formclosure.geometry.samples import random_edge_sets, random_polygon
+from formclosure.model.wrench import sphere_directions
 from formclosure.search import branch_and_bound as search
-from formclosure.search.bounds import GroupBound, hull_bound, sphere_directions, torque_axis_bound
+from formclosure.search.bounds import GroupBound, hull_bound, torque_axis_bound
 from formclosure.search.kernels import _bounds as bounds_compiled
 from formclosure.search.level_test import TIGHTEN_GAP
 

@@ -157,3 +157,24 @@ def box_bound(angles, distances, lo, hi, mu: float) -> tuple[np.ndarray, np.ndar
     # leaves out can stay unsplit for ever, along a ridge of the others): split the widest
     pick = np.where(width.max(axis=1) >= top / SPLIT_RATIO, pick, widest)
     return bound, np.where(top > 0.0, pick, -1)
+
+
+def edge_supports(angles, distances, lo, hi, mu: float, directions) -> np.ndarray:
+    """``(E, U)``: each table row's support in each direction ``u``: the largest ``u . w`` over
+    both cone wrenches of a contact anywhere on the row (``tau`` in ``[lo, hi]``)."""
+    w = _cone_wrenches(angles, 0.0 * angles, distances, mu)  # (E, 2, 3): the wrenches at tau 0
+    flat = (w @ directions.T).max(axis=1)  # (E, U)
+    uz = directions[:, 2][None, :]
+    return flat + np.maximum(uz * lo[:, None], uz * hi[:, None])
+
+
+def set_bounds(supports: np.ndarray, sets: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """``(S,)``: an upper bound on Q of each set of rows over all its placements: the least,
+    over the directions, of the largest support of its contacts (Q is the least support of
+    the wrench hull over every direction, and the hull's support in ``u`` is the largest of
+    its contacts')."""
+    out = np.empty(len(sets))
+    for i in range(0, len(sets), chunk):
+        part = sets[i : i + chunk]
+        out[i : i + len(part)] = supports[part].max(axis=1).min(axis=1)
+    return np.maximum(out, 0.0)

@@ -18,9 +18,10 @@ import numpy as np
 
 from formclosure.base.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, LimitExceeded
 from formclosure.friction.certificate import structure_bounds_below
-from formclosure.friction.cones import CONTACTS, box_bound, quality
+from formclosure.friction.cones import CONTACTS, box_bound, edge_supports, quality, set_bounds
 from formclosure.friction.local import local_maximum
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
+from formclosure.model.wrench import sphere_directions
 
 GAP = 1e-9  # a node whose bound exceeds the incumbent by at most this is proven
 BATCH = 64  # nodes split per vectorised step
@@ -28,6 +29,7 @@ CERTIFY_DEPTH = 3  # a node split this many times per contact tries the structur
 DEFAULT_TIME_LIMIT = 60.0  # seconds, when optimal_grasp is given none (ridges prove slowly)
 MAX_OPEN = 2_000_000  # open nodes (about 0.5 GiB): beyond, the search stops with its gap
 MAX_SETS = 2_000_000  # edge sets bounded at the start (about 0.2 GiB of boxes)
+SET_DIRECTIONS = 256  # lattice directions of the sets' support bound (``cones.set_bounds``)
 
 
 def edge_sets(n: int, k: int, fixed: tuple[int, ...] = ()) -> np.ndarray:
@@ -88,7 +90,41 @@ class FrictionSearch:
         self.best_torques = 0.5 * (self.lo + self.hi)
         self.pruned = np.zeros(n)  # per set: the largest bound of a node dropped
         self._climbed = np.full(n, -np.inf)  # per set: the Q its last climb reached
-        self._add(np.arange(n), self.lo, self.hi)
+        # every set's support bound over all its placements: in the shared search the sets
+        # are opened (their whole box bounded) best bound first, and those the incumbent
+        # passes never are
+        supports = edge_supports(
+            self.angles, self.distances, lo, hi, self.mu, sphere_directions(SET_DIRECTIONS)
+        )
+        self.set_bound = set_bounds(supports, self.sets)
+        self.order = np.argsort(-self.set_bound, kind="stable")
+        self.opened = 0  # sets opened: ``order[:opened]``
+        if not self.shared:  # (every set needs its own proof)
+            self._open(n)
+
+    def _open(self, count: int) -> None:
+        """Open the next ``count`` sets: bound their whole boxes and queue them."""
+        sets = self.order[self.opened : self.opened + count]
+        self.opened += len(sets)
+        if len(sets):
+            self._add(sets, self.lo[sets], self.hi[sets])
+
+    def _open_sets(self) -> None:
+        """Open the sets whose support bound beats the queue's best node (up to ``BATCH``);
+        drop the rest once the incumbent passes their bound."""
+        left = self.order[self.opened :]
+        if not len(left):
+            return
+        bound = self.set_bound[left]
+        level = float(self.level(left[:1])[0]) + self.gap
+        alive = int(np.searchsorted(-bound, -level, side="left"))  # bound > level
+        if alive == 0:
+            np.maximum.at(self.pruned, left, bound)
+            self.opened = len(self.order)
+            return
+        top = -self.queue[0][0] if self.queue else -np.inf
+        beat = int(np.searchsorted(-bound[:alive], -top, side="right"))  # bound >= top
+        self._open(min(max(beat, 1 if not self.queue else 0), BATCH))
 
     def level(self, sets) -> np.ndarray:
         """The incumbent a node of each set must beat."""
@@ -153,8 +189,11 @@ class FrictionSearch:
         return done
 
     def upper_bound(self) -> np.ndarray:
-        """Per set: no placement has Q above this (the largest bound open or dropped)."""
+        """Per set: no placement has Q above this (the largest bound open or dropped, and the
+        support bound of a set never opened)."""
         out = np.maximum(self.best_q, self.pruned)
+        left = self.order[self.opened :]
+        out[left] = np.maximum(out[left], self.set_bound[left])
         for bound, _, s, *_ in self.queue:
             out[s] = max(out[s], -bound)
         return out
@@ -162,6 +201,7 @@ class FrictionSearch:
     def step(self) -> bool:
         """Split up to ``BATCH`` of the best open nodes at the middle of the chosen interval and
         bound the halves; False when the proof is complete."""
+        self._open_sets()
         popped = []
         while self.queue and len(popped) < BATCH:
             node = heapq.heappop(self.queue)
@@ -174,7 +214,7 @@ class FrictionSearch:
                 continue
             popped.append(node)
         if not popped:
-            return False
+            return self.opened < len(self.order)
         deep = [i for i, p in enumerate(popped) if p[6] >= CERTIFY_DEPTH * len(p[3])]
         if deep:
             done = set(np.array(deep)[self._certified([popped[i] for i in deep])].tolist())

@@ -69,3 +69,16 @@ def quality(angles, torques) -> float | np.ndarray:
     q = np.maximum(class_quality(angles, torques, 1.0), class_quality(angles, torques, -1.0))
     q = np.maximum(q, 0.0)
     return float(q) if q.ndim == 0 else q
+
+
+def sphere_directions(count: int) -> np.ndarray:
+    """``(K, 3)`` unit directions: a Fibonacci lattice, the poles and an equatorial ring."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = np.pi * (1.0 + 5.0**0.5) * k
+    r = np.sqrt(1.0 - z**2)
+    lattice = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+    ring = np.linspace(0.0, 2.0 * np.pi, count // 4, endpoint=False)
+    equator = np.column_stack([np.cos(ring), np.sin(ring), np.zeros_like(ring)])
+    poles = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+    return np.concatenate([lattice, equator, poles])

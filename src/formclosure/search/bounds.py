@@ -83,19 +83,6 @@ def hull_bound(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
     return np.maximum(np.minimum(q_f, np.minimum(top, bottom)), 0.0)
 
 
-def sphere_directions(count: int) -> np.ndarray:
-    """``(K, 3)`` unit directions: a Fibonacci lattice, the poles and an equatorial ring."""
-    k = np.arange(count) + 0.5
-    z = 1.0 - 2.0 * k / count
-    phi = np.pi * (1.0 + 5.0**0.5) * k
-    r = np.sqrt(1.0 - z**2)
-    lattice = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
-    ring = np.linspace(0.0, 2.0 * np.pi, count // 4, endpoint=False)
-    equator = np.column_stack([np.cos(ring), np.sin(ring), np.zeros_like(ring)])
-    poles = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
-    return np.concatenate([lattice, equator, poles])
-
-
 class GroupBound:
     """Bounds for groups of edges given as index ranges of ``order`` (edges sorted by angle).
 

@@ -46,8 +46,9 @@ import numpy as np
 
 from formclosure.base.backend import backend_in_use, cores
 from formclosure.geometry.edge_table import EdgeTable
+from formclosure.model.wrench import sphere_directions
 from formclosure.search.bands import BAND_EDGES, MAX_EDGES, BandSearch
-from formclosure.search.bounds import GroupBound, distinct_sizes, hull_bound, sphere_directions
+from formclosure.search.bounds import GroupBound, distinct_sizes, hull_bound
 from formclosure.search.constants import COVER_EDGES
 from formclosure.search.level_test import below_level, tightened
 
