@@ -501,7 +501,64 @@ def test_a_json_edge_table_with_distances_takes_friction(tmp_path):
     assert len(bare.stderr.strip().splitlines()) == 1, bare.stderr
 
 
-def test_too_many_edge_sets_is_one_clear_limit():
-    part = star(400, 9)
+def test_too_many_listed_edge_sets_is_one_clear_limit():
+    table = star(400, 9).edge_table()
     with pytest.raises(fc.LimitExceeded, match="the frictional search takes at most"):
-        fc.optimal_grasp(part, friction=0.5, contacts=4)
+        friction_search.edge_sets(len(table), 4)
+
+
+def test_a_billion_edge_sets_end_at_the_time_limit_with_a_certified_gap():
+    part = star(400, 9)
+    r = fc.optimal_grasp(part, friction=0.5, contacts=4, time_limit=2.0)
+    assert r.stats["edge_sets"] == math.comb(403, 4)
+    assert r.stats["listed_sets"] < r.stats["edge_sets"] / 1000
+    assert r.status in ("optimal", "time limit") and r.quality > 0.0
+    assert r.upper_bound_global >= r.quality
+    assert hull_q(contact_wrenches(part, r, 0.5)) == pytest.approx(r.quality, abs=1e-9)
+
+
+def test_the_set_tree_partitions_the_sets_and_bounds_each_group():
+    """Splitting the tree down to its leaves lists every multiset exactly once, and a node's
+    bound is never below the support bound of a set in it."""
+    from formclosure.friction.groups import SetTree
+    from formclosure.model.wrench import sphere_directions
+
+    table = star(11, 5).edge_table()
+    sup = friction.edge_supports(
+        table.angles, table.distances, table.tau_min, table.tau_max, 0.3, sphere_directions(64)
+    )
+    for k, fixed in ((2, ()), (3, ()), (4, ()), (3, (4,)), (4, (1, 7))):
+        tree = SetTree(sup, table.angles, k, fixed)
+        a, b = tree.root()
+        found = []
+        while len(a):
+            bound = tree.bounds(a, b)
+            for i in range(len(a)):
+                sets = tree.sets(a[i : i + 1], b[i : i + 1])
+                if len(sets):
+                    assert bound[i] >= friction.set_bounds(sup, sets).max() - 1e-12
+            leaf = tree.sizes(a, b) <= 1
+            found.append(tree.sets(a[leaf], b[leaf]))
+            a, b = tree.children(a[~leaf], b[~leaf])
+        got = sorted(map(tuple, np.concatenate(found).tolist()))
+        want = sorted(map(tuple, friction_search.edge_sets(len(table), k, fixed).tolist()))
+        assert got == want and tree.count() == len(want), (k, fixed)
+
+
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_the_set_tree_finds_the_optimum_of_every_set_listed(k):
+    """The search over the set tree (the whole-part default) against the same search over
+    every set listed up front, on random parts, free and with a fixed contact."""
+    rng = np.random.default_rng(40 + k)
+    for trial in range(4):
+        table = star(int(rng.integers(6, 14)), 100 * k + trial).edge_table()
+        for fixed in ((), (int(rng.integers(len(table))),)):
+            sets = friction_search.edge_sets(len(table), k, fixed)
+            listed = friction_search.best_first(table, 0.4, sets)
+            tree = friction_search.best_first(table, 0.4, None, k=k, fixed=fixed)
+            assert tree.finished and listed.finished
+            q_tree, q_listed = tree.quality.max(initial=0.0), listed.quality.max(initial=0.0)
+            assert q_tree == pytest.approx(q_listed, abs=2e-9), (k, trial, fixed)
+            assert tree.upper_bound_global <= q_tree + 2e-9
+            assert all(set(fixed) <= set(s.tolist()) for s in tree.sets)
+            assert tree.stats["edge_sets"] == len(sets)

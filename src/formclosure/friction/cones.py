@@ -176,5 +176,8 @@ def set_bounds(supports: np.ndarray, sets: np.ndarray, chunk: int = 8192) -> np.
     out = np.empty(len(sets))
     for i in range(0, len(sets), chunk):
         part = sets[i : i + chunk]
-        out[i : i + len(part)] = supports[part].max(axis=1).min(axis=1)
+        top = supports[part[:, 0]]
+        for j in range(1, part.shape[1]):
+            np.maximum(top, supports[part[:, j]], out=top)
+        out[i : i + len(part)] = top.min(axis=1)
     return np.maximum(out, 0.0)

@@ -19,16 +19,20 @@ import numpy as np
 from formclosure.base.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, LimitExceeded
 from formclosure.friction.certificate import structure_bounds_below
 from formclosure.friction.cones import CONTACTS, box_bound, edge_supports, quality, set_bounds
+from formclosure.friction.groups import LEAF_SETS, SetTree
 from formclosure.friction.local import local_maximum
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
 from formclosure.model.wrench import sphere_directions
 
 GAP = 1e-9  # a node whose bound exceeds the incumbent by at most this is proven
 BATCH = 64  # nodes split per vectorised step
+GROUP_BATCH = 1024  # nodes of the set tree split per step (besides BATCH boxes and sets)
+DIVES = 4  # at the start, walks down the set tree along the best child, their sets opened
 CERTIFY_DEPTH = 3  # a node split this many times per contact tries the structure certificate
 DEFAULT_TIME_LIMIT = 60.0  # seconds, when optimal_grasp is given none (ridges prove slowly)
 MAX_OPEN = 2_000_000  # open nodes (about 0.5 GiB): beyond, the search stops with its gap
-MAX_SETS = 2_000_000  # edge sets bounded at the start (about 0.2 GiB of boxes)
+MAX_SETS = 2_000_000  # edge sets listed at once by ``edge_sets`` (about 0.2 GiB of boxes)
+MAX_LISTED = 3_000_000  # sets the set tree lists (about 0.6 GiB): beyond, the search stops
 SET_DIRECTIONS = 256  # lattice directions of the sets' support bound (``cones.set_bounds``)
 
 
@@ -62,92 +66,181 @@ def table_columns(table: EdgeTable):
     return table.angles, table.distances, table.tau_min, table.tau_max
 
 
+OPEN, GROUP = -2, -3  # queue entries that are a set not opened yet, or a node of the set tree
+
+
 @dataclass
 class FrictionSearch:
-    """The best-first search's state: the queue of open nodes (set, box) keyed by their bound,
-    the incumbents and the statistics.  ``shared``: one incumbent for all sets (the object
-    optimum); otherwise each set is proven on its own (edge optima of many sets at once)."""
+    """The best-first search's state: the queue of open nodes keyed by their bound (boxes of a
+    set's placements, sets not opened yet, and groups of sets of the set tree), the incumbents
+    and the statistics.  ``shared``: one incumbent for all sets (the object optimum);
+    otherwise each set is proven on its own (edge optima of many sets at once).  Without
+    ``sets`` the sets of ``k`` contacts come from the set tree (``groups.SetTree``) as the
+    search reaches them; per-set arrays hold the sets listed so far."""
 
     table: EdgeTable
     mu: float
-    sets: np.ndarray
+    sets: np.ndarray | None = None
     shared: bool = True
     gap: float = GAP
+    k: int = 0
+    fixed: tuple = ()
     queue: list = field(default_factory=list)
     bounded: int = 0
     nodes: int = 0
     certificates: int = 0  # structure certificates tried (on nodes split deep enough)
     certified: int = 0  # nodes it closed
     climbs: int = 0  # local maxima climbed (``_climb``)
+    groups: int = 0  # nodes of the set tree split or listed
+    unlisted: float = 0.0  # the largest bound of a group of sets dropped before listing
+    incumbent: float = 0.0  # the best Q of any set so far
     _count: itertools.count = field(default_factory=itertools.count)
 
     def __post_init__(self):
-        self.angles, self.distances, lo, hi = table_columns(self.table)
-        self.lo, self.hi = lo[self.sets], hi[self.sets]
-        self.a, self.d = self.angles[self.sets], self.distances[self.sets]
-        n = len(self.sets)
-        self.best_q = np.zeros(n)  # per set: the best centre's Q
-        self.best_torques = 0.5 * (self.lo + self.hi)
-        self.pruned = np.zeros(n)  # per set: the largest bound of a node dropped
-        self._climbed = np.full(n, -np.inf)  # per set: the Q its last climb reached
-        # every set's support bound over all its placements: in the shared search the sets
-        # are opened (their whole box bounded) best bound first, and those the incumbent
-        # passes never are
-        supports = edge_supports(
-            self.angles, self.distances, lo, hi, self.mu, sphere_directions(SET_DIRECTIONS)
+        self.angles, self.distances, self.t_lo, self.t_hi = table_columns(self.table)
+        self.supports = edge_supports(
+            self.angles,
+            self.distances,
+            self.t_lo,
+            self.t_hi,
+            self.mu,
+            sphere_directions(SET_DIRECTIONS),
         )
-        self.set_bound = set_bounds(supports, self.sets)
-        self.order = np.argsort(-self.set_bound, kind="stable")
-        self.opened = 0  # sets opened: ``order[:opened]``
-        if not self.shared:  # (every set needs its own proof)
-            self._open(n)
-
-    def _open(self, count: int) -> None:
-        """Open the next ``count`` sets: bound their whole boxes and queue them."""
-        sets = self.order[self.opened : self.opened + count]
-        self.opened += len(sets)
-        if len(sets):
-            self._add(sets, self.lo[sets], self.hi[sets])
-
-    def _open_sets(self) -> None:
-        """Open the sets whose support bound beats the queue's best node (up to ``BATCH``);
-        drop the rest once the incumbent passes their bound."""
-        left = self.order[self.opened :]
-        if not len(left):
+        k = self.k if self.sets is None else self.sets.shape[1]
+        self.size, self.capacity = 0, 0
+        self.columns = {
+            "listed": np.zeros((0, k), dtype=np.int64),
+            **{name: np.zeros((0, k)) for name in ("lo", "hi", "a", "d", "best_torques")},
+            **{name: np.zeros(0) for name in ("best_q", "pruned", "climbed", "bound")},
+        }
+        if self.sets is None:
+            self.tree = SetTree(self.supports, self.angles, k, self.fixed)
+            a, b = self.tree.root()
+            for _ in range(DIVES):  # an incumbent before the tree is split wide
+                a, b = self._dive(a, b)
+                if not len(a):
+                    break
+            self._push_groups(a, b, self.tree.bounds(a, b))
             return
-        bound = self.set_bound[left]
-        level = float(self.level(left[:1])[0]) + self.gap
-        alive = int(np.searchsorted(-bound, -level, side="left"))  # bound > level
-        if alive == 0:
-            np.maximum.at(self.pruned, left, bound)
-            self.opened = len(self.order)
-            return
-        top = -self.queue[0][0] if self.queue else -np.inf
-        beat = int(np.searchsorted(-bound[:alive], -top, side="right"))  # bound >= top
-        self._open(min(max(beat, 1 if not self.queue else 0), BATCH))
+        self.tree = None
+        idx = self._register(np.asarray(self.sets, dtype=np.int64))
+        if self.shared:  # sets are opened (their whole box bounded) best support bound first
+            self.queue = [
+                (-float(b), next(self._count), int(s), None, None, OPEN, 0)
+                for s, b in zip(idx.tolist(), self.bound[idx].tolist(), strict=True)
+            ]
+            heapq.heapify(self.queue)
+        else:  # (every set needs its own proof)
+            self._add(idx, self.lo[idx], self.hi[idx])
+
+    def __getattr__(self, name):
+        columns = self.__dict__.get("columns")
+        if columns is not None and name in columns:
+            return columns[name][: self.size]
+        raise AttributeError(name)
+
+    def _register(self, sets: np.ndarray) -> np.ndarray:
+        """List new sets: their per-set arrays, their support bounds; their indices."""
+        n = self.size + len(sets)
+        if n > self.capacity:
+            self.capacity = max(n, 2 * self.capacity, 256)
+            for name, old in self.columns.items():
+                new = np.zeros((self.capacity, *old.shape[1:]), dtype=old.dtype)
+                new[: self.size] = old[: self.size]
+                self.columns[name] = new
+        idx = np.arange(self.size, n)
+        c = self.columns
+        c["listed"][idx] = sets
+        c["lo"][idx], c["hi"][idx] = self.t_lo[sets], self.t_hi[sets]
+        c["a"][idx], c["d"][idx] = self.angles[sets], self.distances[sets]
+        c["best_torques"][idx] = 0.5 * (c["lo"][idx] + c["hi"][idx])
+        c["best_q"][idx], c["pruned"][idx], c["climbed"][idx] = 0.0, 0.0, -np.inf
+        c["bound"][idx] = set_bounds(self.supports, sets)
+        self.size = n
+        return idx
+
+    def _push_groups(self, a, b, bound) -> None:
+        """Queue the set tree's nodes still above the level (``unlisted`` keeps the rest)."""
+        keep = bound > self.level_all() + self.gap
+        self.unlisted = max(self.unlisted, float(bound[~keep].max(initial=0.0)))
+        for x, y, v in zip(a[keep], b[keep], bound[keep].tolist(), strict=True):
+            heapq.heappush(self.queue, (-v, next(self._count), -1, x, y, GROUP, 0))
+
+    def _dive(self, a, b) -> tuple[np.ndarray, np.ndarray]:
+        """From the best of the nodes ``(a, b)`` down to a leaf along the best child, the
+        others queued; the leaf's sets are listed and opened.  Returns the next best node
+        (taken off the queue) to dive from, or none."""
+        bound = self.tree.bounds(a, b)
+        while len(a):
+            best = int(np.argmax(bound))
+            rest = np.arange(len(a)) != best
+            self._push_groups(a[rest], b[rest], bound[rest])
+            a, b, top = a[best : best + 1], b[best : best + 1], bound[best]
+            if self.tree.sizes(a, b)[0] <= LEAF_SETS:
+                self.groups += 1
+                idx = self._register(self.tree.sets(a, b))
+                self._add(idx, self.columns["lo"][idx], self.columns["hi"][idx])
+                break
+            if top <= self.level_all() + self.gap:
+                self.unlisted = max(self.unlisted, float(top))
+                break
+            self.groups += 1
+            a, b = self.tree.children(a, b)
+            bound = self.tree.bounds(a, b)
+        while self.queue and self.queue[0][5] == GROUP:
+            node = heapq.heappop(self.queue)
+            if -node[0] > self.level_all() + self.gap:
+                return node[3][None], node[4][None]
+            self._drop(node)
+        return a[:0], b[:0]
+
+    def _expand(self, groups) -> None:
+        """Split the popped nodes of the set tree; list the sets of the small ones and queue
+        them to be opened (their support bound first)."""
+        a = np.array([g[0] for g in groups])
+        b = np.array([g[1] for g in groups])
+        self.groups += len(groups)
+        leaf = self.tree.sizes(a, b) <= LEAF_SETS
+        if (~leaf).any():
+            ca, cb = self.tree.children(a[~leaf], b[~leaf])
+            self._push_groups(ca, cb, self.tree.bounds(ca, cb))
+        if leaf.any():
+            idx = self._register(self.tree.sets(a[leaf], b[leaf]))
+            bound = self.columns["bound"][idx]
+            keep = bound > self.level_all() + self.gap
+            self.columns["pruned"][idx[~keep]] = bound[~keep]
+            for s, v in zip(idx[keep].tolist(), bound[keep].tolist(), strict=True):
+                heapq.heappush(self.queue, (-v, next(self._count), s, None, None, OPEN, 0))
+
+    def level_all(self) -> float:
+        """The shared incumbent: the best Q of any set."""
+        return self.incumbent
 
     def level(self, sets) -> np.ndarray:
         """The incumbent a node of each set must beat."""
-        return (
-            np.full(len(sets), self.best_q.max(initial=0.0)) if self.shared else self.best_q[sets]
-        )
+        if self.shared:
+            return np.full(len(sets), self.level_all())
+        return self.best_q[np.asarray(sets, dtype=np.int64)]
 
     def _add(self, sets, lo, hi, depth=None):
         """Bound the boxes, evaluate their centres (the incumbents), queue those still open."""
-        a, d = self.a[sets], self.d[sets]
+        c = self.columns
+        a, d = c["a"][sets], c["d"][sets]
         bound, split = box_bound(a, d, lo, hi, self.mu)
         centre = 0.5 * (lo + hi)
         q = quality(a, d, centre, self.mu)
         self.bounded += len(sets)
         order = np.lexsort((-q, sets))  # per set its best new centre first
         first = order[np.r_[True, sets[order][1:] != sets[order][:-1]]] if len(sets) else order
-        better = first[q[first] > self.best_q[sets[first]]]
-        self.best_q[sets[better]] = q[better]
-        self.best_torques[sets[better]] = centre[better]
+        better = first[q[first] > c["best_q"][sets[first]]]
+        c["best_q"][sets[better]] = q[better]
+        c["best_torques"][sets[better]] = centre[better]
+        if len(better):
+            self.incumbent = max(self.incumbent, float(q[better].max()))
         self._climb(sets[better])
         keep = bound > self.level(sets) + self.gap
         depth = np.zeros(len(sets), dtype=np.int64) if depth is None else depth
-        np.maximum.at(self.pruned, sets[~keep], bound[~keep])
+        np.maximum.at(c["pruned"], sets[~keep], bound[~keep])
         for i in np.flatnonzero(keep & (split >= 0)).tolist():  # (a point's bound is its Q)
             entry = (
                 -float(bound[i]),
@@ -164,63 +257,83 @@ class FrictionSearch:
         """A set whose best centre improved on what its last climb reached, and that leads
         (``shared``; otherwise every such set), is climbed to its structure's local maximum
         (``local.local_maximum``): its incumbent then needs no splitting to converge."""
-        if self.shared and len(improved):
-            lead = int(self.best_q.argmax())
-            improved = np.array([lead]) if lead in set(improved.tolist()) else improved[:0]
-        for s in improved[self.best_q[improved] > self._climbed[improved] + self.gap].tolist():
+        c = self.columns
+        if self.shared and len(improved):  # (only a set at the incumbent leads)
+            improved = improved[c["best_q"][improved] >= self.incumbent][:1]
+        for s in improved[c["best_q"][improved] > c["climbed"][improved] + self.gap].tolist():
             q, tau = local_maximum(
-                self.a[s], self.d[s], self.lo[s], self.hi[s], self.mu, self.best_torques[s]
+                c["a"][s], c["d"][s], c["lo"][s], c["hi"][s], self.mu, c["best_torques"][s]
             )
             self.climbs += 1
-            if q > self.best_q[s]:
-                self.best_q[s], self.best_torques[s] = q, tau
-            self._climbed[s] = self.best_q[s]
+            if q > c["best_q"][s]:
+                c["best_q"][s], c["best_torques"][s] = q, tau
+                self.incumbent = max(self.incumbent, q)
+            c["climbed"][s] = c["best_q"][s]
 
     def _certified(self, nodes) -> np.ndarray:
         """Per node, its box proven below the level by its facet structure (then dropped)."""
+        c = self.columns
         sets = np.array([p[2] for p in nodes], dtype=np.int64)
         lo, hi = np.array([p[3] for p in nodes]), np.array([p[4] for p in nodes])
         level = self.level(sets) + self.gap
-        anchor = self.best_torques[sets]  # (the box's point nearest each set's best placement)
-        done = structure_bounds_below(self.a[sets], self.d[sets], lo, hi, self.mu, level, anchor)
-        np.maximum.at(self.pruned, sets[done], level[done])
+        anchor = c["best_torques"][sets]  # (the box's point nearest each set's best placement)
+        done = structure_bounds_below(c["a"][sets], c["d"][sets], lo, hi, self.mu, level, anchor)
+        np.maximum.at(c["pruned"], sets[done], level[done])
         self.certificates += len(nodes)
         self.certified += int(done.sum())
         return done
 
+    def _drop(self, node) -> None:
+        """A node below the level: its bound stays in the proof's record."""
+        if node[2] < 0:
+            self.unlisted = max(self.unlisted, -node[0])
+        else:
+            self.columns["pruned"][node[2]] = max(self.columns["pruned"][node[2]], -node[0])
+
     def upper_bound(self) -> np.ndarray:
-        """Per set: no placement has Q above this (the largest bound open or dropped, and the
-        support bound of a set never opened)."""
+        """Per listed set: no placement has Q above this (the largest bound open or dropped);
+        ``unlisted`` then holds the bound of the sets not listed."""
         out = np.maximum(self.best_q, self.pruned)
-        left = self.order[self.opened :]
-        out[left] = np.maximum(out[left], self.set_bound[left])
-        for bound, _, s, *_ in self.queue:
-            out[s] = max(out[s], -bound)
+        for node in self.queue:
+            if node[2] < 0:
+                self.unlisted = max(self.unlisted, -node[0])
+            else:
+                out[node[2]] = max(out[node[2]], -node[0])
         return out
 
     def step(self) -> bool:
-        """Split up to ``BATCH`` of the best open nodes at the middle of the chosen interval and
-        bound the halves; False when the proof is complete."""
-        self._open_sets()
-        popped = []
-        while self.queue and len(popped) < BATCH:
+        """Take up to ``BATCH`` of the best open nodes: split groups of sets, open sets, split
+        boxes at the middle of the chosen interval and bound the halves (boxes split deep
+        enough first try the structure certificate); False when the proof is complete."""
+        popped, opening, groups = [], [], []
+        while self.queue and len(popped) + len(opening) < BATCH and len(groups) < GROUP_BATCH:
             node = heapq.heappop(self.queue)
-            if -node[0] <= self.level([node[2]])[0] + self.gap:
-                self.pruned[node[2]] = max(self.pruned[node[2]], -node[0])
+            if -node[0] <= self.level([max(node[2], 0)])[0] + self.gap:
+                self._drop(node)
                 if self.shared:  # (every node left is below it too)
                     for other in self.queue:
-                        self.pruned[other[2]] = max(self.pruned[other[2]], -other[0])
+                        self._drop(other)
                     self.queue.clear()
                 continue
-            popped.append(node)
-        if not popped:
-            return self.opened < len(self.order)
+            if node[5] == GROUP:
+                groups.append((node[3], node[4]))
+            elif node[5] == OPEN:
+                opening.append(node[2])
+            else:
+                popped.append(node)
+        if not (popped or opening or groups):
+            return False
+        if groups:
+            self._expand(groups)
+        if opening:
+            idx = np.array(opening, dtype=np.int64)
+            self._add(idx, self.columns["lo"][idx], self.columns["hi"][idx])
         deep = [i for i, p in enumerate(popped) if p[6] >= CERTIFY_DEPTH * len(p[3])]
         if deep:
             done = set(np.array(deep)[self._certified([popped[i] for i in deep])].tolist())
             popped = [p for i, p in enumerate(popped) if i not in done]
-            if not popped:
-                return True
+        if not popped:
+            return True
         self.nodes += len(popped)
         sets = np.array([p[2] for p in popped] * 2)
         lo = np.array([p[3] for p in popped] * 2)
@@ -246,6 +359,12 @@ class FrictionOutcome:
     finished: bool
     stopped: str
     stats: dict
+    sets: np.ndarray | None = None  # (S, k): the sets (the listed ones, from the set tree)
+    unlisted: float = 0.0  # no set the tree never listed has Q above this
+
+    @property
+    def upper_bound_global(self) -> float:
+        return max(float(self.upper_bound.max(initial=0.0)), self.unlisted)
 
     @property
     def best(self) -> int:
@@ -255,54 +374,75 @@ class FrictionOutcome:
 def best_first(
     table: EdgeTable,
     mu: float,
-    sets: np.ndarray,
+    sets: np.ndarray | None,
     time_limit: float | None = None,
     progress=None,
     gap: float = GAP,
     shared: bool = True,
+    k: int = 0,
+    fixed: tuple = (),
 ) -> FrictionOutcome:
     """The certified frictional optimum over ``sets (S, k)`` of table rows (``shared``), or
-    every set's own optimum."""
+    every set's own optimum; ``sets=None``: over every set of ``k`` contacts holding the
+    ``fixed`` rows, from the set tree (``groups.SetTree``)."""
     t0 = time.perf_counter()
     check_reach(table, mu)
-    sets = np.asarray(sets, dtype=np.int64)
+    if sets is not None:
+        sets = np.asarray(sets, dtype=np.int64)
+    elif not shared:
+        raise ValueError("the set tree serves the shared search only")
     finished, stopped = True, ""
     state = None
     try:
-        state = FrictionSearch(table, mu, sets, shared, gap)
+        state = FrictionSearch(table, mu, sets, shared, gap, k, tuple(fixed))
         while state.step():
             if progress is not None:
-                top = -state.queue[0][0] if state.queue else float(state.best_q.max())
-                q = float(state.best_q.max())
+                q = state.level_all()
+                top = -state.queue[0][0] if state.queue else q
                 progress({"quality": q, "solved": state.bounded, "upper_bound": max(top, q)})
             if time_limit is not None and time.perf_counter() - t0 > time_limit:
                 finished, stopped = False, "time limit"
                 break
             if len(state.queue) > MAX_OPEN:
-                finished, stopped = False, f"node limit ({MAX_OPEN} open boxes)"
+                finished, stopped = False, f"node limit ({MAX_OPEN:,} open boxes)"
+                break
+            if state.size > MAX_LISTED:
+                finished, stopped = False, f"set limit ({MAX_LISTED:,} edge sets listed)"
                 break
     except KeyboardInterrupt:  # an interrupt ends the search like a time limit
         finished, stopped = False, "interrupted"
     if state is None:  # interrupted before the first bounds: nothing is proven
-        n = len(sets)
+        shape = sets.shape if sets is not None else (0, k)
         return FrictionOutcome(
-            np.zeros(n),
-            np.zeros(sets.shape),
-            np.full(n, np.inf),
+            np.zeros(shape[0]),
+            np.zeros(shape),
+            np.full(shape[0], np.inf),
             False,
             stopped,
-            {"edge_sets": n, "bounded": 0, "nodes": 0},
+            {"edge_sets": shape[0], "bounded": 0, "nodes": 0},
+            sets if sets is not None else np.zeros(shape, dtype=np.int64),
+            np.inf if sets is None else 0.0,
         )
     stats = {
-        "edge_sets": len(sets),
+        "edge_sets": len(sets) if sets is not None else state.tree.count(),
         "bounded": state.bounded,
         "nodes": state.nodes,
         "certificates": state.certificates,
         "certified": state.certified,
         "climbs": state.climbs,
     }
+    if sets is None:
+        stats["listed_sets"], stats["set_groups"] = state.size, state.groups
+    upper = state.upper_bound()
     return FrictionOutcome(
-        state.best_q, state.best_torques, state.upper_bound(), finished, stopped, stats
+        state.best_q.copy(),
+        state.best_torques.copy(),
+        upper,
+        finished,
+        stopped,
+        stats,
+        state.listed.copy(),
+        state.unlisted,
     )
 
 

@@ -532,15 +532,17 @@ def _frictional_grasp(
         return replace(_no_grasp(table, stats, status, 0.0, margin, lam), **extra)
     if len(table.fixed) > k:
         raise InvalidConstraint(f"{len(table.fixed)} fixed contacts for a {k}-contact grasp")
-    sets = friction_search.edge_sets(len(table), k, table.fixed)
     limit = friction_search.DEFAULT_TIME_LIMIT if time_limit is None else time_limit
-    out = friction_search.best_first(table, mu, sets, limit, progress)
+    out = friction_search.best_first(
+        table, mu, None, limit, progress, k=k, fixed=tuple(table.fixed)
+    )
+    sets = out.sets
     if time_limit is None and out.stopped == "time limit":
         out = replace(out, stopped=f"time limit (the frictional search's default {limit:g} s)")
     stats.update(out.stats)
     if not out.finished:
         stats["stopped"] = out.stopped
-    upper = float(out.upper_bound.max(initial=0.0))
+    upper = out.upper_bound_global
     b = out.best
     if b < 0 or out.quality[b] <= 0.0:
         status = (

@@ -1,0 +1,98 @@
+"""The tree of edge sets for whole parts: a node is every set whose free contacts lie in
+given index ranges of the rows sorted by angle (non-decreasing: each multiset once), bounded
+without listing them by the range maxima of the rows' support table (``cones.edge_supports``):
+no set of the node has Q above ``min_u max_i max_{e in range_i} support(e, u)``.  Nodes split
+at the middle of their longest range; a node of at most ``LEAF_SETS`` index tuples lists its
+sets.  The fixed contacts' rows are in every set, once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+LEAF_SETS = 16  # a node whose ranges hold at most this many index tuples lists its sets
+
+
+class SetTree:
+    """Bounds, children and sets of nodes ``(A, B)``: ``(N, r)`` half-open ranges of positions
+    in ``rows`` (the free rows sorted by angle), one range per free contact."""
+
+    def __init__(self, supports: np.ndarray, angles: np.ndarray, k: int, fixed=()) -> None:
+        fixed = tuple(int(f) for f in fixed)
+        free = np.array([e for e in range(len(angles)) if e not in set(fixed)], dtype=np.int64)
+        self.rows = free[np.argsort(angles[free], kind="stable")]
+        self.fixed = np.array(fixed, dtype=np.int64)
+        self.rest = k - len(fixed)
+        s = supports[self.rows]
+        self.table = [s]  # range maxima: table[l][p] = max of rows p .. p + 2**l - 1
+        while 2 ** len(self.table) <= len(s):
+            prev, h = self.table[-1], 2 ** (len(self.table) - 1)
+            self.table.append(np.maximum(prev[:-h], prev[h:]))
+        directions = supports.shape[1]
+        self.floor = (
+            supports[self.fixed].max(axis=0) if len(fixed) else np.full(directions, -np.inf)
+        )
+
+    def count(self) -> int:
+        """Sets in the whole tree."""
+        n = len(self.rows)
+        return math.comb(n + self.rest - 1, self.rest) if self.rest else 1
+
+    def root(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((1, self.rest), dtype=np.int64), np.full((1, self.rest), len(self.rows))
+
+    def _range_max(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(N, U)``: the largest support of rows ``a .. b - 1`` per direction."""
+        length = b - a
+        level = np.floor(np.log2(length)).astype(np.int64)
+        out = np.empty((len(a), self.table[0].shape[1]))
+        for lv in np.unique(level).tolist():
+            at = level == lv
+            t = self.table[lv]
+            out[at] = np.maximum(t[a[at]], t[b[at] - 2**lv])
+        return out
+
+    def bounds(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(N,)``: no set of a node has Q above this."""
+        top = np.broadcast_to(self.floor, (len(a), len(self.floor))).copy()
+        for i in range(self.rest):
+            np.maximum(top, self._range_max(a[:, i], b[:, i]), out=top)
+        return np.maximum(top.min(axis=1), 0.0)
+
+    def sizes(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Index tuples in each node's ranges (an upper bound on its sets)."""
+        return np.prod((b - a).astype(float), axis=1)
+
+    def children(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both halves of each node's longest range, the ranges tightened to non-decreasing
+        tuples (``a_i >= a_{i-1}``, ``b_i <= b_{i+1}``), the empty ones left out."""
+        n = len(a)
+        r = np.argmax(b - a, axis=1)
+        mid = (a[np.arange(n), r] + b[np.arange(n), r]) // 2
+        a2, b2 = np.concatenate([a, a]), np.concatenate([b, b])
+        b2[np.arange(n), r] = mid
+        a2[n + np.arange(n), r] = mid
+        for i in range(1, self.rest):
+            a2[:, i] = np.maximum(a2[:, i], a2[:, i - 1])
+        for i in range(self.rest - 2, -1, -1):
+            b2[:, i] = np.minimum(b2[:, i], b2[:, i + 1])
+        keep = np.all(a2 < b2, axis=1)
+        return a2[keep], b2[keep]
+
+    def sets(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(S, k)``: the sets of the nodes (rows, sorted within a set)."""
+        length = b - a
+        size = np.prod(length, axis=1)
+        node = np.repeat(np.arange(len(a)), size)
+        flat = np.arange(len(node)) - np.repeat(np.cumsum(size) - size, size)  # within node
+        pos = np.empty((len(node), self.rest), dtype=np.int64)
+        for i in range(self.rest - 1, -1, -1):  # (mixed radix: the last range fastest)
+            pos[:, i] = a[node, i] + flat % length[node, i]
+            flat //= length[node, i]
+        if self.rest > 1:
+            pos = pos[np.all(np.diff(pos, axis=1) >= 0, axis=1)]
+        rows = self.rows[pos]
+        rows = np.concatenate([np.broadcast_to(self.fixed, (len(rows), len(self.fixed))), rows], 1)
+        return np.sort(rows, axis=1)
