@@ -458,55 +458,78 @@ def constraints_section(runs: int = 9) -> dict:
     return {"rows": rows, "runs": runs}
 
 
+def _friction_part(name: str, vertices, k: int, time_limit: float) -> dict:
+    """One frictional whole-part search (mu 0.5) in this process: the median of 5 warm runs
+    when one takes under 0.5 s, and this process's peak RSS."""
+    warnings.simplefilter("ignore")
+    part = fc.Polygon(vertices)
+    paper = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+    fc.optimal_grasp(fc.Polygon(paper), friction=0.5, contacts=k)  # (warm: imports, caches)
+    times, r = [], None
+    for _ in range(5):
+        t = time.perf_counter()
+        r = fc.optimal_grasp(part, friction=0.5, contacts=k, time_limit=time_limit)
+        times.append(time.perf_counter() - t)
+        if times[-1] >= 0.5:
+            break
+    return {
+        "part": name,
+        "edges": len(part.edges),
+        "contacts": k,
+        "seconds": float(np.median(times)),
+        "quality": r.quality,
+        "status": r.status,
+        "gap": r.gap,
+        "bounded": r.stats.get("bounded"),
+        "listed_sets": r.stats.get("listed_sets"),
+        "edge_sets": r.stats.get("edge_sets"),
+        "peak_mib": _peak_rss() / 2**20,
+    }
+
+
 def friction_section(time_limit: float = 60.0) -> dict:
-    """Frictional grasps: per edge set the batched and single-set frictional search against
-    IPOPT from random starts (the tests' cross-check), and whole parts with two, three and
-    four fingers (status, gap, seconds)."""
-    from formclosure.edge.edge_optimal import frictional_edge_optima as friction_edge_optima
+    """Frictional grasps (mu 0.5): whole parts with two, three and four fingers (status, gap,
+    seconds, peak RSS; each part and finger count in a fresh process), and per edge set the
+    single-set and batched searches against IPOPT from random starts (``crosscheck``)."""
+    from formclosure.crosscheck import ipopt_friction_contacts
     from formclosure.friction import search as friction
 
-    paper = fc.Polygon(
-        json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
-    )
+    paper_v = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
     rng = np.random.default_rng(24)
-    parts = [("paper object", paper)]
-    for n in (12, 32):
-        parts.append((f"{n}-edge star", fc.Polygon(random_polygon(rng, n, False, 1.0))))
+    parts = [("paper object", paper_v, (2, 3, 4))]
+    for n, ks in ((12, (2, 3, 4)), (32, (2, 3, 4)), (64, (2, 3)), (256, (2, 3)), (1000, (2, 3))):
+        parts.append((f"{n}-edge star", random_polygon(rng, n, False, 1.0).tolist(), ks))
     rows = []
-    for name, part in parts:
-        for k in (2, 3, 4):
-            if k == 4 and len(part.edges) > 16:
-                continue
-            t = time.perf_counter()
-            r = fc.optimal_grasp(part, friction=0.5, contacts=k, time_limit=time_limit)
-            rows.append(
-                {
-                    "part": name,
-                    "edges": len(part.edges),
-                    "contacts": k,
-                    "seconds": time.perf_counter() - t,
-                    "quality": r.quality,
-                    "status": r.status,
-                    "gap": r.gap,
-                    "bounded": r.stats.get("bounded"),
-                }
-            )
+    for name, vertices, ks in parts:
+        for k in ks:
+            with multiprocessing.get_context("spawn").Pool(1) as pool:
+                rows.append(pool.apply(_friction_part, (name, vertices, k, time_limit)))
+    # per edge set: 20 sets of three of the paper's edges that hold the part
+    paper = fc.Polygon(paper_v)
     table = paper.edge_table()
-    sets = friction.edge_sets(len(table), 3)
-    t = time.perf_counter()
-    many = friction_edge_optima(table, sets, 0.5, time_limit)
-    batched = (time.perf_counter() - t) / len(sets)
-    single = [
-        timed(lambda s=s: fc.edge_optimal(table, tuple(s), friction=0.5))[1] for s in sets[:20]
-    ]
+    every = friction.edge_sets(len(table), 3)
+    q = friction.best_first(table, 0.5, every, time_limit, shared=False).quality
+    sets = every[q > 0][:20]
+    fc.edge_optimal(table, tuple(sets[0]), friction=0.5)  # (warm)
+    single = [timed(lambda s=s: fc.edge_optimal(table, tuple(s), friction=0.5))[1] for s in sets]
+    many, batched = timed(lambda: friction.best_first(table, 0.5, sets, time_limit, shared=False))
+    ipopt, agree = [], []
+    for s, want in zip(sets, many.quality, strict=True):
+        a, d = table.angles[s], table.distances[s]
+        lo, hi = table.tau_min[s], table.tau_max[s]
+        starts = lo + (hi - lo) * rng.uniform(size=(8, 3))
+        (got, _), sec = timed(ipopt_friction_contacts, a, d, lo, hi, 0.5, starts)
+        ipopt.append(sec)
+        agree.append(abs(got - want) <= 1e-6 or got < want)
     return {
         "rows": rows,
         "sets": len(sets),
-        "batched_per_set_s": batched,
+        "batched_per_set_s": batched / len(sets),
         "single_set_s": float(np.median(single)),
-        "certified_sets": int(
-            sum(st in ("optimal",) or st.startswith("no form") for st in many.status)
-        ),
+        "ipopt_per_set_s": float(np.median(ipopt)),
+        "ipopt_starts": 8,
+        "ipopt_never_better": bool(all(agree)),
+        "certified_sets": int(sum(many.upper_bound - many.quality <= 1e-8)),
     }
 
 
@@ -762,22 +785,32 @@ def markdown(rep: dict) -> str:
     fr = rep.get("friction")
     if fr:
         lines += [
-            "## Frictional grasps (mu = 0.5; status and certified gap)",
+            "## Frictional grasps (mu = 0.5; status and certified gap; fresh process each)",
             "",
-            "| part | contacts | seconds | Q | status | gap | boxes bounded |",
-            "|---|---|---|---|---|---|---|",
+            "| part | contacts | seconds | Q | status | gap | sets listed / all | boxes "
+            "| peak MiB |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in fr["rows"]:
+            listed = r["listed_sets"] if r["listed_sets"] is not None else "-"
             lines.append(
-                f"| {r['part']} ({r['edges']} edges) | {r['contacts']} | {r['seconds']:.2f} | "
-                f"{r['quality']:.7f} | {r['status']} | {r['gap']:.1e} | {r['bounded']} |"
+                f"| {r['part']} ({r['edges']} edges) | {r['contacts']} | "
+                f"{_seconds(r['seconds'])} | {r['quality']:.7f} | {r['status']} | "
+                f"{r['gap']:.1e} | {listed} / {r['edge_sets']} | {r['bounded']} | "
+                f"{r['peak_mib']:.0f} |"
             )
+        ip = fr["ipopt_per_set_s"]
         lines += [
             "",
-            f"- per edge set (the paper's part, all {fr['sets']} sets of three edges): batched "
-            f"{1e3 * fr['batched_per_set_s']:.2f} ms, single set "
-            f"{1e3 * fr['single_set_s']:.2f} ms (median of 20); "
-            f"{fr['certified_sets']} of {fr['sets']} proven",
+            f"- per edge set ({fr['sets']} sets of three of the paper's edges with closure): "
+            f"IPOPT ({fr['ipopt_starts']} random starts) {1e3 * ip:.1f} ms, single set "
+            f"{1e3 * fr['single_set_s']:.2f} ms ({ip / fr['single_set_s']:.0f}x), batched "
+            f"{1e3 * fr['batched_per_set_s']:.2f} ms a set ({ip / fr['batched_per_set_s']:.0f}x)"
+            f"; {fr['certified_sets']} of {fr['sets']} proven; IPOPT never better: "
+            f"{'yes' if fr['ipopt_never_better'] else 'NO'}",
+            "- targets: 3 fingers proven, the paper's part <= 10 ms, 64 edges <= 1 s, 256 <= 5 s,"
+            " 1,000 <= 60 s; 2 fingers no slower; peak <= 1 GiB; per set batched >= 100x and "
+            "single >= 10x IPOPT",
             "",
         ]
     o = rep.get("outline")

@@ -259,7 +259,9 @@ def test_a_brute_force_over_two_finger_placements_never_beats_the_optimum():
 
 
 def test_ipopt_from_random_starts_never_beats_and_reaches_the_edge_optimum():
-    cs = pytest.importorskip("casadi")
+    pytest.importorskip("casadi")
+    from formclosure.crosscheck import ipopt_friction_contacts
+
     part = star(7, 4)
     table = part.edge_table()
     mu = 0.6
@@ -271,47 +273,11 @@ def test_ipopt_from_random_starts_never_beats_and_reaches_the_edge_optimum():
         e = np.array(edges)
         a, d, lo, hi = table.angles[e], table.distances[e], table.tau_min[e], table.tau_max[e]
         reached = 0.0
-        for _ in range(16):
+        for _ in range(16):  # one start at a time: each IPOPT answer checked on its own
             tau0 = lo + (hi - lo) * rng.uniform(size=len(e))
-            w0 = friction.wrenches(a, d, tau0, mu)
-            if hull_q(w0) <= 0.0:
-                continue
-            facets = ConvexHull(w0).simplices
-            tau = cs.MX.sym("tau", len(e))
-            q = cs.MX.sym("q")
-            f = friction.cone_forces(a, mu)  # (k, 2, 2)
-            w = []
-            for i in range(len(e)):
-                for s, sign in ((0, -1.0), (1, 1.0)):
-                    w.append(cs.vertcat(f[i, s, 0], f[i, s, 1], tau[i] + sign * mu * d[i]))
-            g = []
-            for tri in facets:
-                pa, pb, pc = (w[int(t)] for t in tri)
-                normal = cs.cross(pb - pa, pc - pa)
-                sign = (
-                    1.0
-                    if np.dot(
-                        np.cross(w0[tri[1]] - w0[tri[0]], w0[tri[2]] - w0[tri[0]]), w0[tri[0]]
-                    )
-                    > 0
-                    else -1.0
-                )
-                normal = sign * normal
-                g.append(cs.dot(normal, pa) - q * cs.norm_2(normal))  # q <= distance
-                g.extend(cs.dot(normal, pa - p) for p in w)  # still a supporting plane
-            nlp = {"x": cs.vertcat(tau, q), "f": -q, "g": cs.vertcat(*g)}
-            solver = cs.nlpsol("s", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": 0})
-            x0 = np.concatenate([tau0, [0.0]])
-            sol = solver(
-                x0=x0,
-                lbx=np.concatenate([lo, [0.0]]),
-                ubx=np.concatenate([hi, [np.inf]]),
-                lbg=0.0,
-            )
-            if not solver.stats()["success"]:
-                continue
-            x = np.clip(np.array(sol["x"]).ravel()[: len(e)], lo, hi)
-            q_ipopt = hull_q(friction.wrenches(a, d, x, mu))  # its placement's real Q
+            q_ipopt, x = ipopt_friction_contacts(a, d, lo, hi, mu, tau0[None])
+            if q_ipopt > 0.0:
+                assert hull_q(friction.wrenches(a, d, x, mu)) == pytest.approx(q_ipopt, abs=1e-12)
             assert q_ipopt <= got.quality + 1e-9, edges
             reached = max(reached, q_ipopt)
         assert reached == pytest.approx(got.quality, abs=1e-6), edges

@@ -24,6 +24,7 @@ import numpy as np
 
 from formclosure.edge.closure_region import class_margin
 from formclosure.edge.result import EdgeOptimalResult
+from formclosure.generated.casadi import cones as cones_ca
 from formclosure.generated.casadi import faces as faces_ca
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.model.force_space import force_space
@@ -231,3 +232,68 @@ def brute_force_edge_optimal(
     value, tau = brute_force_contacts(angles, lo, hi, samples)
     status = f"brute force, {samples} samples per edge"
     return EdgeOptimalResult(value, tau, idx, status, force_space(angles).upper_bound)
+
+
+@cache
+def _friction_solver(k: int, facets: tuple) -> ca.Function:
+    """IPOPT on ``max q`` over the torques of ``k`` frictional contacts with the facet
+    structure ``facets`` held: triples of the ``2k`` primitive wrenches (``cones_ca``, ``w+``
+    then ``w-`` of each contact) with their orientations; each keeps every wrench behind its
+    plane and the origin at least ``q`` inside it.  Parameters: angles, distances, mu."""
+    tau, q = ca.SX.sym("tau", k), ca.SX.sym("q")
+    p = ca.SX.sym("p", 2 * k + 1)
+    angles, distances, mu = p[:k], p[k : 2 * k], p[2 * k]
+    w = []
+    for i in range(k):
+        plus, minus = cones_ca.cone_wrenches(angles[i], tau[i], distances[i], mu)
+        w += [plus, minus]
+    g = []
+    for (i, j, l_), sign in facets:
+        normal = sign * ca.cross(w[j] - w[i], w[l_] - w[i])
+        g.append(ca.dot(normal, w[i]) - q * ca.norm_2(normal))  # q <= the facet's distance
+        g += [ca.dot(normal, w[i] - x) for x in w if x is not w[i]]  # still a supporting plane
+    nlp = {"x": ca.vertcat(tau, q), "p": p, "f": -q, "g": ca.vertcat(*g)}
+    return ca.nlpsol("friction", "ipopt", nlp, IPOPT_OPTIONS)
+
+
+def ipopt_friction_contacts(
+    angles, distances, lo, hi, mu: float, starts
+) -> tuple[float, np.ndarray]:
+    """The best placement IPOPT reaches from each start ``(N, k)`` with form closure, the facet
+    structure at the start (Qhull's) held: ``(Q, torques)``, Q evaluated again from the
+    placement (``friction.cones.quality``); ``(0, centre)`` when no start has closure."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    from formclosure.friction.cones import quality, wrenches
+
+    angles, distances = np.asarray(angles, float), np.asarray(distances, float)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    k = len(angles)
+    best = (0.0, 0.5 * (lo + hi))
+    for tau0 in np.atleast_2d(starts):
+        w0 = wrenches(angles, distances, tau0, mu)
+        q0 = float(quality(angles[None], distances[None], tau0[None], mu)[0])
+        if not q0 > 0.0:
+            continue
+        try:
+            simplices = ConvexHull(w0).simplices
+        except QhullError:
+            continue
+        facets = []
+        for tri in simplices:
+            t = tuple(sorted(int(x) for x in tri))
+            a, b, c = w0[list(t)]
+            facets.append((t, 1.0 if np.dot(np.cross(b - a, c - a), a) > 0.0 else -1.0))
+        sol = _friction_solver(k, tuple(sorted(facets)))(
+            x0=np.append(tau0, q0),
+            p=np.concatenate([angles, distances, [mu]]),
+            lbx=np.append(lo, 0.0),
+            ubx=np.append(hi, np.inf),
+            lbg=0.0,
+            ubg=np.inf,
+        )
+        tau = np.clip(np.array(sol["x"]).ravel()[:k], lo, hi)
+        value = float(quality(angles[None], distances[None], tau[None], mu)[0])
+        if value > best[0]:
+            best = (value, tau)
+    return best

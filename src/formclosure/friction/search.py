@@ -32,7 +32,7 @@ CERTIFY_DEPTH = 3  # a node split this many times per contact tries the structur
 DEFAULT_TIME_LIMIT = 60.0  # seconds, when optimal_grasp is given none (ridges prove slowly)
 MAX_OPEN = 2_000_000  # open nodes (about 0.5 GiB): beyond, the search stops with its gap
 MAX_SETS = 2_000_000  # edge sets listed at once by ``edge_sets`` (about 0.2 GiB of boxes)
-MAX_LISTED = 3_000_000  # sets the set tree lists (about 0.6 GiB): beyond, the search stops
+MAX_LISTED = 2_000_000  # sets the set tree lists (about 0.4 GiB): beyond, the search stops
 SET_DIRECTIONS = 256  # lattice directions of the sets' support bound (``cones.set_bounds``)
 
 
@@ -85,7 +85,8 @@ class FrictionSearch:
     gap: float = GAP
     k: int = 0
     fixed: tuple = ()
-    queue: list = field(default_factory=list)
+    queue: list = field(default_factory=list)  # boxes and groups of sets
+    waiting: list = field(default_factory=list)  # sets listed, not opened yet
     bounded: int = 0
     nodes: int = 0
     certificates: int = 0  # structure certificates tried (on nodes split deep enough)
@@ -125,11 +126,11 @@ class FrictionSearch:
         self.tree = None
         idx = self._register(np.asarray(self.sets, dtype=np.int64))
         if self.shared:  # sets are opened (their whole box bounded) best support bound first
-            self.queue = [
+            self.waiting = [
                 (-float(b), next(self._count), int(s), None, None, OPEN, 0)
                 for s, b in zip(idx.tolist(), self.bound[idx].tolist(), strict=True)
             ]
-            heapq.heapify(self.queue)
+            heapq.heapify(self.waiting)
         else:  # (every set needs its own proof)
             self._add(idx, self.lo[idx], self.hi[idx])
 
@@ -210,7 +211,7 @@ class FrictionSearch:
             keep = bound > self.level_all() + self.gap
             self.columns["pruned"][idx[~keep]] = bound[~keep]
             for s, v in zip(idx[keep].tolist(), bound[keep].tolist(), strict=True):
-                heapq.heappush(self.queue, (-v, next(self._count), s, None, None, OPEN, 0))
+                heapq.heappush(self.waiting, (-v, next(self._count), s, None, None, OPEN, 0))
 
     def level_all(self) -> float:
         """The shared incumbent: the best Q of any set."""
@@ -294,31 +295,39 @@ class FrictionSearch:
         """Per listed set: no placement has Q above this (the largest bound open or dropped);
         ``unlisted`` then holds the bound of the sets not listed."""
         out = np.maximum(self.best_q, self.pruned)
-        for node in self.queue:
+        for node in self.queue + self.waiting:
             if node[2] < 0:
                 self.unlisted = max(self.unlisted, -node[0])
             else:
                 out[node[2]] = max(out[node[2]], -node[0])
         return out
 
+    def _pop(self, heap: list, count: int, groups: int = 0) -> list:
+        """The best entries of ``heap`` above the level: up to ``count`` sets or boxes and
+        ``groups`` groups; those below it are dropped (all of them when ``shared``)."""
+        out, n_groups = [], 0
+        while heap and len(out) - n_groups < count and n_groups < max(groups, 1):
+            node = heapq.heappop(heap)
+            if -node[0] <= self.level([max(node[2], 0)])[0] + self.gap:
+                self._drop(node)
+                if self.shared:  # (every entry left is below it too)
+                    for other in heap:
+                        self._drop(other)
+                    heap.clear()
+                continue
+            out.append(node)
+            n_groups += node[5] == GROUP
+        return out
+
     def step(self) -> bool:
         """Take up to ``BATCH`` of the best open nodes: split groups of sets, open sets, split
         boxes at the middle of the chosen interval and bound the halves (boxes split deep
         enough first try the structure certificate); False when the proof is complete."""
-        popped, opening, groups = [], [], []
-        while self.queue and len(popped) + len(opening) < BATCH and len(groups) < GROUP_BATCH:
-            node = heapq.heappop(self.queue)
-            if -node[0] <= self.level([max(node[2], 0)])[0] + self.gap:
-                self._drop(node)
-                if self.shared:  # (every node left is below it too)
-                    for other in self.queue:
-                        self._drop(other)
-                    self.queue.clear()
-                continue
+        opening = [node[2] for node in self._pop(self.waiting, BATCH)]
+        popped, groups = [], []
+        for node in self._pop(self.queue, BATCH, GROUP_BATCH):
             if node[5] == GROUP:
                 groups.append((node[3], node[4]))
-            elif node[5] == OPEN:
-                opening.append(node[2])
             else:
                 popped.append(node)
         if not (popped or opening or groups):
@@ -398,7 +407,7 @@ def best_first(
         while state.step():
             if progress is not None:
                 q = state.level_all()
-                top = -state.queue[0][0] if state.queue else q
+                top = max([-h[0][0] for h in (state.queue, state.waiting) if h], default=q)
                 progress({"quality": q, "solved": state.bounded, "upper_bound": max(top, q)})
             if time_limit is not None and time.perf_counter() - t0 > time_limit:
                 finished, stopped = False, "time limit"
