@@ -31,27 +31,47 @@ def _structure(w: np.ndarray):
     return tri[keep], np.where(below[keep], 1.0, -1.0)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` of ``(F, 3)`` arrays (``np.cross`` costs more than it does here)."""
+    return np.column_stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
+
+
 def _distances(angles, distances, mu, tri, orient):
-    """``dist(tau) (F,)`` and its Jacobian ``(F, k)`` for the facets ``tri`` (oriented)."""
+    """``dist(tau) (F,)`` and its Jacobian ``(F, k)`` for the facets ``tri`` (oriented); the
+    last point's values are kept (the solver asks for both at each point)."""
     k = len(angles)
     dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k)
+    w0 = wrenches(angles, distances, np.zeros(k), mu)  # the torque coordinate is affine in tau
     i, j, l_ = tri.T
     da, db = dz[j] - dz[i], dz[l_] - dz[i]
+    last: dict = {}
 
     def fun(tau):
-        w = wrenches(angles, distances, tau, mu)
+        key = tau.tobytes()
+        if key in last:
+            return last[key]
+        w = w0.copy()
+        w[:, 2] += dz @ tau
         a, b = w[j] - w[i], w[l_] - w[i]
-        n = orient[:, None] * np.cross(a, b)
-        dn = orient[:, None, None] * np.stack(
-            [-da * b[:, 1:2] + db * a[:, 1:2], da * b[:, 0:1] - db * a[:, 0:1], 0.0 * da],
-            axis=2,
-        )  # (F, k, 3)
+        n = orient[:, None] * _cross(a, b)
+        # dN / dtau_r = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0): its x and y parts
+        dnx = orient[:, None] * (-da * b[:, 1:2] + db * a[:, 1:2])  # (F, k)
+        dny = orient[:, None] * (da * b[:, 0:1] - db * a[:, 0:1])
         norm = np.sqrt((n * n).sum(axis=1))
-        g = (n * w[i]).sum(axis=1)
-        dg = np.einsum("fkc,fc->fk", dn, w[i]) + n[:, 2:3] * dz[i]
-        dnorm = np.einsum("fkc,fc->fk", dn, n) / norm[:, None]
+        wi = w[i]
+        g = (n * wi).sum(axis=1)
+        dg = dnx * wi[:, 0:1] + dny * wi[:, 1:2] + n[:, 2:3] * dz[i]
+        dnorm = (dnx * n[:, 0:1] + dny * n[:, 1:2]) / norm[:, None]
         dist = g / norm
-        return dist, (dg - dist[:, None] * dnorm) / norm[:, None]
+        last.clear()
+        last[key] = (dist, (dg - dist[:, None] * dnorm) / norm[:, None])
+        return last[key]
 
     return fun
 
