@@ -486,15 +486,22 @@ def test_a_billion_edge_sets_end_at_the_time_limit_with_a_certified_gap():
 def test_the_set_tree_partitions_the_sets_and_bounds_each_group():
     """Splitting the tree down to its leaves lists every multiset exactly once, and a node's
     bound is never below the support bound of a set in it."""
-    from formclosure.friction.groups import SetTree
+    from formclosure.friction.groups import SetTree, z_order
     from formclosure.model.wrench import sphere_directions
 
     table = star(11, 5).edge_table()
     sup = friction.edge_supports(
         table.angles, table.distances, table.tau_min, table.tau_max, 0.3, sphere_directions(64)
     )
-    for k, fixed in ((2, ()), (3, ()), (4, ()), (3, (4,)), (4, (1, 7))):
-        tree = SetTree(sup, table.angles, k, fixed)
+    key = z_order(table.angles, table.tau_min, table.tau_max)
+    for k, fixed, order in (
+        (2, (), None),
+        (3, (), key),
+        (4, (), None),
+        (3, (4,), key),
+        (4, (1, 7), key),
+    ):
+        tree = SetTree(sup, table.angles, k, fixed, order)
         a, b = tree.root()
         found = []
         while len(a):

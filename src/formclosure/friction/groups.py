@@ -1,5 +1,6 @@
 """The tree of edge sets for whole parts: a node is every set whose free contacts lie in
-given index ranges of the rows sorted by angle (non-decreasing: each multiset once), bounded
+given index ranges of the rows in an order (``z_order``: along a Z curve over the normal's
+angle and the torque interval; non-decreasing indices: each multiset once), bounded
 without listing them by the range maxima of the rows' support table (``cones.edge_supports``):
 no set of the node has Q above ``min_u max_i max_{e in range_i} support(e, u)``.  Nodes split
 at the middle of their longest range; a node of at most ``LEAF_SETS`` index tuples lists its
@@ -15,14 +16,35 @@ import numpy as np
 LEAF_SETS = 16  # a node whose ranges hold at most this many index tuples lists its sets
 
 
+def _spread(x: np.ndarray) -> np.ndarray:
+    """The 16 low bits of ``x`` moved to the even bit positions."""
+    x = x.astype(np.uint64) & np.uint64(0xFFFF)
+    for shift, mask in ((8, 0x00FF00FF), (4, 0x0F0F0F0F), (2, 0x33333333), (1, 0x55555555)):
+        x = (x | (x << np.uint64(shift))) & np.uint64(mask)
+    return x
+
+
+def z_order(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A key that orders the rows along a Z curve over (normal angle, torque interval's
+    middle): rows near in the order are near in both, so a range's wrenches stay close."""
+    u = np.mod(angles, 2.0 * np.pi) / (2.0 * np.pi)
+    mid = 0.5 * (lo + hi)
+    span = float(mid.max() - mid.min()) if len(mid) else 0.0
+    v = (mid - mid.min()) / span if span > 0.0 else np.zeros_like(mid)
+    q = [np.clip((x * 65535.0).astype(np.int64), 0, 65535) for x in (u, v)]
+    return _spread(q[0]) | (_spread(q[1]) << np.uint64(1))
+
+
 class SetTree:
     """Bounds, children and sets of nodes ``(A, B)``: ``(N, r)`` half-open ranges of positions
-    in ``rows`` (the free rows sorted by angle), one range per free contact."""
+    in ``rows`` (the free rows sorted by ``key``, default their angles), one range per free
+    contact."""
 
-    def __init__(self, supports: np.ndarray, angles: np.ndarray, k: int, fixed=()) -> None:
+    def __init__(self, supports: np.ndarray, angles: np.ndarray, k: int, fixed=(), key=None):
         fixed = tuple(int(f) for f in fixed)
         free = np.array([e for e in range(len(angles)) if e not in set(fixed)], dtype=np.int64)
-        self.rows = free[np.argsort(angles[free], kind="stable")]
+        key = angles if key is None else key
+        self.rows = free[np.argsort(key[free], kind="stable")]
         self.fixed = np.array(fixed, dtype=np.int64)
         self.rest = k - len(fixed)
         s = supports[self.rows]

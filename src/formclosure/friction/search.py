@@ -19,7 +19,7 @@ import numpy as np
 from formclosure.base.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, LimitExceeded
 from formclosure.friction.certificate import structure_bounds_below
 from formclosure.friction.cones import CONTACTS, box_bound, edge_supports, quality, set_bounds
-from formclosure.friction.groups import LEAF_SETS, SetTree
+from formclosure.friction.groups import LEAF_SETS, SetTree, z_order
 from formclosure.friction.local import local_maximum
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
 from formclosure.model.wrench import sphere_directions
@@ -115,7 +115,8 @@ class FrictionSearch:
             **{name: np.zeros(0) for name in ("best_q", "pruned", "climbed", "bound")},
         }
         if self.sets is None:
-            self.tree = SetTree(self.supports, self.angles, k, self.fixed)
+            key = z_order(self.angles, self.t_lo, self.t_hi)  # (ranges close in both)
+            self.tree = SetTree(self.supports, self.angles, k, self.fixed, key)
             a, b = self.tree.root()
             for _ in range(DIVES):  # an incumbent before the tree is split wide
                 a, b = self._dive(a, b)
