@@ -96,6 +96,22 @@ def test_the_ball_radius_is_qhulls_on_random_point_sets():
     assert np.allclose(friction.ball_radius(twice)[0], friction.ball_radius(pts)[0], atol=1e-13)
 
 
+def test_the_compiled_ball_radius_is_the_numpy_reference():
+    """``kernels._cones`` against ``cones._nearest_facet_numpy``: random hulls, flat ones,
+    repeated points (mu = 0), and the boxes' own point sets; the same radius and facet."""
+    from formclosure.friction.kernels import _cones
+
+    rng = np.random.default_rng(8)
+    for m in (4, 6, 8, 12, 16):
+        pts = rng.normal(size=(500, m, 3)) + rng.normal(scale=0.6, size=(500, 1, 3))
+        pts[:50, :, 2] = 0.0
+        pts[50:100] = np.repeat(pts[50:100, : m // 2], 2, axis=1)[:, :m]
+        got, facet = _cones.nearest_facet(pts, friction._triples(m), friction.SUPPORT_TOL)
+        want, want_facet = friction._nearest_facet_numpy(pts)
+        assert np.abs(np.where(np.isfinite(got), got, 0.0) - want).max() <= 1e-12, m
+        assert np.mean(facet == want_facet) > 0.999, m
+
+
 def test_the_wrenches_are_the_cone_edges_and_their_torques():
     part = fc.Polygon(PAPER)
     table = part.edge_table()

@@ -108,7 +108,29 @@ def ball_radius(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(radius, 0.0), facet
 
 
+@cache
+def _compiled():
+    """The compiled twin (``kernels._cones``) unless ``FORMCLOSURE_BACKEND=numpy``."""
+    from formclosure.base.backend import backend_in_use
+
+    if backend_in_use() != "compiled":
+        return None
+    from formclosure.friction.kernels import _cones
+
+    return _cones
+
+
 def _nearest_facet(points):
+    kernel = _compiled()
+    if kernel is not None:
+        radius, facet = kernel.nearest_facet(
+            np.ascontiguousarray(points, dtype=float), _triples(points.shape[1]), SUPPORT_TOL
+        )
+        return np.where(np.isfinite(radius), radius, 0.0), facet
+    return _nearest_facet_numpy(points)
+
+
+def _nearest_facet_numpy(points):
     b, m, _ = points.shape
     tri = _triples(m)
     a = points[:, tri[:, 0]]

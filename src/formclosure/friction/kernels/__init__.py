@@ -1,0 +1,2 @@
+"""The frictional search's compiled kernels (Cython, built by pip), each the twin of a NumPy
+reference one level up: ``_cones`` (``cones._nearest_facet``, the ball radius of a hull)."""
