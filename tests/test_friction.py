@@ -217,6 +217,29 @@ def test_the_structure_certificate_holds_and_can_fail():
             assert np.all(friction.quality(a[done], d[done], t[done], mu) < level[done]), k
 
 
+def test_a_local_maximums_multipliers_certify_the_boxes_around_it(monkeypatch):
+    """The climb's multipliers alone (the linear programme switched off) prove a box around
+    the maximum below a level just above it, and never below one under it."""
+    monkeypatch.setattr(
+        friction_certificate, "_multipliers", lambda a_f, c_f, half, valid: np.zeros(a_f.shape)
+    )
+    table = star(9, 2).edge_table()
+    rng = np.random.default_rng(6)
+    for k in (2, 3):
+        sets = rng.integers(0, len(table), size=(150, k))
+        rows = []
+        for s in sets:
+            a, d, lo, hi = table.angles[s], table.distances[s], table.tau_min[s], table.tau_max[s]
+            q, tau, y = local_maximum(a, d, lo, hi, 0.4, 0.5 * (lo + hi), True)
+            if q > 1e-3 and y.sum() > 0:
+                w = 1e-3 * (hi - lo)
+                rows.append((a, d, np.maximum(tau - w, lo), np.minimum(tau + w, hi), q, tau, y))
+        a, d, lo, hi, q, tau, y = (np.array([r[i] for r in rows]) for i in range(7))
+        above = friction_certificate.structure_bounds_below(a, d, lo, hi, 0.4, q + 1e-6, tau, y)
+        below = friction_certificate.structure_bounds_below(a, d, lo, hi, 0.4, q - 1e-6, tau, y)
+        assert not below.any() and above.mean() > 0.3, (k, above.mean())  # (then the LP)
+
+
 def test_the_local_climb_only_improves_and_reports_its_own_q():
     table = star(11, 4).edge_table()
     for k in (2, 3, 4):

@@ -55,7 +55,9 @@ def _facets(w: np.ndarray, half: np.ndarray):
     return valid, normal, dn, cubed
 
 
-def structure_bounds_below(angles, distances, lo, hi, mu: float, level, anchor=None) -> np.ndarray:
+def structure_bounds_below(
+    angles, distances, lo, hi, mu: float, level, anchor=None, weights=None
+) -> np.ndarray:
     """``(B,)``: True where no placement in the box ``lo <= tau <= hi`` (rows of ``(B, k)``)
     has Q above ``level (B,)``, proven from the facet structure at the box's centre
     (MATH.md, "Friction": for a fixed structure the facet constraints ``det >= q |N|`` are
@@ -70,9 +72,10 @@ def structure_bounds_below(angles, distances, lo, hi, mu: float, level, anchor=N
     these affine functions is negative all over the box prove that some facet is nearer
     than ``level`` at every placement: a dual certificate (a box around a local maximum,
     anchored there, closes whole while its structure holds on it: the maximum's KKT
-    multipliers are such ``y``).  One linear programme finds the multipliers of every box
-    (its blocks are the boxes'); each certificate is then evaluated
-    again in plain arithmetic, so the programme's tolerances cannot make a wrong one.
+    multipliers are such ``y``).  Candidate multipliers ``weights (B, T)`` (a local maximum's)
+    are tried first; one linear programme finds those of every other box (its blocks are the
+    boxes'); each certificate is evaluated again in plain arithmetic, so neither the solver's
+    nor the programme's tolerances can make a wrong one.
     """
     lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
     b, k = lo.shape
@@ -101,13 +104,19 @@ def structure_bounds_below(angles, distances, lo, hi, mu: float, level, anchor=N
     tol = RELATIVE * cubed
     # one facet nearer everywhere
     out = np.any(a_f + np.einsum("btk,bk->bt", np.abs(c_f), half) < -tol[:, None], axis=1)
+    def holds(rows, y):  # the certificate of multipliers y (B', T) on the boxes ``rows``
+        usable = np.all(valid[rows] | (y <= 0.0), axis=1)  # (only facets that stay facets)
+        combo = np.einsum("btk,bt->bk", c_f[rows], y)
+        value = (np.where(valid[rows], a_f[rows], 0.0) * y).sum(axis=1)
+        value += (np.abs(combo) * half[rows]).sum(axis=1)
+        return usable & (y.sum(axis=1) > 0.0) & (value < -tol[rows])
+
+    if weights is not None:
+        rest = np.flatnonzero(~out)
+        out[rest] = holds(rest, np.asarray(weights, dtype=float)[rest])
     rest = np.flatnonzero(~out & valid.any(axis=1))
     if len(rest):
-        y = _multipliers(a_f[rest], c_f[rest], half[rest], valid[rest])
-        combo = np.einsum("btk,bt->bk", c_f[rest], y)
-        value = np.where(valid[rest], a_f[rest], 0.0) * y
-        value = value.sum(axis=1) + (np.abs(combo) * half[rest]).sum(axis=1)
-        out[rest] = value < -tol[rest]
+        out[rest] = holds(rest, _multipliers(a_f[rest], c_f[rest], half[rest], valid[rest]))
     return out
 
 

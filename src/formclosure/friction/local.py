@@ -8,11 +8,19 @@ search's incumbent only when it is better, so the solver's tolerances never reac
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from formclosure.friction.cones import SUPPORT_TOL, _triples, quality, wrenches
 
 ROUNDS = 3  # structures followed (the structure at the solver's answer, when it changed)
+
+
+@cache
+def _triple_rows(m: int) -> dict:
+    """Each triple's row in ``cones._triples(m)``."""
+    return {tuple(t): i for i, t in enumerate(_triples(m).tolist())}
 
 
 def _structure(w: np.ndarray):
@@ -76,18 +84,21 @@ def _distances(angles, distances, mu, tri, orient):
     return fun
 
 
-def local_maximum(angles, distances, lo, hi, mu: float, start) -> tuple[float, np.ndarray]:
+def local_maximum(angles, distances, lo, hi, mu: float, start, weights: bool = False):
     """A placement of one set (``lo <= tau <= hi``) at least as good as ``start``, and its Q
     (evaluated exactly): SLSQP on the facet structure at the current point, followed for up
-    to ``ROUNDS`` structures."""
+    to ``ROUNDS`` structures.  ``weights``: also the solver's multipliers of the facets at
+    the last structure solved, ``(T,)`` over ``cones._triples(2k)`` (sum 1; zeros when none):
+    the structure certificate's candidate ``y`` for boxes around the placement."""
     from scipy.optimize import minimize
 
     best = np.asarray(start, dtype=float)
     best_q = float(quality(angles[None], distances[None], best[None], mu)[0])
     k = len(best)
+    y = np.zeros(len(_triples(2 * k)))
     bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)] + [(None, None)]
+    tri, orient = _structure(wrenches(angles, distances, best, mu))
     for _ in range(ROUNDS):
-        tri, orient = _structure(wrenches(angles, distances, best, mu))
         if not len(tri):
             break
         fun = _distances(angles, distances, mu, tri, orient)
@@ -115,4 +126,14 @@ def local_maximum(angles, distances, lo, hi, mu: float, start) -> tuple[float, n
         if q <= best_q:
             break
         best, best_q = tau, q
-    return best_q, best
+        m = np.maximum(np.asarray(getattr(res, "multipliers", ())).ravel()[: len(tri)], 0.0)
+        if len(m) == len(tri) and m.sum() > 0.0:
+            y = np.zeros_like(y)
+            rows = _triple_rows(2 * k)
+            y[[rows[tuple(t)] for t in tri.tolist()]] = m / m.sum()
+        used = (tri, orient)
+        tri, orient = _structure(wrenches(angles, distances, best, mu))
+        if len(tri) == len(used[0]) and np.array_equal(tri, used[0]):
+            if np.array_equal(orient, used[1]):  # (its maximum is reached: no other to follow)
+                break
+    return (best_q, best, y) if weights else (best_q, best)

@@ -18,7 +18,14 @@ import numpy as np
 
 from formclosure.base.errors import InvalidEdgeSet, InvalidEdgeTable, InvalidFriction, LimitExceeded
 from formclosure.friction.certificate import structure_bounds_below
-from formclosure.friction.cones import CONTACTS, box_bound, edge_supports, quality, set_bounds
+from formclosure.friction.cones import (
+    CONTACTS,
+    _triples,
+    box_bound,
+    edge_supports,
+    quality,
+    set_bounds,
+)
 from formclosure.friction.groups import LEAF_SETS, SetTree, z_order
 from formclosure.friction.local import local_maximum
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
@@ -95,6 +102,7 @@ class FrictionSearch:
     groups: int = 0  # nodes of the set tree split or listed
     unlisted: float = 0.0  # the largest bound of a group of sets dropped before listing
     incumbent: float = 0.0  # the best Q of any set so far
+    weights: dict = field(default_factory=dict)  # per climbed set: its maximum's multipliers
     _count: itertools.count = field(default_factory=itertools.count)
 
     def __post_init__(self):
@@ -263,13 +271,14 @@ class FrictionSearch:
         if self.shared and len(improved):  # (only a set at the incumbent leads)
             improved = improved[c["best_q"][improved] >= self.incumbent][:1]
         for s in improved[c["best_q"][improved] > c["climbed"][improved] + self.gap].tolist():
-            q, tau = local_maximum(
-                c["a"][s], c["d"][s], c["lo"][s], c["hi"][s], self.mu, c["best_torques"][s]
+            q, tau, y = local_maximum(
+                c["a"][s], c["d"][s], c["lo"][s], c["hi"][s], self.mu, c["best_torques"][s], True
             )
             self.climbs += 1
             if q > c["best_q"][s]:
                 c["best_q"][s], c["best_torques"][s] = q, tau
                 self.incumbent = max(self.incumbent, q)
+                self.weights[s] = y  # (the certificate's first try on this set's boxes)
             c["climbed"][s] = c["best_q"][s]
 
     def _certified(self, nodes) -> np.ndarray:
@@ -279,7 +288,11 @@ class FrictionSearch:
         lo, hi = np.array([p[3] for p in nodes]), np.array([p[4] for p in nodes])
         level = self.level(sets) + self.gap
         anchor = c["best_torques"][sets]  # (the box's point nearest each set's best placement)
-        done = structure_bounds_below(c["a"][sets], c["d"][sets], lo, hi, self.mu, level, anchor)
+        none = np.zeros(len(_triples(2 * c["a"].shape[1])))
+        weights = np.array([self.weights.get(s, none) for s in sets.tolist()])
+        done = structure_bounds_below(
+            c["a"][sets], c["d"][sets], lo, hi, self.mu, level, anchor, weights
+        )
         np.maximum.at(c["pruned"], sets[done], level[done])
         self.certificates += len(nodes)
         self.certified += int(done.sum())
