@@ -104,6 +104,7 @@ def structure_bounds_below(
     tol = RELATIVE * cubed
     # one facet nearer everywhere
     out = np.any(a_f + np.einsum("btk,bk->bt", np.abs(c_f), half) < -tol[:, None], axis=1)
+
     def holds(rows, y):  # the certificate of multipliers y (B', T) on the boxes ``rows``
         usable = np.all(valid[rows] | (y <= 0.0), axis=1)  # (only facets that stay facets)
         combo = np.einsum("btk,bt->bk", c_f[rows], y)
