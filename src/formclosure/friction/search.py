@@ -1,9 +1,13 @@
-"""The frictional search: best-first branch and bound over (edge set, box of placements).
+"""The frictional search: best-first branch and bound over groups of edge sets (the set tree,
+``groups``), edge sets and boxes of one set's placements, in one order of bounds.
 
-Nodes are keyed by the box bound (``cones.box_bound``); the incumbent is the best box centre
-evaluated; boxes split deep enough try the structure certificate (``certificate``), which
-closes optima on ridges of the hull that splitting alone approaches slowly.  The proof is
-complete when no open node's bound exceeds the incumbent by more than ``GAP``.
+Groups are bounded by range maxima of the rows' support table, sets by their own support
+bound (``cones.set_bounds``), boxes by the ball of the hull of their wrenches' ends
+(``cones.box_bound``).  The incumbent is the best box centre evaluated, a leading set climbed
+to its structure's local maximum (``local``); boxes split deep enough try the structure
+certificate (``certificate``), which closes optima on ridges of the hull that splitting alone
+approaches slowly.  The proof is complete when no open node's bound exceeds the incumbent by
+more than ``GAP``.
 """
 
 from __future__ import annotations
