@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.friction.cones import SUPPORT_TOL, _triples, wrenches
+from formclosure.friction.cones import _triples, normal_derivatives, supporting_planes, wrenches
 
 RELATIVE = 1e-12  # of the wrenches' cubed scale: what a certificate must clear
 
@@ -18,32 +18,16 @@ def _facets(w: np.ndarray, half: np.ndarray):
     """Per box, the triples of its centre's wrenches ``w (B, m, 3)`` that are facets and stay
     supporting planes over the whole box: ``valid (B, T)``, the oriented normals ``N (B, T, 3)``
     (the hull on the side ``N . x <= N . w_i``) and their torque derivatives ``(B, T, k, 3)``."""
-    b, m, _ = w.shape
+    m = w.shape[1]
     k = m // 2
-    tri = _triples(m)
-    i, j, l_ = tri.T
-    a, bv = w[:, j] - w[:, i], w[:, l_] - w[:, i]  # (B, T, 3)
-    normal = np.cross(a, bv)
-    norm = np.sqrt((normal * normal).sum(axis=2))
-    side = np.einsum("btc,bmc->btm", normal, w) - (normal * w[:, i]).sum(axis=2)[..., None]
-    scale = np.abs(w).max(axis=(1, 2))[:, None]
-    eps = SUPPORT_TOL * norm * scale
-    plane = norm > 1e-13 * scale * scale
-    below = plane & (side.max(axis=2) <= eps)
-    above = plane & (side.min(axis=2) >= -eps)
+    i, j, l_ = _triples(m).T
+    normal, _, _, below, above = supporting_planes(w)
     orient = np.where(below, 1.0, -1.0)
     dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k): d torque_p / d tau_r (each point's contact)
     da, db = dz[j] - dz[i], dz[l_] - dz[i]  # (T, k): the z-derivatives of a and b
     normal = orient[..., None] * normal
-    # dN / dtau_r = da_r e_z x b + a x db_r e_z = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0)
-    dn = orient[..., None, None] * np.stack(
-        [
-            -da * bv[..., 1:2] + db * a[..., 1:2],
-            da * bv[..., 0:1] - db * a[..., 0:1],
-            np.zeros((b, len(tri), k)),
-        ],
-        axis=3,
-    )  # (B, T, k, 3)
+    a, bv = w[:, j] - w[:, i], w[:, l_] - w[:, i]  # (B, T, 3)
+    dn = orient[..., None, None] * normal_derivatives(a, bv, da, db)  # (B, T, k, 3)
     # every other point stays behind the plane on the whole box: D = N . (w_m - w_i) <= 0
     v = w[:, None, :, :] - w[:, i][:, :, None, :]  # (B, T, m, 3)
     dv = dz[None, :, :] - dz[i][:, None, :]  # (T, m, k): z-derivative of w_m - w_i

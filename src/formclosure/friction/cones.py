@@ -130,9 +130,12 @@ def _nearest_facet(points):
     return _nearest_facet_numpy(points)
 
 
-def _nearest_facet_numpy(points):
-    b, m, _ = points.shape
-    tri = _triples(m)
+def supporting_planes(points: np.ndarray):
+    """The plane through every triple (``_triples(m)``) of ``points (B, m, 3)``: its normal
+    ``(w_j - w_i) x (w_l - w_i)`` ``(B, T, 3)``, length, offset ``N . w_i``, and whether all
+    the points lie below it (``N . x <= N . w_i``, to ``SUPPORT_TOL``) or above it: the
+    facets' planes of the hull, the same test wherever facets are asked for."""
+    tri = _triples(points.shape[1])
     a = points[:, tri[:, 0]]
     normal = np.cross(points[:, tri[:, 1]] - a, points[:, tri[:, 2]] - a)  # (B, T, 3)
     norm = np.sqrt((normal * normal).sum(axis=2))
@@ -141,10 +144,25 @@ def _nearest_facet_numpy(points):
     scale = np.abs(points).max(axis=(1, 2))[:, None]
     eps = SUPPORT_TOL * norm * scale
     plane = norm > 1e-13 * scale * scale  # three points not on one line
-    with np.errstate(divide="ignore", invalid="ignore"):
-        signed = offset / norm
     below = plane & (side.max(axis=2) <= eps)
     above = plane & (side.min(axis=2) >= -eps)
+    return normal, norm, offset, below, above
+
+
+def normal_derivatives(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray):
+    """``(..., k, 3)``: ``dN / dtau_r`` of ``N = a x b`` when ``a`` and ``b`` (``(..., 3)``)
+    move along the torque axis by ``da_r``, ``db_r`` per unit of ``tau_r`` (``(..., k)``):
+    ``da_r e_z x b + a x db_r e_z = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0)``."""
+    x = -da * b[..., 1:2] + db * a[..., 1:2]
+    y = da * b[..., 0:1] - db * a[..., 0:1]
+    return np.stack([x, y, np.zeros_like(x)], axis=-1)
+
+
+def _nearest_facet_numpy(points):
+    b = points.shape[0]
+    _, norm, offset, below, above = supporting_planes(points)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        signed = offset / norm
     dist = np.minimum(np.where(below, signed, np.inf), np.where(above, -signed, np.inf))
     facet = np.argmin(dist, axis=1)
     radius = dist[np.arange(b), facet]

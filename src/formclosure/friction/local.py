@@ -12,7 +12,13 @@ from functools import cache
 
 import numpy as np
 
-from formclosure.friction.cones import SUPPORT_TOL, _triples, quality, wrenches
+from formclosure.friction.cones import (
+    _triples,
+    normal_derivatives,
+    quality,
+    supporting_planes,
+    wrenches,
+)
 
 ROUNDS = 3  # structures followed (the structure at the solver's answer, when it changed)
 
@@ -25,18 +31,9 @@ def _triple_rows(m: int) -> dict:
 
 def _structure(w: np.ndarray):
     """The facets of the hull of ``w (m, 3)``: triples ``(F, 3)`` and orientations ``(F,)``."""
-    tri = _triples(len(w))
-    a = w[tri[:, 0]]
-    normal = np.cross(w[tri[:, 1]] - a, w[tri[:, 2]] - a)
-    norm = np.sqrt((normal * normal).sum(axis=1))
-    side = normal @ w.T - (normal * a).sum(axis=1)[:, None]
-    scale = np.abs(w).max()
-    eps = (SUPPORT_TOL * norm * scale)[:, None]
-    plane = norm > 1e-13 * scale * scale
-    below = plane & (side <= eps).all(axis=1)
-    above = plane & (side >= -eps).all(axis=1)
-    keep = below | above
-    return tri[keep], np.where(below[keep], 1.0, -1.0)
+    _, _, _, below, above = supporting_planes(w[None])
+    keep = (below | above)[0]
+    return _triples(len(w))[keep], np.where(below[0][keep], 1.0, -1.0)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -68,14 +65,12 @@ def _distances(angles, distances, mu, tri, orient):
         w[:, 2] += dz @ tau
         a, b = w[j] - w[i], w[l_] - w[i]
         n = orient[:, None] * _cross(a, b)
-        # dN / dtau_r = (-da_r b_y + db_r a_y, da_r b_x - db_r a_x, 0): its x and y parts
-        dnx = orient[:, None] * (-da * b[:, 1:2] + db * a[:, 1:2])  # (F, k)
-        dny = orient[:, None] * (da * b[:, 0:1] - db * a[:, 0:1])
+        dn = orient[:, None, None] * normal_derivatives(a, b, da, db)  # (F, k, 3), z part 0
         norm = np.sqrt((n * n).sum(axis=1))
         wi = w[i]
         g = (n * wi).sum(axis=1)
-        dg = dnx * wi[:, 0:1] + dny * wi[:, 1:2] + n[:, 2:3] * dz[i]
-        dnorm = (dnx * n[:, 0:1] + dny * n[:, 1:2]) / norm[:, None]
+        dg = dn[..., 0] * wi[:, 0:1] + dn[..., 1] * wi[:, 1:2] + n[:, 2:3] * dz[i]
+        dnorm = (dn[..., 0] * n[:, 0:1] + dn[..., 1] * n[:, 1:2]) / norm[:, None]
         dist = g / norm
         last.clear()
         last[key] = (dist, (dg - dist[:, None] * dnorm) / norm[:, None])
