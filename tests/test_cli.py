@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +12,7 @@ import pytest
 
 import formclosure as fc
 from conftest import run, write_formats
+from formclosure.app.cli import COMMANDS, build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -200,3 +203,46 @@ def test_help_explains_options():
     assert done.returncode == 0
     for word in ("--margin", "--torque-scale", "lambda", "--edges", "--crosscheck", "--plot"):
         assert word in done.stdout
+
+
+def test_a_frictionless_solve_imports_only_what_it_runs():
+    """``formclosure solve`` without friction or a tolerance does not import the frictional
+    search nor the tolerance analysis (each costs a process milliseconds: the shell loop)."""
+    code = (
+        "import sys, contextlib, io; from formclosure.app.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()): code = main(sys.argv[1:])\n"
+        "print(code, ','.join(sorted(sys.modules)))"
+    )
+    part = ROOT / "examples" / "paper_object.json"
+    done = subprocess.run(
+        [sys.executable, "-c", code, "solve", str(part), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    code, mods = done.stdout.split()
+    assert code == "0"
+    mods = set(mods.split(","))
+    assert "formclosure.search.object_optimal" in mods  # (the probe ran a solve)
+    for later in (
+        "formclosure.friction.search",
+        "formclosure.friction.certificate",
+        "formclosure.tolerance.robust",
+        "formclosure.tolerance.worst_case",
+        "scipy.optimize",
+    ):
+        assert later not in mods, later
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_a_command_parsed_alone_takes_every_option_it_lists_in_full(command):
+    """``build_parser(command)`` builds only that command's options: the same ones, with the
+    same defaults, as the parser of every command (which ``--help`` and errors use)."""
+
+    def options(parser):
+        sub = next(a for a in parser._actions if a.dest == "command").choices[command]
+        return {(tuple(a.option_strings), a.dest, repr(a.default)) for a in sub._actions}
+
+    alone, full = options(build_parser(command)), options(build_parser())
+    assert alone == full
+    assert len(full) > 5

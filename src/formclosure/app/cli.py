@@ -143,15 +143,9 @@ def _seconds(text: str) -> float:
     return value
 
 
-def build_parser() -> Parser:
-    parser = Parser(
-        prog="formclosure",
-        description="Optimal four-point form-closure grasps and fixtures of polygonal parts "
-        "(Cornella & Suarez): the four frictionless contacts that resist the largest wrench in "
-        "every direction (the maximum-ball quality Q).",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    reading = Parser(add_help=False)  # how a part file is read and its edges measured
+def _reading() -> Parser:
+    """How a part file is read and its edges measured (every command)."""
+    reading = Parser(add_help=False)
     reading.add_argument(
         "--margin",
         type=_length,
@@ -195,13 +189,12 @@ def build_parser() -> Parser:
         help="largest distance between an arc or curve and the chords that replace it "
         "(DXF, SVG; default 0.001)",
     )
-    common = Parser(add_help=False, parents=[reading])
-    common.add_argument(
-        "part",
-        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
-        ".wkt or .geojson",
-    )
-    whole = Parser(add_help=False)  # how a whole part is solved (solve and batch)
+    return reading
+
+
+def _whole() -> Parser:
+    """How a whole part is solved (solve and batch)."""
+    whole = Parser(add_help=False)
     whole.add_argument(
         "--search",
         choices=("best-first", "paper"),
@@ -294,14 +287,10 @@ def build_parser() -> Parser:
         help="a contact already placed at this point of the outline; the search places the "
         "others (repeatable, up to four)",
     )
-    solve = sub.add_parser(
-        "solve",
-        parents=[common, whole],
-        help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
-        description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
-        "edge-optimal grasp G_e on four given edges (Algorithm 2).",
-    )
+    return whole
 
+
+def _solve_options(solve: Parser) -> None:
     solve.add_argument(
         "--edges",
         metavar="E6,E1,E7,E4",
@@ -329,15 +318,9 @@ def build_parser() -> Parser:
         help="also solve the winning edge set with IPOPT (per orientation class) and compare",
     )
     solve.add_argument("--quiet", action="store_true", help="no notes or progress bar")
-    tol = sub.add_parser(
-        "tolerance",
-        parents=[common],
-        help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
-        "fixtures",
-        description="Worst-case quality of the optimal fixture and of the robust-optimal "
-        "fixture for each r (boxes clipped at the usable edge ends, and whole inside them) "
-        "against the locator tolerance r (a curve to read at a glance).",
-    )
+
+
+def _tolerance_options(tol: Parser) -> None:
     tol.add_argument("--plot", metavar="FILE", help="write the curve (.png, .svg or .pdf)")
     tol.add_argument(
         "--max",
@@ -349,16 +332,9 @@ def build_parser() -> Parser:
     )
     tol.add_argument("--steps", type=int, default=8, metavar="N", help="tolerances (default 8)")
     tol.add_argument("--json", action="store_true", help="print the curves as JSON")
-    batch = sub.add_parser(
-        "batch",
-        parents=[reading, whole],
-        help="solve many part files into one results table (Parquet, CSV or JSON lines), on Dask",
-        description="Solve every part file (directories and globs expand to the part files "
-        "they hold) into one table, one flat row per part, written as parts finish; a rerun "
-        "with the same --out skips the parts already there (same file content and options). "
-        "Runs on a local Dask cluster, or on an existing one with --scheduler. Exit 0 when "
-        "every part was solved, 1 when some rows are errors, 2 on usage errors.",
-    )
+
+
+def _batch_options(batch: Parser) -> None:
     batch.add_argument("parts", nargs="+", metavar="PART", help="part files, directories, globs")
     batch.add_argument(
         "--out",
@@ -388,9 +364,69 @@ def build_parser() -> Parser:
         help="write an HTML report per part solved in this run into DIR, and DIR/index.html",
     )
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+COMMANDS = ("solve", "tolerance", "batch", "table")
+
+
+def build_parser(command: str | None = None) -> Parser:
+    """The command line's parser.  Given the ``command`` about to run, only its options are
+    built (the other commands are listed with their help; ``formclosure --help`` and an
+    unknown command get every option): a process is spared most of argparse's set-up."""
+
+    def wanted(name: str) -> bool:
+        return command not in COMMANDS or command == name
+
+    parser = Parser(
+        prog="formclosure",
+        description="Optimal four-point form-closure grasps and fixtures of polygonal parts "
+        "(Cornella & Suarez): the four frictionless contacts that resist the largest wrench in "
+        "every direction (the maximum-ball quality Q).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    reading = _reading()
+    common = Parser(add_help=False, parents=[reading])
+    common.add_argument(
+        "part",
+        help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
+        ".wkt or .geojson",
+    )
+    whole = _whole() if wanted("solve") or wanted("batch") else None
+    solve = sub.add_parser(
+        "solve",
+        parents=[common, whole] if wanted("solve") else [],
+        help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
+        description="Find the object-optimal grasp G_o (Algorithm 1) or, with --edges, the "
+        "edge-optimal grasp G_e on four given edges (Algorithm 2).",
+    )
+    if wanted("solve"):
+        _solve_options(solve)
+    tol = sub.add_parser(
+        "tolerance",
+        parents=[common] if wanted("tolerance") else [],
+        help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
+        "fixtures",
+        description="Worst-case quality of the optimal fixture and of the robust-optimal "
+        "fixture for each r (boxes clipped at the usable edge ends, and whole inside them) "
+        "against the locator tolerance r (a curve to read at a glance).",
+    )
+    if wanted("tolerance"):
+        _tolerance_options(tol)
+    batch = sub.add_parser(
+        "batch",
+        parents=[reading, whole] if wanted("batch") else [],
+        help="solve many part files into one results table (Parquet, CSV or JSON lines), on Dask",
+        description="Solve every part file (directories and globs expand to the part files "
+        "they hold) into one table, one flat row per part, written as parts finish; a rerun "
+        "with the same --out skips the parts already there (same file content and options). "
+        "Runs on a local Dask cluster, or on an existing one with --scheduler. Exit 0 when "
+        "every part was solved, 1 when some rows are errors, 2 on usage errors.",
+    )
+    if wanted("batch"):
+        _batch_options(batch)
     sub.add_parser(
         "table",
-        parents=[common],
+        parents=[common] if wanted("table") else [],
         help="print the edge table (Fig. 6): normal angle and real torque range per edge",
         description="Print the Fig. 6-style edge table of a part: inward normal angle and the "
         "real torque range R_i = [tau_min, tau_max] of every usable edge.",
@@ -821,7 +857,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = None
     try:
         argv = list(sys.argv[1:] if argv is None else argv)
-        args = build_parser().parse_args(_joined(argv))
+        args = build_parser(argv[0] if argv else None).parse_args(_joined(argv))
         args.command_line = shlex.join(["formclosure", *argv])
         if getattr(args, "plot", None):  # before any work: the name, and the extra it needs
             from formclosure.app.plot import FORMATS

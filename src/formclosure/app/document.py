@@ -21,8 +21,7 @@ from formclosure.search.object_optimal import (
     default_torque_scale,
     optimal_grasp,
 )
-from formclosure.tolerance.robust import BOXES
-from formclosure.tolerance.worst_case import check_length
+from formclosure.tolerance.options import BOXES, check_length
 
 SCHEMA = "formclosure.solve/1"
 

@@ -35,7 +35,6 @@ from formclosure.edge.closure_region import POSITIVE_TOL, class_margins
 from formclosure.edge.result import Diagnostics, EdgeOptimalResult
 from formclosure.edge.structures import STRUCTURES
 from formclosure.friction import cones
-from formclosure.friction import search as friction_search
 from formclosure.generated.numpy import lagrange
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.model.face_affine import ClassFaces, face_planes
@@ -397,6 +396,8 @@ def edge_optimal_many(
             proven on its own (a :class:`FrictionalEdgeBatch`).
     """
     if friction is not None:
+        from formclosure.friction import search as friction_search
+
         friction_search.table_columns(table)
         rows = [
             [table.index(e) for e in s]
@@ -449,6 +450,8 @@ def frictional_edge_optima(
     if idx.ndim != 2 or idx.shape[1] not in cones.CONTACTS:
         raise InvalidEdgeSet(f"give sets of two, three or four contact edges, got {sets!r}")
     k = idx.shape[1]
+    from formclosure.friction import search as friction_search
+
     if mu == 0.0:
         status = f"no form closure: {k} frictionless contacts cannot hold a planar part"
         q, tau = np.zeros(len(idx)), 0.5 * (table.tau_min[idx] + table.tau_max[idx])
@@ -492,6 +495,8 @@ def edge_optimal(
     if friction is not None and not (
         cones.check_friction(friction) == 0.0 and not isinstance(edges, str) and len(edges) == 4
     ):
+        from formclosure.friction import search as friction_search
+
         friction_search.table_columns(table)  # (the distances column, or a clear error)
         return frictional_edge_optima(
             table, friction_search.edge_sets_of(table, edges), friction

@@ -37,13 +37,13 @@ from formclosure.base.errors import (
 )
 from formclosure.edge.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.friction import cones
-from formclosure.friction import search as friction_search
 from formclosure.geometry import fixture
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.fixture import Constraints
 from formclosure.geometry.polygon import Polygon
 from formclosure.model.force_space import GAP_LIMIT, upper_bounds
 from formclosure.search import branch_and_bound as search
+from formclosure.tolerance.options import BOXES, check_length
 
 METHODS = ("analytic", "ipopt")
 SEARCHES = ("best-first", "paper")
@@ -532,6 +532,8 @@ def _frictional_grasp(
         return replace(_no_grasp(table, stats, status, 0.0, margin, lam), **extra)
     if len(table.fixed) > k:
         raise InvalidConstraint(f"{len(table.fixed)} fixed contacts for a {k}-contact grasp")
+    from formclosure.friction import search as friction_search  # (a frictionless solve: not)
+
     limit = friction_search.DEFAULT_TIME_LIMIT if time_limit is None else time_limit
     out = friction_search.best_first(
         table, mu, None, limit, progress, k=k, fixed=tuple(table.fixed)
@@ -622,14 +624,12 @@ def _robust_grasp(
 ) -> ObjectOptimalResult:
     """The robust-optimal grasp (``optimal_grasp(..., tolerance=r)``)."""
     from formclosure.model.wrench import quality as nominal_quality
-    from formclosure.tolerance.worst_case import check_length
 
     r = check_length(tolerance)
     if search != "best-first" or method != "analytic":
         raise InvalidTolerance(
             "the robust-optimal grasp is found by the best-first search (analytic)"
         )
-    from formclosure.tolerance.robust import BOXES
 
     if boxes not in BOXES:
         raise InvalidTolerance(f"boxes must be one of {BOXES}, got {boxes!r}")

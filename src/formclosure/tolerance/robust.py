@@ -27,6 +27,7 @@ from formclosure.edge.interior_point import interior_point
 from formclosure.model.face_affine import FACES, ShiftedFaces, face_planes
 from formclosure.model.force_space import GAP_LIMIT, upper_bounds
 from formclosure.model.wrench import ORIENTATIONS
+from formclosure.tolerance.options import BOXES
 
 CERTIFY_GAP = 1e-9
 
@@ -83,7 +84,6 @@ def _phase_one(g_rows: np.ndarray, slack: np.ndarray, lo, hi):
 
 
 REGIMES = np.array(list(product((0, 1, 2), repeat=4)))  # per contact: interior, at lo, at hi
-BOXES = ("clipped", "inside")
 
 
 def _regime_boxes(lo, hi, h, regimes):

@@ -19,6 +19,7 @@ from formclosure.base.errors import InvalidTolerance
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import Polygon
 from formclosure.model.wrench import ORIENTATIONS, class_quality
+from formclosure.tolerance.options import check_length
 
 CORNERS = np.array(np.meshgrid(*[[-1.0, 1.0]] * 4, indexing="ij")).reshape(4, -1).T  # (16, 4)
 BISECTION_STEPS = 80
@@ -97,19 +98,6 @@ def _grasp_data(part, grasp) -> _Grasp:
         margin,
         None if table.spans is None else tuple(table.spans[e] for e in idx),
     )
-
-
-def check_length(tolerance) -> float:
-    """A locator tolerance as a float, or ``InvalidTolerance`` naming what is wrong."""
-    try:
-        r = float(tolerance)
-    except (TypeError, ValueError):
-        r = float("nan")
-    if not (np.isfinite(r) and r >= 0):
-        raise InvalidTolerance(
-            f"the tolerance must be a non-negative length (part units), got {tolerance!r}"
-        )
-    return r
 
 
 def _box(g: _Grasp, tolerance: float) -> np.ndarray:
