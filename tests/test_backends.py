@@ -4,7 +4,9 @@ search statistics; a time limit gives a certified gap in both."""
 
 from __future__ import annotations
 
+import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +16,9 @@ from formclosure.base.backend import backend_in_use
 from formclosure.geometry.samples import random_polygon
 
 BACKENDS = ("numpy", "compiled")
+PAPER = json.loads(
+    (Path(__file__).resolve().parent.parent / "examples" / "paper_object.json").read_text()
+)["vertices"]
 
 
 def _part(n: int, seed: int) -> fc.Polygon:
@@ -54,3 +59,16 @@ def test_a_time_limit_gives_a_certified_gap_in_both_backends(monkeypatch, backen
     assert stopped.upper_bound_global >= optimum - 1e-12
     assert stopped.quality <= optimum + 1e-12
     assert stopped.gap == pytest.approx(stopped.upper_bound_global - stopped.quality)
+
+
+@pytest.mark.parametrize(("n", "k"), [(0, 3), (12, 4), (32, 3)])
+def test_frictional_searches_take_the_same_steps_in_both_backends(monkeypatch, n, k):
+    """With friction (mu 0.5): the compiled ball radius and certificate programme against
+    the NumPy radius and SciPy's HiGHS, on the paper's part (n = 0) and random stars."""
+    part = fc.Polygon(PAPER) if n == 0 else _part(n, n)
+    got = {b: _solve(monkeypatch, b, part, friction=0.5, contacts=k) for b in BACKENDS}
+    ref, fast = got["numpy"], got["compiled"]
+    assert ref.status == fast.status == "optimal"
+    assert ref.quality == pytest.approx(fast.quality, abs=1e-12)
+    assert ref.edges == fast.edges
+    assert ref.stats == fast.stats

@@ -112,6 +112,55 @@ def test_the_compiled_ball_radius_is_the_numpy_reference():
         assert np.mean(facet == want_facet) > 0.999, m
 
 
+def _programme_value(a, c, half, valid, y):
+    """The certificate programme's objective ``a . y + sum_r half_r |(c^T y)_r|``."""
+    lin = np.where(y > 0.0, np.where(valid, a, 0.0) * y, 0.0).sum(axis=1)
+    return lin + (np.abs(np.einsum("btk,bt->bk", c, y)) * half).sum(axis=1)
+
+
+def test_the_compiled_certificate_programme_reaches_highs_optimum():
+    """``kernels._multipliers`` (a revised simplex, box by box) against SciPy's HiGHS on the
+    same programmes: random ones (some facets invalid, repeated facets: ties; scales from
+    1e-6 to 1e6), boxes with one valid facet or none, and zero widths.  Its ``y`` is
+    feasible (>= 0, sum 1, only valid facets) and its value HiGHS's optimum to 1e-9 of the
+    programme's scale."""
+    from formclosure.friction.kernels import _multipliers
+
+    rng = np.random.default_rng(12)
+    for k in (2, 3, 4):
+        t = len(friction._triples(2 * k))
+        for scale in (1e-6, 1.0, 1e6):
+            b = 300
+            c = rng.normal(size=(b, t, k)) * scale
+            a = rng.normal(size=(b, t)) * scale + rng.uniform(0, 2, size=(b, 1)) * scale
+            half = rng.uniform(0.0, 1.0, size=(b, k)) ** 3
+            valid = rng.uniform(size=(b, t)) < rng.uniform(0.1, 1.0, size=(b, 1))
+            c[:40, 1::2] = c[:40, ::2][:, : c[:40, 1::2].shape[1]]  # repeated facets
+            a[:40, 1::2] = a[:40, ::2][:, : a[:40, 1::2].shape[1]]
+            valid[40:60] = False
+            valid[40:50, 3] = True  # one valid facet; 50..59: none
+            half[60:70] = 0.0
+            a = np.where(valid, a, np.inf)
+            c = np.where(valid[..., None], c, 0.0)
+            y, value, _ = _multipliers.multipliers(a, c, half, valid.astype(np.uint8))
+            # HiGHS on the programme at unit scale (its tolerances are absolute; the optimum
+            # scales with a and c), asked only boxes with a valid facet (as the certificate)
+            some = valid.any(axis=1)
+            want = np.zeros_like(y)
+            want[some] = friction_certificate._multipliers_highs(
+                a[some] / scale, c[some] / scale, half[some], valid[some]
+            )
+            assert np.all(y >= 0.0) and np.all(y[~valid] == 0.0)
+            np.testing.assert_allclose(y.sum(axis=1), np.where(some, 1.0, 0.0), atol=1e-12)
+
+            size = np.abs(np.where(valid, a, 0.0)).max(axis=1) + 1e-300
+            got = _programme_value(a, c, half, valid, y)[some]
+            best = _programme_value(a, c, half, valid, want)[some]
+            np.testing.assert_allclose(value[some], got, rtol=1e-12, atol=1e-15 * scale)
+            gap = (got - best) / size[some]
+            assert gap.max() <= 1e-9 and gap.min() >= -1e-9, (k, scale, gap.max(), gap.min())
+
+
 def test_the_wrenches_are_the_cone_edges_and_their_torques():
     part = fc.Polygon(PAPER)
     table = part.edge_table()

@@ -107,7 +107,35 @@ def structure_bounds_below(
 
 def _multipliers(a_f, c_f, half, valid) -> np.ndarray:
     """``(B, T)``: per box the multipliers ``y`` (valid facets, ``y >= 0``, sum 1) that
-    minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``, all boxes in one linear programme
+    minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``: the compiled simplex
+    (``kernels._multipliers``, box by box) unless ``FORMCLOSURE_BACKEND=numpy``, which
+    keeps SciPy's HiGHS on all boxes at once (``_multipliers_highs``)."""
+    kernel = _compiled()
+    if kernel is None:
+        return _multipliers_highs(a_f, c_f, half, valid)
+    y, _, _ = kernel.multipliers(
+        np.ascontiguousarray(a_f, dtype=float),
+        np.ascontiguousarray(c_f, dtype=float),
+        np.ascontiguousarray(half, dtype=float),
+        np.ascontiguousarray(valid, dtype=np.uint8),
+    )
+    return y
+
+
+def _compiled():
+    """The compiled programme (``kernels._multipliers``) unless ``FORMCLOSURE_BACKEND=numpy``."""
+    # (read at every call, as the other kernels' callers do: the switch takes effect at once)
+    from formclosure.base.backend import backend_in_use
+
+    if backend_in_use() != "compiled":
+        return None
+    from formclosure.friction.kernels import _multipliers as kernel
+
+    return kernel
+
+
+def _multipliers_highs(a_f, c_f, half, valid) -> np.ndarray:
+    """The reference of ``_multipliers``: all boxes in one linear programme for SciPy's HiGHS
     (``s_r >= +-half_r (c^T y)_r`` per box; the blocks share nothing)."""
     from scipy.optimize import linprog
     from scipy.sparse import coo_array

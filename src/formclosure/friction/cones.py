@@ -108,9 +108,9 @@ def ball_radius(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(radius, 0.0), facet
 
 
-@cache
 def _compiled():
     """The compiled twin (``kernels._cones``) unless ``FORMCLOSURE_BACKEND=numpy``."""
+    # (read at every call, as the other kernels' callers do: the switch takes effect at once)
     from formclosure.base.backend import backend_in_use
 
     if backend_in_use() != "compiled":
