@@ -119,12 +119,12 @@ def _programme_value(a, c, half, valid, y):
 
 
 def test_the_compiled_certificate_programme_reaches_highs_optimum():
-    """``kernels._multipliers`` (a revised simplex, box by box) against SciPy's HiGHS on the
+    """``kernels._programme`` (a revised simplex, box by box) against SciPy's HiGHS on the
     same programmes: random ones (some facets invalid, repeated facets: ties; scales from
     1e-6 to 1e6), boxes with one valid facet or none, and zero widths.  Its ``y`` is
     feasible (>= 0, sum 1, only valid facets) and its value HiGHS's optimum to 1e-9 of the
     programme's scale."""
-    from formclosure.friction.kernels import _multipliers
+    from formclosure.friction.kernels import _programme
 
     rng = np.random.default_rng(12)
     for k in (2, 3, 4):
@@ -142,7 +142,7 @@ def test_the_compiled_certificate_programme_reaches_highs_optimum():
             half[60:70] = 0.0
             a = np.where(valid, a, np.inf)
             c = np.where(valid[..., None], c, 0.0)
-            y, value, _ = _multipliers.multipliers(a, c, half, valid.astype(np.uint8))
+            y, value, _ = _programme.multipliers(a, c, half, valid.astype(np.uint8))
             # HiGHS on the programme at unit scale (its tolerances are absolute; the optimum
             # scales with a and c), asked only boxes with a valid facet (as the certificate)
             some = valid.any(axis=1)
@@ -159,6 +159,41 @@ def test_the_compiled_certificate_programme_reaches_highs_optimum():
             np.testing.assert_allclose(value[some], got, rtol=1e-12, atol=1e-15 * scale)
             gap = (got - best) / size[some]
             assert gap.max() <= 1e-9 and gap.min() >= -1e-9, (k, scale, gap.max(), gap.min())
+
+
+def test_the_compiled_climb_is_the_numpy_reference():
+    """``kernels._programme.climb`` against ``local._climb_numpy`` (each step's programme by
+    HiGHS) from random starts on random sets: on distinct edges the same local maximum of
+    the structure's least facet distance (to 1e-9) in most cases the same steps; with two
+    contacts on one edge (degenerate facets on the way) neither ever ends below its start."""
+    from formclosure.friction import local
+    from formclosure.friction.kernels import _programme
+
+    table = star(13, 3).edge_table()
+    rng = np.random.default_rng(21)
+    same_steps, distinct = 0, 0
+    for _ in range(150):
+        k = int(rng.integers(2, 5))
+        s = rng.integers(0, len(table), k)
+        a, d, lo, hi = table.angles[s], table.distances[s], table.tau_min[s], table.tau_max[s]
+        start = lo + (hi - lo) * rng.uniform(size=k)
+        tri, orient = local._structure(friction.wrenches(a, d, start, 0.5))
+        if not len(tri):
+            continue
+        fun, w0 = local._distances(a, d, 0.5, tri, orient)
+        tau_c, y_c, steps_c = _programme.climb(w0, tri, orient.astype(float), lo, hi, start)
+        with np.errstate(all="ignore"):
+            tau_n, y_n, steps_n = local._climb_numpy(fun, lo, hi, start)
+        q_c, q_n, q_0 = (fun(t)[0].min() for t in (tau_c, tau_n, start))
+        assert np.all((lo <= tau_c) & (tau_c <= hi))
+        assert q_c >= q_0 - 1e-15 and q_n >= q_0 - 1e-15
+        if np.all(y_c >= 0) and y_c.sum() > 0:
+            assert y_c.sum() == pytest.approx(1.0)
+        if len(set(s.tolist())) == k and q_0 > 0:
+            distinct += 1
+            assert q_c == pytest.approx(q_n, abs=1e-9), (s, q_c, q_n)
+            same_steps += steps_c == steps_n
+    assert distinct > 30 and same_steps >= 0.8 * distinct, (distinct, same_steps)
 
 
 def test_the_wrenches_are_the_cone_edges_and_their_torques():

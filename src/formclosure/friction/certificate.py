@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.friction.cones import _triples, normal_derivatives, supporting_planes, wrenches
+from formclosure.friction.cones import (
+    _triples,
+    compiled,
+    normal_derivatives,
+    supporting_planes,
+    wrenches,
+)
 
 RELATIVE = 1e-12  # of the wrenches' cubed scale: what a certificate must clear
 
@@ -108,9 +114,9 @@ def structure_bounds_below(
 def _multipliers(a_f, c_f, half, valid) -> np.ndarray:
     """``(B, T)``: per box the multipliers ``y`` (valid facets, ``y >= 0``, sum 1) that
     minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``: the compiled simplex
-    (``kernels._multipliers``, box by box) unless ``FORMCLOSURE_BACKEND=numpy``, which
+    (``kernels._programme``, box by box) unless ``FORMCLOSURE_BACKEND=numpy``, which
     keeps SciPy's HiGHS on all boxes at once (``_multipliers_highs``)."""
-    kernel = _compiled()
+    kernel = compiled("_programme")
     if kernel is None:
         return _multipliers_highs(a_f, c_f, half, valid)
     y, _, _ = kernel.multipliers(
@@ -120,18 +126,6 @@ def _multipliers(a_f, c_f, half, valid) -> np.ndarray:
         np.ascontiguousarray(valid, dtype=np.uint8),
     )
     return y
-
-
-def _compiled():
-    """The compiled programme (``kernels._multipliers``) unless ``FORMCLOSURE_BACKEND=numpy``."""
-    # (read at every call, as the other kernels' callers do: the switch takes effect at once)
-    from formclosure.base.backend import backend_in_use
-
-    if backend_in_use() != "compiled":
-        return None
-    from formclosure.friction.kernels import _multipliers as kernel
-
-    return kernel
 
 
 def _multipliers_highs(a_f, c_f, half, valid) -> np.ndarray:

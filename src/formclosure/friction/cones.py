@@ -15,11 +15,13 @@ The wrenches come from the derivation (``derivation/friction_cones.py``).
 
 from __future__ import annotations
 
+import importlib
 import itertools
 from functools import cache
 
 import numpy as np
 
+from formclosure.base.backend import backend_in_use
 from formclosure.base.errors import InvalidFriction, InvalidTolerance
 from formclosure.generated.numpy import cones as cone_kernels
 
@@ -108,20 +110,20 @@ def ball_radius(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(radius, 0.0), facet
 
 
-def _compiled():
-    """The compiled twin (``kernels._cones``) unless ``FORMCLOSURE_BACKEND=numpy``."""
-    # (read at every call, as the other kernels' callers do: the switch takes effect at once)
-    from formclosure.base.backend import backend_in_use
+def compiled(name: str):
+    """The compiled kernel module ``kernels.<name>`` (``_cones``, ``_programme``), or None
+    with ``FORMCLOSURE_BACKEND=numpy`` (read at every call, as the other kernels' callers do:
+    the switch takes effect at once)."""
+    return None if backend_in_use() != "compiled" else _kernel_module(name)
 
-    if backend_in_use() != "compiled":
-        return None
-    from formclosure.friction.kernels import _cones
 
-    return _cones
+@cache
+def _kernel_module(name: str):
+    return importlib.import_module(f"formclosure.friction.kernels.{name}")
 
 
 def _nearest_facet(points):
-    kernel = _compiled()
+    kernel = compiled("_cones")
     if kernel is not None:
         radius, facet = kernel.nearest_facet(
             np.ascontiguousarray(points, dtype=float), _triples(points.shape[1]), SUPPORT_TOL
