@@ -23,7 +23,7 @@ TOPICS = {
 }
 BACKENDS = ("numpy", "casadi", "scalar")  # Python subpackages of formclosure.generated
 C_BACKEND = "c"  # header files for the compiled extension (not a Python package) ...
-C_TOPICS = ("faces", "force_space")  # ... of the topics its kernels include
+C_TOPICS = ("faces", "force_space", "cones")  # ... of the topics its kernels include
 
 
 def render_all() -> dict[str, str]:

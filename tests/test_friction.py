@@ -112,6 +112,38 @@ def test_the_compiled_ball_radius_is_the_numpy_reference():
         assert np.mean(facet == want_facet) > 0.999, m
 
 
+def test_the_compiled_grasp_and_box_radii_are_the_numpy_reference():
+    """``kernels._cones.grasp_radius`` / ``box_radius`` (the derivation's C wrenches, then the
+    hull) against the NumPy wrenches and radius: random grasps and boxes of 2 to 4 contacts,
+    mu from 0 (repeated points) to 1e6, degenerate boxes (zero width); the same radius and
+    facet (the searches under both backends: ``test_backends.py``)."""
+    from formclosure.friction.kernels import _cones
+
+    rng = np.random.default_rng(31)
+    for k in (2, 3, 4):
+        for mu in (0.0, 0.3, 1.0, 1e6):
+            n = 400
+            a = rng.uniform(0, 2 * np.pi, size=(n, k))
+            d = rng.normal(scale=0.5, size=(n, k))
+            lo = rng.normal(scale=0.5, size=(n, k))
+            hi = lo + rng.uniform(0, 0.5, size=(n, k)) * (rng.uniform(size=(n, 1)) > 0.1)
+            got, facet = _cones.grasp_radius(
+                a, d, lo, mu, friction._triples(2 * k), friction.SUPPORT_TOL
+            )
+            want, want_facet = friction._nearest_facet_numpy(friction.wrenches(a, d, lo, mu))
+            got = np.where(np.isfinite(got), got, 0.0)
+            assert np.abs(got - want).max() <= 1e-12 * max(1.0, mu), (k, mu)
+            assert np.mean(facet == want_facet) > 0.99, (k, mu)
+            got, facet = _cones.box_radius(
+                a, d, lo, hi, mu, friction._triples(4 * k), friction.SUPPORT_TOL
+            )
+            box = friction.box_wrenches(a, d, lo, hi, mu)
+            want, want_facet = friction._nearest_facet_numpy(box)
+            got = np.where(np.isfinite(got), got, 0.0)
+            assert np.abs(got - want).max() <= 1e-12 * max(1.0, mu), (k, mu)
+            assert np.mean(facet == want_facet) > 0.99, (k, mu)
+
+
 def _programme_value(a, c, half, valid, y):
     """The certificate programme's objective ``a . y + sum_r half_r |(c^T y)_r|``."""
     lin = np.where(y > 0.0, np.where(valid, a, 0.0) * y, 0.0).sum(axis=1)

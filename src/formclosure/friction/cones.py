@@ -177,8 +177,26 @@ def _chunked(fn, *arrays):
     return tuple(np.concatenate(parts) for parts in zip(*outs, strict=True))
 
 
+def _rows(*arrays) -> list[np.ndarray]:
+    """The arrays broadcast to rows ``(S, k)`` of contiguous floats (a compiled kernel's)."""
+    out = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in arrays))
+    return [np.ascontiguousarray(x.reshape(-1, x.shape[-1])) for x in out]
+
+
+def _clamped(radius: np.ndarray) -> np.ndarray:
+    """A kernel's radius as ``ball_radius`` gives it: 0 where no plane supports the hull or
+    the origin is outside."""
+    return np.maximum(np.where(np.isfinite(radius), radius, 0.0), 0.0)
+
+
 def quality(angles, distances, torques, mu: float) -> np.ndarray:
     """Q of the grasps ``(S, k)``: the ball radius of their ``2k`` primitive wrenches."""
+    kernel = compiled("_cones")
+    if kernel is not None:
+        shape = np.broadcast_shapes(np.shape(angles), np.shape(distances), np.shape(torques))
+        a, d, t = _rows(angles, distances, torques)
+        radius, _ = kernel.grasp_radius(a, d, t, float(mu), _triples(2 * a.shape[1]), SUPPORT_TOL)
+        return _clamped(radius).reshape(shape[:-1])
     w = wrenches(angles, distances, torques, mu)
     return _chunked(lambda x: ball_radius(x), w)[0]
 
@@ -187,8 +205,15 @@ def box_bound(angles, distances, lo, hi, mu: float) -> tuple[np.ndarray, np.ndar
     """An upper bound on Q over each box ``lo <= tau <= hi`` (rows of ``(S, k)``), and per box
     the contact whose interval the nearest facet of the bounding hull comes from (the one to
     split, -1 when that facet is exact)."""
-    w = box_wrenches(angles, distances, lo, hi, mu)
-    bound, facet = _chunked(ball_radius, w)
+    kernel = compiled("_cones")
+    if kernel is not None:
+        a, d, lo, hi = _rows(angles, distances, lo, hi)
+        bound, facet = kernel.box_radius(
+            a, d, lo, hi, float(mu), _triples(4 * a.shape[1]), SUPPORT_TOL
+        )
+        bound = _clamped(bound)
+    else:
+        bound, facet = _chunked(ball_radius, box_wrenches(angles, distances, lo, hi, mu))
     k = angles.shape[-1]
     contacts = _triples(4 * k)[facet] // 4  # (S, 3): the facet's points' contacts
     width = np.take_along_axis(hi - lo, contacts, axis=1)
