@@ -6,6 +6,11 @@ pushes with a unit normal force inside the cone spanned by ``f+ = n + mu t`` and
 torque ``tau = (p - c) x n`` and by ``d = -(p - c) . n``, the distance of its edge's line from
 the centre of mass ``c`` (positive for an inward normal): ``p - c = -d n - tau t``.  The
 primitive wrenches are ``w+- = (f+-, (p - c) x f+-)``: the torques ``tau -+ mu d``.
+
+Moving a contact along its edge moves both its wrenches along the torque axis, so a facet of
+their hull (the plane through three wrenches ``w_i, w_j, w_l``) has the signed distance
+``n . w_i / |n|`` from the origin, ``n = (w_j - w_i) x (w_l - w_i)``, whose derivatives along
+the three points' torque coordinates give the climb its gradients (``facet_distance``).
 """
 
 import sympy as sp
@@ -40,9 +45,32 @@ def cone_wrenches() -> tuple[list[sp.Symbol], list[sp.Expr], list[sp.Expr]]:
     return [a, tau, d, mu], out[0], out[1]
 
 
+def facet_distance() -> tuple[list[sp.Symbol], sp.Expr, list[sp.Expr], sp.Expr]:
+    """The points ``w_i, w_j, w_l`` (nine coordinates), the signed distance ``n . w_i / |n|``
+    of their plane from the origin, its derivatives along ``z_i, z_j, z_l`` (the torque
+    coordinates a contact moves) and ``|n|`` (zero: three points on one line)."""
+    points = [sp.Symbol(f"{c}_{p}", real=True) for p in "ijl" for c in "xyz"]
+    w_i, w_j, w_l = (sp.Matrix(points[3 * q : 3 * q + 3]) for q in range(3))
+    n = (w_j - w_i).cross(w_l - w_i)
+    norm = sp.sqrt(n.dot(n))
+    distance = n.dot(w_i) / norm
+    gradient = [sp.diff(distance, z) for z in points[2::3]]
+    return points, distance, gradient, norm
+
+
 def kernels() -> list[Kernel]:
     (a, tau, d, mu), plus, minus = cone_wrenches()
+    points, distance, gradient, norm = facet_distance()
     return [
+        Kernel(
+            name="facet_distance",
+            doc="The signed distance n . w_i / |n| from the origin to the plane through w_i, "
+            "w_j, w_l (n = (w_j - w_i) x (w_l - w_i)), its gradient along z_i, z_j, z_l, "
+            "and |n|.",
+            source="facet distances of the wrench hull, MATH.md 'Friction'",
+            inputs=[("points", points)],
+            outputs=[("distance", [distance]), ("gradient", gradient), ("normal_norm", [norm])],
+        ),
         Kernel(
             name="cone_wrenches",
             doc="The primitive wrenches (f+, tau+) and (f-, tau-) of a contact whose force lies "

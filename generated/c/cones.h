@@ -17,6 +17,57 @@
 
 #include <math.h>
 
+/* The signed distance n . w_i / |n| from the origin to the plane through w_i, w_j, w_l (n = (w_j - w_i) x (w_l - w_i)), its gradient along z_i, z_j, z_l, and |n|.
+ *
+ * Symbolic source: derivation/friction_cones.py (facet distances of the wrench hull, MATH.md 'Friction').
+ * in  points[9]: x_i, y_i, z_i, x_j, y_j, z_j, x_l, y_l, z_l
+ * out distance[1]
+ * out gradient[3]
+ * out normal_norm[1]
+ */
+static inline void cones_facet_distance(const double *points, double *distance, double *gradient, double *normal_norm)
+{
+    const double x_i = points[0];
+    const double y_i = points[1];
+    const double z_i = points[2];
+    const double x_j = points[3];
+    const double y_j = points[4];
+    const double z_j = points[5];
+    const double x_l = points[6];
+    const double y_l = points[7];
+    const double z_l = points[8];
+    const double _tmp0 = x_i - x_j;
+    const double _tmp1 = z_i - z_l;
+    const double _tmp2 = -x_l;
+    const double _tmp3 = _tmp2 + x_i;
+    const double _tmp4 = z_i - z_j;
+    const double _tmp5 = _tmp0*_tmp1 - _tmp3*_tmp4;
+    const double _tmp6 = y_i - y_j;
+    const double _tmp7 = -y_l;
+    const double _tmp8 = _tmp7 + y_i;
+    const double _tmp9 = _tmp1*_tmp6 - _tmp4*_tmp8;
+    const double _tmp10 = _tmp3*_tmp6;
+    const double _tmp11 = _tmp0*_tmp8 - _tmp10;
+    const double _tmp12 = _tmp11*z_i + _tmp9*x_i;
+    const double _tmp13 = _tmp12 - _tmp5*y_i;
+    const double _tmp14 = (_tmp11*_tmp11) + (_tmp9*_tmp9);
+    const double _tmp15 = _tmp14 + (_tmp5*_tmp5);
+    const double _tmp16 = sqrt(_tmp15);
+    const double _tmp17 = (1.0 / (_tmp16));
+    const double _tmp18 = -_tmp1;
+    const double _tmp19 = -_tmp4;
+    const double _tmp20 = -_tmp0*_tmp18 + _tmp19*_tmp3;
+    const double _tmp21 = _tmp14 + (_tmp20*_tmp20);
+    const double _tmp22 = _tmp7 + y_j;
+    const double _tmp23 = _tmp2 + x_j;
+    const double _tmp24 = _tmp13/_tmp15;
+    distance[0] = _tmp13*_tmp17;
+    gradient[0] = (_tmp0*_tmp8 - _tmp10 - _tmp22*x_i + _tmp23*y_i - (_tmp12 - _tmp20*y_i)*(-_tmp20*_tmp23 - _tmp22*(-_tmp18*_tmp6 + _tmp19*_tmp8))/_tmp21)/sqrt(_tmp21);
+    gradient[1] = _tmp17*(-_tmp24*(_tmp20*_tmp3 + _tmp8*_tmp9) - _tmp3*y_i + _tmp8*x_i);
+    gradient[2] = _tmp17*(_tmp0*y_i + _tmp24*(_tmp0*_tmp20 + _tmp6*_tmp9) - _tmp6*x_i);
+    normal_norm[0] = _tmp16;
+}
+
 /* The primitive wrenches (f+, tau+) and (f-, tau-) of a contact whose force lies in the friction cone of n +- mu t (unit normal force).
  *
  * Symbolic source: derivation/friction_cones.py (friction cone edges, MATH.md 'Friction').

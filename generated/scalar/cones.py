@@ -16,6 +16,81 @@ tuple.
 import numpy as np
 
 
+def facet_distance(points):
+    """The signed distance n . w_i / |n| from the origin to the plane through w_i, w_j, w_l (n = (w_j - w_i) x (w_l - w_i)), its gradient along z_i, z_j, z_l, and |n|.
+
+    Symbolic source: derivation/friction_cones.py (facet distances of the wrench hull, MATH.md 'Friction').
+
+    Args:
+        points: (9,) x_i, y_i, z_i, x_j, y_j, z_j, x_l, y_l, z_l
+
+    Returns:
+        distance: (1,)
+        gradient: (3,)
+        normal_norm: (1,)
+    """
+
+    # Inputs
+    x_i = points[0]
+    y_i = points[1]
+    z_i = points[2]
+    x_j = points[3]
+    y_j = points[4]
+    z_j = points[5]
+    x_l = points[6]
+    y_l = points[7]
+    z_l = points[8]
+
+    # Intermediate terms
+    _tmp0 = x_i - x_j
+    _tmp1 = z_i - z_l
+    _tmp2 = -x_l
+    _tmp3 = _tmp2 + x_i
+    _tmp4 = z_i - z_j
+    _tmp5 = _tmp0 * _tmp1 - _tmp3 * _tmp4
+    _tmp6 = y_i - y_j
+    _tmp7 = -y_l
+    _tmp8 = _tmp7 + y_i
+    _tmp9 = _tmp1 * _tmp6 - _tmp4 * _tmp8
+    _tmp10 = _tmp3 * _tmp6
+    _tmp11 = _tmp0 * _tmp8 - _tmp10
+    _tmp12 = _tmp11 * z_i + _tmp9 * x_i
+    _tmp13 = _tmp12 - _tmp5 * y_i
+    _tmp14 = _tmp11**2 + _tmp9**2
+    _tmp15 = _tmp14 + _tmp5**2
+    _tmp16 = np.sqrt(_tmp15)
+    _tmp17 = 1 / _tmp16
+    _tmp18 = -_tmp1
+    _tmp19 = -_tmp4
+    _tmp20 = -_tmp0 * _tmp18 + _tmp19 * _tmp3
+    _tmp21 = _tmp14 + _tmp20**2
+    _tmp22 = _tmp7 + y_j
+    _tmp23 = _tmp2 + x_j
+    _tmp24 = _tmp13 / _tmp15
+
+    # Output terms
+    distance = 1.0 * (_tmp13 * _tmp17)
+    gradient = (
+        1.0
+        * (
+            (
+                _tmp0 * _tmp8
+                - _tmp10
+                - _tmp22 * x_i
+                + _tmp23 * y_i
+                - (_tmp12 - _tmp20 * y_i)
+                * (-_tmp20 * _tmp23 - _tmp22 * (-_tmp18 * _tmp6 + _tmp19 * _tmp8))
+                / _tmp21
+            )
+            / np.sqrt(_tmp21)
+        ),
+        1.0 * (_tmp17 * (-_tmp24 * (_tmp20 * _tmp3 + _tmp8 * _tmp9) - _tmp3 * y_i + _tmp8 * x_i)),
+        1.0 * (_tmp17 * (_tmp0 * y_i + _tmp24 * (_tmp0 * _tmp20 + _tmp6 * _tmp9) - _tmp6 * x_i)),
+    )
+    normal_norm = 1.0 * (_tmp16)
+    return distance, gradient, normal_norm
+
+
 def cone_wrenches(angle, torque, distance, friction):
     """The primitive wrenches (f+, tau+) and (f-, tau-) of a contact whose force lies in the friction cone of n +- mu t (unit normal force).
 

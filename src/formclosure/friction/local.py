@@ -19,11 +19,11 @@ import numpy as np
 from formclosure.friction.cones import (
     _triples,
     compiled,
-    normal_derivatives,
     quality,
     supporting_planes,
     wrenches,
 )
+from formclosure.generated.numpy import cones as cone_kernels
 
 ROUNDS = 3  # structures followed (the structure at the solver's answer, when it changed)
 
@@ -41,26 +41,14 @@ def _structure(w: np.ndarray):
     return _triples(len(w))[keep], np.where(below[0][keep], 1.0, -1.0)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``a x b`` of ``(F, 3)`` arrays (``np.cross`` costs more than it does here)."""
-    return np.column_stack(
-        [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ]
-    )
-
-
 def _distances(angles, distances, mu, tri, orient):
     """``dist(tau) (F,)``, its Jacobian ``(F, k)`` and where each is defined ``(F,)`` (three
-    points not on one line; elsewhere ``inf`` and 0) for the facets ``tri`` (oriented); the
-    last point's values are kept (a climb asks for them again)."""
+    points not on one line; elsewhere ``inf`` and 0) for the facets ``tri`` (oriented), from
+    the derivation's ``facet_distance``; the last point's values are kept (a climb asks for
+    them again)."""
     k = len(angles)
-    dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k)
+    dz = np.repeat(np.eye(k), 2, axis=0)  # (m, k): each point moves with its contact's torque
     w0 = wrenches(angles, distances, np.zeros(k), mu)  # the torque coordinate is affine in tau
-    i, j, l_ = tri.T
-    da, db = dz[j] - dz[i], dz[l_] - dz[i]
     last: dict = {}
 
     def fun(tau):
@@ -69,20 +57,12 @@ def _distances(angles, distances, mu, tri, orient):
             return last[key]
         w = w0.copy()
         w[:, 2] += dz @ tau
-        a, b = w[j] - w[i], w[l_] - w[i]
-        n = orient[:, None] * _cross(a, b)
-        dn = orient[:, None, None] * normal_derivatives(a, b, da, db)  # (F, k, 3), z part 0
-        norm = np.sqrt((n * n).sum(axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):  # (a line: not ok below)
+            dist, grad, norm = cone_kernels.facet_distance(w[tri].reshape(len(tri), 9))
         ok = norm > 1e-13 * np.abs(w).max() ** 2
-        norm = np.where(ok, norm, 1.0)
-        wi = w[i]
-        g = (n * wi).sum(axis=1)
-        dg = dn[..., 0] * wi[:, 0:1] + dn[..., 1] * wi[:, 1:2] + n[:, 2:3] * dz[i]
-        dnorm = (dn[..., 0] * n[:, 0:1] + dn[..., 1] * n[:, 1:2]) / norm[:, None]
-        dist = g / norm
-        jac = (dg - dist[:, None] * dnorm) / norm[:, None]
+        jac = orient[:, None] * np.einsum("fq,fqk->fk", grad, dz[tri])
         last.clear()
-        last[key] = (np.where(ok, dist, np.inf), np.where(ok[:, None], jac, 0.0), ok)
+        last[key] = (np.where(ok, orient * dist, np.inf), np.where(ok[:, None], jac, 0.0), ok)
         return last[key]
 
     return fun, w0

@@ -20,7 +20,7 @@ in plain arithmetic: the programme's tolerances only decide how strong a certifi
 never whether it holds.
 """
 
-from libc.math cimport INFINITY, fabs, sqrt
+from libc.math cimport INFINITY, fabs
 from libc.stdlib cimport free, malloc
 
 import numpy as np
@@ -282,46 +282,43 @@ def multipliers(const double[:, ::1] a, const double[:, :, ::1] c, const double[
     return y_out, value_out, pivots_out
 
 
+cdef extern from "cones.h" nogil:
+    void cones_facet_distance(const double *points, double *distance, double *gradient,
+                              double *normal_norm)
+
+
 cdef double _facet_distances(const double[:, ::1] w0, const long[:, ::1] tri,
                              const double[::1] orient, const double* tau, Py_ssize_t k,
                              double* dist, double* grad, unsigned char* ok) noexcept nogil:
     """The distances ``dist (F,)`` from the origin to the planes of the facets ``tri``
-    (oriented), their gradients ``grad (F, k)`` along the torques (the wrenches ``w0 (m, 3)``
-    at zero torque, point ``p`` moved by ``tau[p // 2]`` along the torque axis; the twin of
-    ``local._distances``), ``ok`` where the plane is defined (three points not on one line);
-    returns the least distance over those (``inf`` when none)."""
-    cdef Py_ssize_t n_f = tri.shape[0], f, r, i, j, l
-    cdef double ax, ay, az, bx, by, bz, nx, ny, nz, norm, g, d, alpha, beta, dnx, dny
-    cdef double dg, dnorm, wx, wy, wz, scale = 0.0, least = INFINITY
-    for i in range(w0.shape[0]):
-        scale = max(scale, fabs(w0[i, 0]), fabs(w0[i, 1]), fabs(w0[i, 2] + tau[i // 2]))
+    (oriented) and their gradients ``grad (F, k)`` along the torques (the derivation's
+    ``cones_facet_distance``; the wrenches ``w0 (m, 3)`` at zero torque, point ``p`` moved by
+    ``tau[p // 2]`` along the torque axis: the twin of ``local._distances``), ``ok`` where
+    the plane is defined (three points not on one line); returns the least distance over
+    those (``inf`` when none)."""
+    cdef Py_ssize_t n_f = tri.shape[0], f, r, q, p
+    cdef double scale = 0.0, least = INFINITY, d, norm
+    cdef double points[9]
+    cdef double gradient[3]
+    for p in range(w0.shape[0]):
+        scale = max(scale, fabs(w0[p, 0]), fabs(w0[p, 1]), fabs(w0[p, 2] + tau[p // 2]))
     for f in range(n_f):
-        i, j, l = tri[f, 0], tri[f, 1], tri[f, 2]
-        wx, wy, wz = w0[i, 0], w0[i, 1], w0[i, 2] + tau[i // 2]
-        ax, ay, az = w0[j, 0] - wx, w0[j, 1] - wy, w0[j, 2] + tau[j // 2] - wz
-        bx, by, bz = w0[l, 0] - wx, w0[l, 1] - wy, w0[l, 2] + tau[l // 2] - wz
-        nx = orient[f] * (ay * bz - az * by)
-        ny = orient[f] * (az * bx - ax * bz)
-        nz = orient[f] * (ax * by - ay * bx)
-        norm = sqrt(nx * nx + ny * ny + nz * nz)
+        for q in range(3):
+            p = tri[f, q]
+            points[3 * q] = w0[p, 0]
+            points[3 * q + 1] = w0[p, 1]
+            points[3 * q + 2] = w0[p, 2] + tau[p // 2]
+        cones_facet_distance(points, &d, gradient, &norm)
+        for r in range(k):
+            grad[f * k + r] = 0.0
         ok[f] = norm > 1e-13 * scale * scale
         if not ok[f]:
             dist[f] = INFINITY
-            for r in range(k):
-                grad[f * k + r] = 0.0
             continue
-        g = nx * wx + ny * wy + nz * wz
-        d = g / norm
-        dist[f] = d
-        least = min(least, d)
-        for r in range(k):
-            alpha = (1.0 if j // 2 == r else 0.0) - (1.0 if i // 2 == r else 0.0)
-            beta = (1.0 if l // 2 == r else 0.0) - (1.0 if i // 2 == r else 0.0)
-            dnx = orient[f] * (beta * ay - alpha * by)  # d(a x b)/dtau_r, its z part 0
-            dny = orient[f] * (alpha * bx - beta * ax)
-            dg = dnx * wx + dny * wy + (nz if i // 2 == r else 0.0)
-            dnorm = (dnx * nx + dny * ny) / norm
-            grad[f * k + r] = (dg - d * dnorm) / norm
+        dist[f] = orient[f] * d
+        least = min(least, dist[f])
+        for q in range(3):  # (each point moves with its contact's torque)
+            grad[f * k + tri[f, q] // 2] += orient[f] * gradient[q]
     return least
 
 
