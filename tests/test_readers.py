@@ -347,8 +347,17 @@ def test_import_is_light():
     for heavy in heavy_modules + ("dask", "distributed", "pyarrow"):
         assert heavy not in mods, heavy
     # nor what a solve does not need: the batch runner, the tolerance analysis (imported when
-    # first named), importlib's abstract classes
-    for later in ("formclosure.app.batch", "formclosure.tolerance", "socket", "importlib.abc"):
+    # first named; its options, ``tolerance.options``, are checked by every solve), the
+    # frictional search, importlib's abstract classes
+    later_modules = (
+        "formclosure.app.batch",
+        "formclosure.tolerance.worst_case",
+        "formclosure.tolerance.robust",
+        "formclosure.friction.search",
+        "socket",
+        "importlib.abc",
+    )
+    for later in later_modules:
         assert later not in mods, later
 
 
