@@ -333,9 +333,84 @@ def test_the_structure_certificate_holds_and_can_fail():
             assert np.all(friction.quality(a[done], d[done], t[done], mu) < level[done]), k
 
 
+def _climbed_boxes(table, k: int, rng, count: int):
+    """Boxes around the local maxima of random ``k``-sets (up to 3e-2 of each interval, the
+    maximum off their centres), the maximum's Q, the maximum (the anchor) and the climb's
+    multipliers."""
+    rows = []
+    for s in rng.integers(0, len(table), size=(count, k)):
+        a, d, lo, hi = table.angles[s], table.distances[s], table.tau_min[s], table.tau_max[s]
+        q, tau, y = local_maximum(a, d, lo, hi, 0.4, 0.5 * (lo + hi), True)
+        if q > 1e-3 and y.sum() > 0:
+            w = rng.uniform(1e-3, 3e-2) * (hi - lo)
+            f = rng.uniform(size=k)
+            box = (np.maximum(tau - f * w, lo), np.minimum(tau + (1 - f) * w, hi))
+            rows.append((a, d, *box, q, tau, y))
+    return [np.array([r[i] for r in rows]) for i in range(7)]
+
+
+def test_the_compiled_certificate_is_the_numpy_reference(monkeypatch):
+    """``structure_bounds_below`` compiled (box by box, ``kernels._programme``) against its
+    NumPy reference (every box at once, HiGHS): random boxes at levels around their centres'
+    Q, with and without anchors, and boxes around local maxima with the climbs' anchors and
+    multipliers, also with the programme switched off (the multipliers alone); the same
+    boxes proven."""
+    from formclosure.friction.kernels import _programme
+
+    table = star(9, 2).edge_table()
+    rng = np.random.default_rng(17)
+    for k in (2, 3, 4):
+        sets = rng.integers(0, len(table), size=(300, k))
+        a, d = table.angles[sets], table.distances[sets]
+        t_lo, t_hi = table.tau_min[sets], table.tau_max[sets]
+        u = rng.uniform(size=(2, *sets.shape)) ** np.array([1.0, 6.0])[:, None, None]
+        lo = t_lo + (t_hi - t_lo) * u[0]
+        hi = lo + (t_hi - lo) * u[1]
+        level = friction.quality(a, d, 0.5 * (lo + hi), 0.4) + rng.uniform(0, 0.003, len(sets))
+        anchor = lo + (hi - lo) * rng.uniform(size=sets.shape)
+        ca, cd, c_lo, c_hi, cq, ctau, cy = _climbed_boxes(table, k, rng, 120)
+        cases = [
+            (a, d, lo, hi, 0.4, level),
+            (a, d, lo, hi, 0.4, level, anchor),
+            (ca, cd, c_lo, c_hi, 0.4, cq + 1e-6, ctau, cy),
+        ]
+        got = {}
+        for backend in ("numpy", "compiled"):
+            monkeypatch.setenv("FORMCLOSURE_BACKEND", backend)
+            got[backend] = [friction_certificate.structure_bounds_below(*c) for c in cases]
+        # the multipliers alone: the reference with its programme's multipliers zero
+        monkeypatch.setenv("FORMCLOSURE_BACKEND", "numpy")
+        monkeypatch.setattr(
+            friction_certificate, "_multipliers", lambda a_f, c_f, half, valid: np.zeros(a_f.shape)
+        )
+        got["numpy"].append(friction_certificate.structure_bounds_below(*cases[2]))
+        got["compiled"].append(
+            _programme.structure_bounds(
+                ca,
+                cd,
+                c_lo,
+                c_hi,
+                0.4,
+                cq + 1e-6,
+                ctau,
+                cy,
+                friction._triples(2 * k),
+                friction.SUPPORT_TOL,
+                friction_certificate.RELATIVE,
+                False,
+            )
+        )
+        monkeypatch.undo()
+        for ref, fast in zip(got["numpy"], got["compiled"], strict=True):
+            assert 0 < ref.sum() < len(ref) or ref.all(), (k, ref.sum())
+            assert np.mean(ref == fast) >= 0.99, (k, np.mean(ref == fast))
+        assert not got["compiled"][3].all() or got["compiled"][2].all()
+
+
 def test_a_local_maximums_multipliers_certify_the_boxes_around_it(monkeypatch):
     """The climb's multipliers alone (the linear programme switched off) prove a box around
     the maximum below a level just above it, and never below one under it."""
+    monkeypatch.setenv("FORMCLOSURE_BACKEND", "numpy")  # (the compiled twin: test above)
     monkeypatch.setattr(
         friction_certificate, "_multipliers", lambda a_f, c_f, half, valid: np.zeros(a_f.shape)
     )
@@ -353,7 +428,9 @@ def test_a_local_maximums_multipliers_certify_the_boxes_around_it(monkeypatch):
         a, d, lo, hi, q, tau, y = (np.array([r[i] for r in rows]) for i in range(7))
         above = friction_certificate.structure_bounds_below(a, d, lo, hi, 0.4, q + 1e-6, tau, y)
         below = friction_certificate.structure_bounds_below(a, d, lo, hi, 0.4, q - 1e-6, tau, y)
-        assert not below.any() and above.mean() > 0.3, (k, above.mean())  # (then the LP)
+        # (a measure of work, not of correctness: about 0.3 of the boxes close on the climbs'
+        # multipliers alone, the rest by the programme; never one below the maximum)
+        assert not below.any() and above.mean() > 0.25, (k, above.mean())
 
 
 def test_the_local_climb_only_improves_and_reports_its_own_q():

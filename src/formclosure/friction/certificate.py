@@ -1,8 +1,10 @@
 """The structure certificate of boxes of placements (MATH.md, "Friction"): for a fixed facet
 structure the facet constraints ``det >= q |N|`` are second-order cones, so facets that stay
 supporting over a box, and a linear programme's dual multipliers over them, prove that no
-placement in the box reaches a level.  Boxes are certified in batches: the facets of every
-box at once, and one linear programme whose blocks are the boxes' own.
+placement in the box reaches a level.  Compiled box by box (``kernels._programme``: the
+facets, the over-estimators and a small programme per box, a revised simplex) unless
+``FORMCLOSURE_BACKEND=numpy``, whose reference takes every box at once: the facets as arrays
+and one programme for SciPy's HiGHS whose blocks are the boxes' own.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from formclosure.friction.cones import (
+    SUPPORT_TOL,
+    _rows,
     _triples,
     compiled,
     normal_derivatives,
@@ -63,16 +67,38 @@ def structure_bounds_below(
     than ``level`` at every placement: a dual certificate (a box around a local maximum,
     anchored there, closes whole while its structure holds on it: the maximum's KKT
     multipliers are such ``y``).  Candidate multipliers ``weights (B, T)`` (a local maximum's)
-    are tried first; one linear programme finds those of every other box (its blocks are the
-    boxes'); each certificate is evaluated again in plain arithmetic, so neither the solver's
-    nor the programme's tolerances can make a wrong one.
+    are tried first; the linear programme finds those of every other box; each certificate
+    is evaluated again in plain arithmetic, so neither the solver's nor the programme's
+    tolerances can make a wrong one.
     """
     lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
     b, k = lo.shape
     level = np.broadcast_to(np.asarray(level, dtype=float), (b,))
-    out = np.zeros(b, dtype=bool)
     if b == 0:
-        return out
+        return np.zeros(0, dtype=bool)
+    kernel = compiled("_programme")
+    if kernel is not None:  # (the same steps, box by box: ``kernels._programme``)
+        angles, distances, lo, hi = _rows(angles, distances, lo, hi)
+        none = np.zeros((0, 0))
+        return kernel.structure_bounds(
+            angles,
+            distances,
+            lo,
+            hi,
+            float(mu),
+            np.ascontiguousarray(level),
+            none if anchor is None else _rows(anchor)[0],
+            none if weights is None else _rows(weights)[0],
+            _triples(2 * k),
+            SUPPORT_TOL,
+            RELATIVE,
+        )
+    return _structure_bounds_below_numpy(angles, distances, lo, hi, mu, level, anchor, weights)
+
+
+def _structure_bounds_below_numpy(angles, distances, lo, hi, mu, level, anchor, weights):
+    """The NumPy reference of ``structure_bounds_below`` (every box at once)."""
+    b, k = lo.shape
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     w = wrenches(angles, distances, centre, mu)  # (B, m, 3)
     valid, normal, dn, cubed = _facets(w, half)

@@ -20,7 +20,7 @@ in plain arithmetic: the programme's tolerances only decide how strong a certifi
 never whether it holds.
 """
 
-from libc.math cimport INFINITY, fabs
+from libc.math cimport INFINITY, fabs, sqrt
 from libc.stdlib cimport free, malloc
 
 import numpy as np
@@ -410,3 +410,174 @@ def climb(const double[:, ::1] w0, const long[:, ::1] tri, const double[::1] ori
     if not fine:
         raise MemoryError("the climb's linear programmes")
     return tau_out, y_out, steps
+
+
+cdef extern from "cones.h" nogil:
+    void cones_cone_wrenches(double angle, double torque, double distance, double friction,
+                             double *plus, double *minus)
+
+
+def structure_bounds(const double[:, ::1] angles, const double[:, ::1] distances,
+                     const double[:, ::1] lo, const double[:, ::1] hi, double mu,
+                     const double[::1] level, const double[:, ::1] anchor,
+                     const double[:, ::1] weights, const long[:, ::1] triples,
+                     double support_tol, double relative, bint programme=True):
+    """``(B,)``: the boxes ``lo <= tau <= hi`` proven below ``level`` by the facet structure
+    at their centres: the twin of ``certificate._structure_bounds_below_numpy`` (the same
+    facets, over-estimators, candidate multipliers and programme; ``anchor (B, k)`` and
+    ``weights (B, T)`` may have no rows: none given; ``programme=False``: the candidate
+    multipliers only, as the tests ask)."""
+    cdef Py_ssize_t n_b = angles.shape[0], k = angles.shape[1], m = 2 * k
+    cdef Py_ssize_t n_t = triples.shape[0], b, t, q, r, c, i, j, l, p
+    cdef bint use_anchor = anchor.shape[0] == n_b and n_b > 0
+    cdef bint use_weights = weights.shape[0] == n_b and n_b > 0
+    out_arr = np.zeros(n_b, dtype=bool)
+    cdef unsigned char[::1] out = out_arr.view(np.uint8)
+    cdef double* w = <double*> malloc(3 * m * sizeof(double))
+    cdef double* centre = <double*> malloc(k * sizeof(double))
+    cdef double* half = <double*> malloc(k * sizeof(double))
+    cdef double* a_f = <double*> malloc(n_t * sizeof(double))
+    cdef double* c_f = <double*> malloc(n_t * k * sizeof(double))
+    cdef double* dn = <double*> malloc(k * 3 * sizeof(double))
+    cdef double* y = <double*> malloc(n_t * sizeof(double))
+    cdef unsigned char* valid = <unsigned char*> malloc(n_t)
+    cdef Space sp
+    cdef bint fine = _allocate(&sp, n_t, k)
+    cdef double plus[3]
+    cdef double minus[3]
+    cdef double scale, cubed, tol, ax, ay, az, bx, by, bz, nx, ny, nz, norm, offset, eps
+    cdef double side, top, low, orient, da, db, vx, vy, vz, d0, g, reach, ux, uy, uz, at
+    cdef double g0, dg, dnu, total, value, combo
+    cdef bint below, above, ok, any_valid, done, usable
+    if not (fine and w != NULL and centre != NULL and half != NULL and a_f != NULL
+            and c_f != NULL and dn != NULL and y != NULL and valid != NULL):
+        fine = False
+    if fine:
+        with nogil:
+            for b in range(n_b):
+                for c in range(k):
+                    centre[c] = 0.5 * (lo[b, c] + hi[b, c])
+                    half[c] = 0.5 * (hi[b, c] - lo[b, c])
+                    cones_cone_wrenches(angles[b, c], centre[c], distances[b, c], mu,
+                                        plus, minus)
+                    for p in range(3):
+                        w[3 * (2 * c) + p] = plus[p]
+                        w[3 * (2 * c + 1) + p] = minus[p]
+                scale = 0.0
+                for p in range(3 * m):
+                    scale = max(scale, fabs(w[p]))
+                cubed = scale * scale * scale
+                tol = relative * cubed
+                any_valid = False
+                done = False
+                for t in range(n_t):
+                    i, j, l = triples[t, 0], triples[t, 1], triples[t, 2]
+                    ax = w[3 * j] - w[3 * i]
+                    ay = w[3 * j + 1] - w[3 * i + 1]
+                    az = w[3 * j + 2] - w[3 * i + 2]
+                    bx = w[3 * l] - w[3 * i]
+                    by = w[3 * l + 1] - w[3 * i + 1]
+                    bz = w[3 * l + 2] - w[3 * i + 2]
+                    nx = ay * bz - az * by
+                    ny = az * bx - ax * bz
+                    nz = ax * by - ay * bx
+                    norm = sqrt(nx * nx + ny * ny + nz * nz)
+                    offset = nx * w[3 * i] + ny * w[3 * i + 1] + nz * w[3 * i + 2]
+                    eps = support_tol * norm * scale
+                    top = -INFINITY
+                    low = INFINITY
+                    for q in range(m):
+                        side = (nx * w[3 * q] + ny * w[3 * q + 1] + nz * w[3 * q + 2]) - offset
+                        top = max(top, side)
+                        low = min(low, side)
+                    ok = norm > 1e-13 * scale * scale  # three points not on one line
+                    below = ok and top <= eps
+                    above = ok and low >= -eps
+                    valid[t] = below or above
+                    a_f[t] = INFINITY
+                    for r in range(k):
+                        c_f[t * k + r] = 0.0
+                    if not valid[t]:
+                        continue
+                    orient = 1.0 if below else -1.0
+                    nx, ny, nz = orient * nx, orient * ny, orient * nz
+                    for r in range(k):  # dN / dtau_r (its z part 0)
+                        da = (1.0 if j // 2 == r else 0.0) - (1.0 if i // 2 == r else 0.0)
+                        db = (1.0 if l // 2 == r else 0.0) - (1.0 if i // 2 == r else 0.0)
+                        dn[3 * r] = orient * (-da * by + db * ay)
+                        dn[3 * r + 1] = orient * (da * bx - db * ax)
+                        dn[3 * r + 2] = 0.0
+                    # every other point stays behind the plane on the whole box
+                    for q in range(m):
+                        vx = w[3 * q] - w[3 * i]
+                        vy = w[3 * q + 1] - w[3 * i + 1]
+                        vz = w[3 * q + 2] - w[3 * i + 2]
+                        d0 = nx * vx + ny * vy + nz * vz
+                        reach = d0
+                        for r in range(k):
+                            g = dn[3 * r] * vx + dn[3 * r + 1] * vy + nz * (
+                                (1.0 if q // 2 == r else 0.0) - (1.0 if i // 2 == r else 0.0))
+                            reach += fabs(g) * half[r]
+                        if not reach <= relative * cubed:
+                            valid[t] = False
+                            break
+                    if not valid[t]:
+                        continue
+                    any_valid = True
+                    # the unit normal at the anchor (N is affine in the torques)
+                    ux, uy, uz = nx, ny, nz
+                    if use_anchor:
+                        for r in range(k):
+                            at = min(max(anchor[b, r], lo[b, r]), hi[b, r]) - centre[r]
+                            ux += dn[3 * r] * at
+                            uy += dn[3 * r + 1] * at
+                    at = sqrt(ux * ux + uy * uy + uz * uz)
+                    if at > 0.0 and at < INFINITY:
+                        ux, uy, uz = ux / at, uy / at, uz / at
+                    else:
+                        ux, uy, uz = 0.0, 0.0, 0.0
+                    g0 = nx * w[3 * i] + ny * w[3 * i + 1] + nz * w[3 * i + 2]
+                    a_f[t] = g0 - level[b] * norm
+                    total = a_f[t]
+                    for r in range(k):
+                        dg = dn[3 * r] * w[3 * i] + dn[3 * r + 1] * w[3 * i + 1] + (
+                            nz if i // 2 == r else 0.0)
+                        dnu = dn[3 * r] * ux + dn[3 * r + 1] * uy
+                        c_f[t * k + r] = dg - level[b] * dnu
+                        total += fabs(c_f[t * k + r]) * half[r]
+                    if total < -tol:  # one facet nearer everywhere
+                        done = True
+                if not done and use_weights:  # the candidate multipliers (a local maximum's)
+                    done = _holds(a_f, c_f, half, valid, &weights[b, 0], n_t, k, tol)
+                if not done and any_valid and programme:
+                    _programme(a_f, c_f, half, valid, n_t, k, 500, &sp, y, NULL, &value)
+                    done = _holds(a_f, c_f, half, valid, y, n_t, k, tol)
+                out[b] = done
+    _release(&sp)
+    free(w); free(centre); free(half); free(a_f); free(c_f); free(dn); free(y); free(valid)
+    if not fine:
+        raise MemoryError("the structure certificate")
+    return out_arr
+
+
+cdef bint _holds(const double* a_f, const double* c_f, const double* half,
+                 const unsigned char* valid, const double* y, Py_ssize_t n_t, Py_ssize_t k,
+                 double tol) noexcept nogil:
+    """The certificate of multipliers ``y``: only facets that stay facets, some weight, and
+    ``sum y_f a_f + sum_r half_r |(c^T y)_r| < -tol`` in plain arithmetic."""
+    cdef Py_ssize_t t, r
+    cdef double total = 0.0, value = 0.0, combo
+    for t in range(n_t):
+        if y[t] > 0.0 and not valid[t]:
+            return False
+        total += y[t]
+        if valid[t]:
+            value += a_f[t] * y[t]
+    if not total > 0.0:
+        return False
+    for r in range(k):
+        combo = 0.0
+        for t in range(n_t):
+            combo += c_f[t * k + r] * y[t]
+        value += fabs(combo) * half[r]
+    return value < -tol
