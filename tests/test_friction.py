@@ -179,7 +179,7 @@ def test_the_compiled_certificate_programme_reaches_highs_optimum():
             # scales with a and c), asked only boxes with a valid facet (as the certificate)
             some = valid.any(axis=1)
             want = np.zeros_like(y)
-            want[some] = friction_certificate._multipliers_highs(
+            want[some] = friction_certificate._multipliers(
                 a[some] / scale, c[some] / scale, half[some], valid[some]
             )
             assert np.all(y >= 0.0) and np.all(y[~valid] == 0.0)

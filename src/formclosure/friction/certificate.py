@@ -139,24 +139,9 @@ def _structure_bounds_below_numpy(angles, distances, lo, hi, mu, level, anchor, 
 
 def _multipliers(a_f, c_f, half, valid) -> np.ndarray:
     """``(B, T)``: per box the multipliers ``y`` (valid facets, ``y >= 0``, sum 1) that
-    minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``: the compiled simplex
-    (``kernels._programme``, box by box) unless ``FORMCLOSURE_BACKEND=numpy``, which
-    keeps SciPy's HiGHS on all boxes at once (``_multipliers_highs``)."""
-    kernel = compiled("_programme")
-    if kernel is None:
-        return _multipliers_highs(a_f, c_f, half, valid)
-    y, _, _ = kernel.multipliers(
-        np.ascontiguousarray(a_f, dtype=float),
-        np.ascontiguousarray(c_f, dtype=float),
-        np.ascontiguousarray(half, dtype=float),
-        np.ascontiguousarray(valid, dtype=np.uint8),
-    )
-    return y
-
-
-def _multipliers_highs(a_f, c_f, half, valid) -> np.ndarray:
-    """The reference of ``_multipliers``: all boxes in one linear programme for SciPy's HiGHS
-    (``s_r >= +-half_r (c^T y)_r`` per box; the blocks share nothing)."""
+    minimise ``sum_f y_f a_f + sum_r half_r |(c^T y)_r|``, all boxes in one linear programme
+    for SciPy's HiGHS (``s_r >= +-half_r (c^T y)_r`` per box; the blocks share nothing): the
+    reference of the compiled ``kernels._programme.multipliers``."""
     from scipy.optimize import linprog
     from scipy.sparse import coo_array
 

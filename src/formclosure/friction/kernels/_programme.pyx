@@ -1,11 +1,14 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True
 # cython: initializedcheck=False
-"""The structure certificate's linear programme compiled ahead of time (Cython, no GIL): the
-twin of ``certificate._multipliers_highs`` (SciPy's HiGHS), which stays the reference
-(``tests/test_friction.py`` compares their optima).
+"""The frictional search's linear programmes compiled ahead of time (Cython, no GIL): the
+structure certificate's programme (``multipliers``, the twin of ``certificate._multipliers``,
+SciPy's HiGHS), the certificate box by box (``structure_bounds``, the twin of
+``certificate._structure_bounds_below_numpy``) and the climb to a structure's local maximum
+(``climb``, the twin of ``local._climb_numpy``); the NumPy functions stay the reference
+(``tests/test_friction.py`` compares them).
 
-Per box: the multipliers ``y`` (valid facets, ``y >= 0``, ``sum y = 1``) that minimise
-``a . y + sum_r half_r |(c^T y)_r|``: the revised simplex method on
+Per box the programme finds the multipliers ``y`` (valid facets, ``y >= 0``, ``sum y = 1``)
+that minimise ``a . y + sum_r half_r |(c^T y)_r|``: the revised simplex method on
 
     min  a . y + sum_r s_r
     s.t. +half_r (c^T y)_r - s_r + p_r = 0,   -half_r (c^T y)_r - s_r + q_r = 0,   sum y = 1
@@ -17,7 +20,8 @@ programme's data, so no round-off is carried from step to step.  The programme i
 (``k <= 4`` contacts, ``T <= 56`` facets): one box at a time in plain loops beats a general
 solver's set-up.  Any ``y`` it returns is feasible, and the certificate evaluates it again
 in plain arithmetic: the programme's tolerances only decide how strong a certificate is,
-never whether it holds.
+never whether it holds.  Its duals are the displacement ``eta`` (``|eta_r| <= half_r``) that
+maximises ``min_f a_f + c_f . eta``: the climb's step on the linearised facet distances.
 """
 
 from libc.math cimport INFINITY, fabs, sqrt
