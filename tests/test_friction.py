@@ -112,6 +112,56 @@ def test_the_compiled_ball_radius_is_the_numpy_reference():
         assert np.mean(facet == want_facet) > 0.999, m
 
 
+def test_the_compiled_facets_and_split_are_the_numpy_reference():
+    """``kernels._cones.grasp_facets`` (the facet structure a climb follows) against
+    ``cones.supporting_planes``, and ``kernels._cones.box_bound``'s contact to split against
+    ``cones._split_numpy``: random grasps and boxes of 2 to 4 contacts, mu 0 (repeated
+    points) to 1e6, boxes with zero widths (points: -1) and equal widths (ties)."""
+    from formclosure.friction.kernels import _cones
+
+    rng = np.random.default_rng(32)
+    for k in (2, 3, 4):
+        for mu in (0.0, 0.3, 1.0, 1e6):
+            n = 300
+            a = rng.uniform(0, 2 * np.pi, size=(n, k))
+            d = rng.normal(scale=0.5, size=(n, k))
+            lo = rng.normal(scale=0.5, size=(n, k))
+            width = rng.choice([0.0, 0.25, 0.5], size=(n, k))
+            width = np.where(rng.uniform(size=(n, k)) < 0.5, width, rng.uniform(size=(n, k)))
+            hi = lo + width * (rng.uniform(size=(n, 1)) > 0.1)  # (a tenth: points)
+            same = 0
+            for b in range(n):
+                below, above = _cones.grasp_facets(
+                    a[b], d[b], lo[b], mu, friction._triples(2 * k), friction.SUPPORT_TOL
+                )
+                _, _, _, want_below, want_above = friction.supporting_planes(
+                    friction.wrenches(a[b], d[b], lo[b], mu)[None]
+                )
+                same += np.array_equal(below, want_below[0]) and np.array_equal(
+                    above, want_above[0]
+                )
+            assert same >= 0.99 * n, (k, mu, same)
+            bound, split = _cones.box_bound(
+                a,
+                d,
+                lo,
+                hi,
+                mu,
+                friction._triples(4 * k),
+                friction.SUPPORT_TOL,
+                friction.SPLIT_RATIO,
+            )
+            radius, facet = _cones.box_radius(
+                a, d, lo, hi, mu, friction._triples(4 * k), friction.SUPPORT_TOL
+            )
+            assert np.array_equal(
+                bound, np.maximum(np.where(np.isfinite(radius), radius, 0.0), 0.0)
+            )
+            want = friction._split_numpy(lo, hi, facet)
+            assert np.array_equal(split, want), (k, mu)
+            assert (split == -1).any() and (split >= 0).any()
+
+
 def test_the_compiled_grasp_and_box_radii_are_the_numpy_reference():
     """``kernels._cones.grasp_radius`` / ``box_radius`` (the derivation's C wrenches, then the
     hull) against the NumPy wrenches and radius: random grasps and boxes of 2 to 4 contacts,
@@ -209,7 +259,7 @@ def test_the_compiled_climb_is_the_numpy_reference():
         s = rng.integers(0, len(table), k)
         a, d, lo, hi = table.angles[s], table.distances[s], table.tau_min[s], table.tau_max[s]
         start = lo + (hi - lo) * rng.uniform(size=k)
-        tri, orient = local._structure(friction.wrenches(a, d, start, 0.5))
+        tri, orient = local._structure(a, d, start, 0.5)
         if not len(tri):
             continue
         fun, w0 = local._distances(a, d, 0.5, tri, orient)

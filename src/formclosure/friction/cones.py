@@ -179,6 +179,15 @@ def _chunked(fn, *arrays):
 
 def _rows(*arrays) -> list[np.ndarray]:
     """The arrays broadcast to rows ``(S, k)`` of contiguous floats (a compiled kernel's)."""
+    shape = np.shape(arrays[0])
+    if len(shape) == 2 and all(
+        type(x) is np.ndarray
+        and x.shape == shape
+        and x.dtype == np.float64
+        and x.flags.c_contiguous
+        for x in arrays
+    ):  # (the search's own arrays: as they are)
+        return list(arrays)
     out = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in arrays))
     return [np.ascontiguousarray(x.reshape(-1, x.shape[-1])) for x in out]
 
@@ -193,8 +202,12 @@ def quality(angles, distances, torques, mu: float) -> np.ndarray:
     """Q of the grasps ``(S, k)``: the ball radius of their ``2k`` primitive wrenches."""
     kernel = compiled("_cones")
     if kernel is not None:
-        shape = np.broadcast_shapes(np.shape(angles), np.shape(distances), np.shape(torques))
         a, d, t = _rows(angles, distances, torques)
+        shape = (
+            a.shape
+            if a is angles
+            else np.broadcast_shapes(*map(np.shape, (angles, distances, torques)))
+        )
         radius, _ = kernel.grasp_radius(a, d, t, float(mu), _triples(2 * a.shape[1]), SUPPORT_TOL)
         return _clamped(radius).reshape(shape[:-1])
     w = wrenches(angles, distances, torques, mu)
@@ -203,27 +216,29 @@ def quality(angles, distances, torques, mu: float) -> np.ndarray:
 
 def box_bound(angles, distances, lo, hi, mu: float) -> tuple[np.ndarray, np.ndarray]:
     """An upper bound on Q over each box ``lo <= tau <= hi`` (rows of ``(S, k)``), and per box
-    the contact whose interval the nearest facet of the bounding hull comes from (the one to
-    split, -1 when that facet is exact)."""
+    the contact to split (``_split_numpy``; -1 for a point, whose bound is its Q)."""
     kernel = compiled("_cones")
     if kernel is not None:
         a, d, lo, hi = _rows(angles, distances, lo, hi)
-        bound, facet = kernel.box_radius(
-            a, d, lo, hi, float(mu), _triples(4 * a.shape[1]), SUPPORT_TOL
-        )
-        bound = _clamped(bound)
-    else:
-        bound, facet = _chunked(ball_radius, box_wrenches(angles, distances, lo, hi, mu))
-    k = angles.shape[-1]
-    contacts = _triples(4 * k)[facet] // 4  # (S, 3): the facet's points' contacts
+        k = a.shape[1]
+        return kernel.box_bound(a, d, lo, hi, float(mu), _triples(4 * k), SUPPORT_TOL, SPLIT_RATIO)
+    bound, facet = _chunked(ball_radius, box_wrenches(angles, distances, lo, hi, mu))
+    return bound, _split_numpy(lo, hi, facet)
+
+
+def _split_numpy(lo, hi, facet) -> np.ndarray:
+    """Per box the contact whose interval to split: the widest of the contacts of the
+    bounding hull's nearest facet (``facet`` into ``_triples(4k)``), unless that is
+    ``SPLIT_RATIO`` times narrower than the widest interval of all (the contact it leaves out
+    could stay unsplit for ever, along a ridge of the others): then the widest; -1 for a
+    point (every interval closed)."""
+    contacts = _triples(4 * lo.shape[-1])[facet] // 4  # (S, 3): the facet's points' contacts
     width = np.take_along_axis(hi - lo, contacts, axis=1)
     pick = np.take_along_axis(contacts, np.argmax(width, axis=1)[:, None], axis=1)[:, 0]
     widest = np.argmax(hi - lo, axis=1)
     top = (hi - lo).max(axis=1)
-    # a facet whose contacts' intervals are much narrower than the widest (the contact it
-    # leaves out can stay unsplit for ever, along a ridge of the others): split the widest
     pick = np.where(width.max(axis=1) >= top / SPLIT_RATIO, pick, widest)
-    return bound, np.where(top > 0.0, pick, -1)
+    return np.where(top > 0.0, pick, -1)
 
 
 def edge_supports(angles, distances, lo, hi, mu: float, directions) -> np.ndarray:

@@ -48,10 +48,19 @@ class SetTree:
         self.fixed = np.array(fixed, dtype=np.int64)
         self.rest = k - len(fixed)
         s = supports[self.rows]
-        self.table = [s]  # range maxima: table[l][p] = max of rows p .. p + 2**l - 1
-        while 2 ** len(self.table) <= len(s):
-            prev, h = self.table[-1], 2 ** (len(self.table) - 1)
-            self.table.append(np.maximum(prev[:-h], prev[h:]))
+        # range maxima, the levels one after another: table[start[l] + p] = the largest
+        # support of rows p .. p + 2**l - 1 (level l has n - 2**l + 1 rows)
+        n = len(s)
+        sizes = [n - 2**lv + 1 for lv in range(max(n, 1).bit_length())]
+        self.start = np.cumsum([0, *sizes])[:-1]
+        self.table = np.empty((sum(sizes), s.shape[1]))
+        self.table[:n] = s
+        for lv in range(1, len(sizes)):
+            prev = self.table[self.start[lv - 1] : self.start[lv - 1] + sizes[lv - 1]]
+            h = 2 ** (lv - 1)
+            np.maximum(
+                prev[:-h], prev[h:], out=self.table[self.start[lv] : self.start[lv] + sizes[lv]]
+            )
         directions = supports.shape[1]
         self.floor = (
             supports[self.fixed].max(axis=0) if len(fixed) else np.full(directions, -np.inf)
@@ -67,14 +76,9 @@ class SetTree:
 
     def _range_max(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(N, U)``: the largest support of rows ``a .. b - 1`` per direction."""
-        length = b - a
-        level = np.floor(np.log2(length)).astype(np.int64)
-        out = np.empty((len(a), self.table[0].shape[1]))
-        for lv in np.unique(level).tolist():
-            at = level == lv
-            t = self.table[lv]
-            out[at] = np.maximum(t[a[at]], t[b[at] - 2**lv])
-        return out
+        level = np.floor(np.log2(b - a)).astype(np.int64)
+        first = self.start[level] + a
+        return np.maximum(self.table[first], self.table[first + (b - a) - (1 << level)])
 
     def bounds(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(N,)``: no set of a node has Q above this."""

@@ -17,6 +17,7 @@ from functools import cache
 import numpy as np
 
 from formclosure.friction.cones import (
+    SUPPORT_TOL,
     _triples,
     compiled,
     quality,
@@ -34,11 +35,23 @@ def _triple_rows(m: int) -> dict:
     return {tuple(t): i for i, t in enumerate(_triples(m).tolist())}
 
 
-def _structure(w: np.ndarray):
-    """The facets of the hull of ``w (m, 3)``: triples ``(F, 3)`` and orientations ``(F,)``."""
-    _, _, _, below, above = supporting_planes(w[None])
-    keep = (below | above)[0]
-    return _triples(len(w))[keep], np.where(below[0][keep], 1.0, -1.0)
+def _structure(angles, distances, torques, mu: float):
+    """The facets of the hull of the grasp's primitive wrenches: triples ``(F, 3)`` of
+    ``cones._triples(2k)`` and orientations ``(F,)`` (1: the hull below the plane)."""
+    tri = _triples(2 * len(angles))
+    kernel = compiled("_cones")
+    if kernel is not None:
+        below, above = kernel.grasp_facets(
+            *(np.asarray(x, dtype=float) for x in (angles, distances, torques)),
+            float(mu),
+            tri,
+            SUPPORT_TOL,
+        )
+    else:
+        _, _, _, below, above = supporting_planes(wrenches(angles, distances, torques, mu)[None])
+        below, above = below[0], above[0]
+    keep = below | above
+    return tri[keep], np.where(below[keep], 1.0, -1.0)
 
 
 def _distances(angles, distances, mu, tri, orient):
@@ -121,11 +134,10 @@ def _climb_numpy(fun, lo, hi, start, iterations: int = 100):
 def _climb(angles, distances, mu, tri, orient, lo, hi, start):
     """The structure's climb from ``start``: ``(tau, y (F,))``, compiled unless
     ``FORMCLOSURE_BACKEND=numpy``."""
-    fun, w0 = _distances(angles, distances, mu, tri, orient)
     kernel = compiled("_programme")
     if kernel is not None:
         tau, y, _ = kernel.climb(
-            w0,
+            wrenches(angles, distances, np.zeros(len(angles)), mu),  # (affine in tau)
             np.ascontiguousarray(tri, dtype=np.int64),
             np.ascontiguousarray(orient, dtype=float),
             np.asarray(lo, dtype=float),
@@ -133,6 +145,7 @@ def _climb(angles, distances, mu, tri, orient, lo, hi, start):
             np.asarray(start, dtype=float),
         )
     else:
+        fun, _ = _distances(angles, distances, mu, tri, orient)
         with np.errstate(all="ignore"):
             tau, y, _ = _climb_numpy(fun, lo, hi, start)
     return tau, y
@@ -148,7 +161,7 @@ def local_maximum(angles, distances, lo, hi, mu: float, start, weights: bool = F
     best_q = float(quality(angles[None], distances[None], best[None], mu)[0])
     k = len(best)
     y = np.zeros(len(_triples(2 * k)))
-    tri, orient = _structure(wrenches(angles, distances, best, mu))
+    tri, orient = _structure(angles, distances, best, mu)
     for _ in range(ROUNDS):
         if not len(tri):
             break
@@ -164,7 +177,7 @@ def local_maximum(angles, distances, lo, hi, mu: float, start, weights: bool = F
             rows = _triple_rows(2 * k)
             y[[rows[tuple(t)] for t in tri.tolist()]] = m / m.sum()
         used = (tri, orient)
-        tri, orient = _structure(wrenches(angles, distances, best, mu))
+        tri, orient = _structure(angles, distances, best, mu)
         if len(tri) == len(used[0]) and np.array_equal(tri, used[0]):
             if np.array_equal(orient, used[1]):  # (its maximum is reached: no other to follow)
                 break

@@ -17,6 +17,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -45,6 +46,14 @@ MAX_OPEN = 2_000_000  # open nodes (about 0.5 GiB): beyond, the search stops wit
 MAX_SETS = 2_000_000  # edge sets listed at once by ``edge_sets`` (about 0.2 GiB of boxes)
 MAX_LISTED = 2_000_000  # sets the set tree lists (about 0.4 GiB): beyond, the search stops
 SET_DIRECTIONS = 256  # lattice directions of the sets' support bound (``cones.set_bounds``)
+
+
+@cache
+def _set_directions() -> np.ndarray:
+    """The sets' support directions (read-only: one array for every search)."""
+    directions = sphere_directions(SET_DIRECTIONS)
+    directions.flags.writeable = False
+    return directions
 
 
 def edge_sets(n: int, k: int, fixed: tuple[int, ...] = ()) -> np.ndarray:
@@ -117,7 +126,7 @@ class FrictionSearch:
             self.t_lo,
             self.t_hi,
             self.mu,
-            sphere_directions(SET_DIRECTIONS),
+            _set_directions(),
         )
         k = self.k if self.sets is None else self.sets.shape[1]
         self.size, self.capacity = 0, 0
@@ -245,7 +254,8 @@ class FrictionSearch:
         q = quality(a, d, centre, self.mu)
         self.bounded += len(sets)
         order = np.lexsort((-q, sets))  # per set its best new centre first
-        first = order[np.r_[True, sets[order][1:] != sets[order][:-1]]] if len(sets) else order
+        ordered = sets[order]
+        first = order[np.concatenate(([True], ordered[1:] != ordered[:-1]))]
         better = first[q[first] > c["best_q"][sets[first]]]
         c["best_q"][sets[better]] = q[better]
         c["best_torques"][sets[better]] = centre[better]

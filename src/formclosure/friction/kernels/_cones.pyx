@@ -23,51 +23,115 @@ cdef extern from "cones.h" nogil:
                              double *plus, double *minus)
 
 
+cdef double _scale(const double* points, Py_ssize_t m) noexcept nogil:
+    """The largest coordinate of ``points (m, 3)`` in magnitude."""
+    cdef double scale = 0.0
+    cdef Py_ssize_t q
+    for q in range(m):
+        scale = max(scale, fabs(points[3 * q]), fabs(points[3 * q + 1]),
+                    fabs(points[3 * q + 2]))
+    return scale
+
+
+cdef inline bint _plane(const double* points, Py_ssize_t m, long i, long j, long l, double scale,
+                 double tol, double* signed, bint* below, bint* above) noexcept nogil:
+    """The plane through points ``i, j, l`` (``cones.supporting_planes``'s test): False for
+    three points on one line; else its signed distance from the origin (``N . w_i / |N|``)
+    and whether every point lies below it, above it, to ``tol`` (the points are left as soon
+    as they lie on both sides: most planes are no facet's)."""
+    cdef double ax, ay, az, bx, by, bz, nx, ny, nz, norm, offset, eps, side, top, low
+    cdef Py_ssize_t q
+    ax = points[3 * j] - points[3 * i]
+    ay = points[3 * j + 1] - points[3 * i + 1]
+    az = points[3 * j + 2] - points[3 * i + 2]
+    bx = points[3 * l] - points[3 * i]
+    by = points[3 * l + 1] - points[3 * i + 1]
+    bz = points[3 * l + 2] - points[3 * i + 2]
+    nx = ay * bz - az * by
+    ny = az * bx - ax * bz
+    nz = ax * by - ay * bx
+    norm = sqrt(nx * nx + ny * ny + nz * nz)
+    if not norm > 1e-13 * scale * scale:  # three points on one line
+        return False
+    offset = nx * points[3 * i] + ny * points[3 * i + 1] + nz * points[3 * i + 2]
+    eps = tol * norm * scale
+    top = -INFINITY
+    low = INFINITY
+    for q in range(m):
+        side = (nx * points[3 * q] + ny * points[3 * q + 1] + nz * points[3 * q + 2]) - offset
+        top = max(top, side)
+        low = min(low, side)
+        if top > eps and low < -eps:
+            break
+    signed[0] = offset / norm
+    below[0] = top <= eps
+    above[0] = low >= -eps
+    return True
+
+
 cdef void _nearest(const double* points, Py_ssize_t m, const long[:, ::1] triples,
                    double tol, double* radius, long* facet) noexcept nogil:
     """The least signed distance from the origin to a supporting plane through three of
     ``points (m, 3)`` (row-major; ``inf`` when none) and the first triple at it."""
-    cdef Py_ssize_t n_t = triples.shape[0], t, q, i, j, l
-    cdef double scale = 0.0, best = INFINITY, ax, ay, az, bx, by, bz, nx, ny, nz, norm
-    cdef double offset, eps, side, top, low, signed, d
+    cdef Py_ssize_t n_t = triples.shape[0], t
+    cdef double scale = _scale(points, m), best = INFINITY, signed, d
+    cdef bint below, above
     cdef long best_t = 0
-    for q in range(m):
-        scale = max(scale, fabs(points[3 * q]), fabs(points[3 * q + 1]),
-                    fabs(points[3 * q + 2]))
     for t in range(n_t):
-        i, j, l = triples[t, 0], triples[t, 1], triples[t, 2]
-        ax = points[3 * j] - points[3 * i]
-        ay = points[3 * j + 1] - points[3 * i + 1]
-        az = points[3 * j + 2] - points[3 * i + 2]
-        bx = points[3 * l] - points[3 * i]
-        by = points[3 * l + 1] - points[3 * i + 1]
-        bz = points[3 * l + 2] - points[3 * i + 2]
-        nx = ay * bz - az * by
-        ny = az * bx - ax * bz
-        nz = ax * by - ay * bx
-        norm = sqrt(nx * nx + ny * ny + nz * nz)
-        if not norm > 1e-13 * scale * scale:  # three points on one line
+        if not _plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
+                      &signed, &below, &above):
             continue
-        offset = nx * points[3 * i] + ny * points[3 * i + 1] + nz * points[3 * i + 2]
-        eps = tol * norm * scale
-        top = -INFINITY
-        low = INFINITY
-        for q in range(m):
-            side = (nx * points[3 * q] + ny * points[3 * q + 1]
-                    + nz * points[3 * q + 2]) - offset
-            top = max(top, side)
-            low = min(low, side)
-        signed = offset / norm
         d = INFINITY
-        if top <= eps:  # the hull below the plane
+        if below:  # the hull below the plane
             d = signed
-        if low >= -eps and -signed < d:  # above it (both: a flat hull)
+        if above and -signed < d:  # above it (both: a flat hull)
             d = -signed
         if d < best:
             best = d
             best_t = t
     radius[0] = best
     facet[0] = best_t
+
+
+cdef void _grasp_points(const double[::1] angles, const double[::1] distances,
+                        const double[::1] torques, double mu, double* points) noexcept nogil:
+    """The ``2k`` primitive wrenches of one grasp (``cones.wrenches``' order)."""
+    cdef Py_ssize_t c, p
+    cdef double plus[3]
+    cdef double minus[3]
+    for c in range(angles.shape[0]):
+        cones_cone_wrenches(angles[c], torques[c], distances[c], mu, plus, minus)
+        for p in range(3):
+            points[3 * (2 * c) + p] = plus[p]
+            points[3 * (2 * c + 1) + p] = minus[p]
+
+
+def grasp_facets(const double[::1] angles, const double[::1] distances,
+                 const double[::1] torques, double mu, const long[:, ::1] triples,
+                 double tol):
+    """``(below (T,), above (T,))`` of one grasp's ``2k`` primitive wrenches: per triple of
+    ``triples`` whether every wrench lies below its plane, above it (``local._structure``
+    from ``cones.supporting_planes``; neither for three points on one line)."""
+    cdef Py_ssize_t m = 2 * angles.shape[0], n_t = triples.shape[0], t
+    below = np.zeros(n_t, dtype=bool)
+    above = np.zeros(n_t, dtype=bool)
+    cdef unsigned char[::1] lo_side = below.view(np.uint8)
+    cdef unsigned char[::1] hi_side = above.view(np.uint8)
+    cdef double* points = <double*> malloc(3 * m * sizeof(double))
+    cdef double scale, signed
+    cdef bint b, a
+    if points == NULL:
+        raise MemoryError("the wrenches of a grasp")
+    with nogil:
+        _grasp_points(angles, distances, torques, mu, points)
+        scale = _scale(points, m)
+        for t in range(n_t):
+            if _plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
+                      &signed, &b, &a):
+                lo_side[t] = b
+                hi_side[t] = a
+    free(points)
+    return below, above
 
 
 def nearest_facet(const double[:, :, ::1] points, const long[:, ::1] triples, double tol):
@@ -139,3 +203,43 @@ def box_radius(const double[:, ::1] angles, const double[:, ::1] distances,
     """``(radius (B,), facet (B,))`` of each box's ``4k`` wrenches (``cones.box_wrenches``:
     each contact's ``w+`` at ``lo`` and at ``hi``, then its ``w-``; ``triples`` of ``4k``)."""
     return _radius(angles, distances, lo, hi, mu, triples, tol, True)
+
+
+def box_bound(const double[:, ::1] angles, const double[:, ::1] distances,
+              const double[:, ::1] lo, const double[:, ::1] hi, double mu,
+              const long[:, ::1] triples, double tol, double ratio):
+    """``cones.box_bound``: per box its bound (``box_radius``, 0 where no plane supports the
+    hull or the origin is outside) and the contact to split (``cones._split_numpy``'s rule:
+    the widest interval of the nearest facet's contacts, or the widest of all when that one
+    is ``ratio`` times narrower; -1 for a point)."""
+    radius, facet = _radius(angles, distances, lo, hi, mu, triples, tol, True)
+    cdef Py_ssize_t n_b = angles.shape[0], k = angles.shape[1], b, c, j
+    split = np.empty(n_b, dtype=np.int64)
+    cdef double[::1] r = radius
+    cdef long[::1] f = facet
+    cdef long[::1] s = split
+    cdef double top, width, best
+    cdef long widest, pick
+    with nogil:
+        for b in range(n_b):
+            if not r[b] < INFINITY or r[b] < 0.0:  # (also NaN)
+                r[b] = 0.0
+            top = -INFINITY
+            widest = 0
+            for c in range(k):
+                width = hi[b, c] - lo[b, c]
+                if width > top:
+                    top = width
+                    widest = c
+            best = -INFINITY
+            pick = 0
+            for j in range(3):
+                c = triples[f[b], j] // 4
+                width = hi[b, c] - lo[b, c]
+                if width > best:
+                    best = width
+                    pick = c
+            if not best >= top / ratio:
+                pick = widest
+            s[b] = pick if top > 0.0 else -1
+    return radius, split
