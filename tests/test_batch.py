@@ -154,18 +154,21 @@ def test_kill_midway_and_rerun_completes_without_redoing(library, tmp_path):
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_the_rows(library, tmp_path):
-    # parts that take about a second each keep the batch running well after its first rows
-    # (the 30 of the library alone can all finish between two looks at the journal when the
-    # machine is busy)
+    # parts that take their whole time limit keep the batch running well after its first
+    # rows (the 30 of the library alone can all finish between two looks at the journal, and
+    # so did random 300-edge stars once the search got fast): near-circular 400-gons, whose
+    # many nearly equal sets are not proven in 1.5 s
     slow = tmp_path / "slow"
     slow.mkdir()
     rng = np.random.default_rng(3)
     for k in range(6):
-        v = random_polygon(rng, 300, convex=False, scale=1.0).tolist()
-        (slow / f"star{k}.json").write_text(json.dumps({"vertices": v}))
+        t = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False) + rng.uniform(0, 1e-3, 400)
+        v = np.c_[np.cos(t), np.sin(t)] * (1.0 + rng.uniform(0, 1e-3, 400))[:, None]
+        (slow / f"circle{k}.json").write_text(json.dumps({"vertices": v.tolist()}))
     total = 30 + 6
     out = tmp_path / "results.parquet"
-    proc = run_batch(library, slow, "--out", out, "--workers", "2")
+    limit = ("--time-limit", "1.5")
+    proc = run_batch(library, slow, "--out", out, "--workers", "2", *limit)
     journal = tmp_path / "results.parquet.journal.jsonl"
     deadline = time.monotonic() + 180
     while len(written_jsonl(journal)) < 3 and proc.poll() is None and time.monotonic() < deadline:
@@ -176,7 +179,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_rows(library, tmp_path):
     assert "Traceback" not in err and "interrupted after" in err and stdout == ""
     kept = written(out)
     assert 3 <= len(kept) < total and not journal.exists()  # the Parquet file holds them
-    proc = run_batch(library, slow, "--out", out, "--workers", "2", "--quiet")
+    proc = run_batch(library, slow, "--out", out, "--workers", "2", "--quiet", *limit)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1 and f"({len(kept)} already in" in err
     assert len(written(out)) == total
