@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench lint browser fuzz
+.PHONY: install generate test demo bench lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -40,6 +40,13 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+
+# the wheel users install, in dist/: built afresh (setuptools reuses build/, whose stale
+# extension modules would otherwise ship beside the current ones)
+wheel: $(STAMP)
+	rm -rf build dist
+	$(PY) -m pip wheel -q --no-deps . -w dist
+	@ls dist/*.whl
 
 # coverage-guided fuzzing of the readers (atheris), FUZZ_SECONDS per format; not part of CI.
 # Each format's corpus grows in out/fuzz/<format>, seeded from the project's own files; a
