@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -230,8 +231,23 @@ def test_a_frictionless_solve_imports_only_what_it_runs():
         "formclosure.tolerance.robust",
         "formclosure.tolerance.worst_case",
         "scipy.optimize",
+        "shutil",  # (argparse's formatter imports it for the terminal's width: ours does not)
     ):
         assert later not in mods, later
+
+
+def test_help_takes_the_terminal_width_from_columns():
+    """The help's formatter reads ``COLUMNS`` as ``shutil.get_terminal_size`` does."""
+    for columns, widest in ((60, 58), (120, 118)):
+        done = subprocess.run(
+            [sys.executable, "-m", "formclosure", "solve", "--help"],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "COLUMNS": str(columns)},
+        )
+        assert done.returncode == 0, done.stderr
+        width = max(len(line) for line in done.stdout.splitlines())
+        assert widest - 15 <= width <= widest, (columns, width)
 
 
 @pytest.mark.parametrize("command", COMMANDS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import sys
 import time
@@ -42,7 +43,36 @@ class UsageError(Exception):
     pass
 
 
+class _Formatter(argparse.HelpFormatter):
+    """argparse's help, its width read as ``shutil.get_terminal_size`` reads it, without
+    importing shutil (and its compression modules) in every process: argparse makes a
+    formatter for every option it adds."""
+
+    def __init__(self, prog, indent_increment=2, max_help_position=24, width=None):
+        if width is None:
+            width = _columns() - 2
+        super().__init__(prog, indent_increment, max_help_position, width)
+
+
+def _columns() -> int:
+    """The terminal's columns: ``COLUMNS``, else the terminal of stdout, else 80."""
+    try:
+        columns = int(os.environ.get("COLUMNS", ""))
+    except ValueError:
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+    return columns or 80
+
+
 class Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # one line, exit code 2 (argparse prints usage otherwise)
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
@@ -752,7 +782,6 @@ def _tolerance(args) -> int:
 
 def _batch(args) -> int:
     """``formclosure batch``: rows as parts finish, a summary line, exit 0 / 1."""
-    import os
 
     from formclosure.app.batch import BatchProgress, ResultsFile, connect, solve_many
 
