@@ -64,7 +64,8 @@ def test_a_grasp_shows_its_contacts_q_status_and_gap(paper):
     assert f"Q {grasp.quality:.7g}, optimal, gap" in text
     # without a grasp: the status says why
     none = fc.optimal_grasp(fc.EdgeTable([0.0, 0.5, 1.0], [-1.0] * 3, [1.0] * 3))  # a half-plane
-    assert "no form closure" in none._repr_html_()
+    html = none._repr_html_()  # (the status says why, once)
+    assert none.status in html and "no form closure: no form-closure" not in html
 
 
 def test_keep_out_zones_and_fixed_contacts_are_drawn(paper):

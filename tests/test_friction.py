@@ -717,6 +717,50 @@ def test_the_command_line(tmp_path):
         assert words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
 
 
+def test_the_command_line_on_given_edges():
+    """``solve --edges`` with friction: the set's own proven optimum, its Q rebuilt by Qhull
+    from the printed contacts, two contacts on one edge, and one-line errors for counts that
+    do not match; without friction four edges stay Algorithm 2 and two are an answer
+    (no closure), never a traceback."""
+    part = ROOT / "examples" / "paper_object.json"
+    polygon = fc.Polygon(PAPER)
+    for edges, mu in (("E4,E8", 0.5), ("E4,E6,E8", 0.3), ("E4,E4,E8", 0.3)):
+        done = run("solve", part, "--edges", edges, "--friction", str(mu), "--json")
+        assert done.returncode == 0, done.stderr
+        doc = json.loads(done.stdout)
+        names = edges.split(",")
+        assert doc["status"] == "optimal" and doc["gap"] <= 1e-8, doc["status"]
+        assert doc["friction"] == mu and doc["contact_count"] == len(names)
+        assert [c["edge"] for c in doc["contacts"]] == names
+        assert all(len(c["forces"]) == 2 for c in doc["contacts"])
+        api = fc.edge_optimal(polygon.edge_table(), names, friction=mu)
+        assert doc["quality"] == pytest.approx(api.quality, abs=1e-12)
+        result = fc.optimal_grasp(polygon, friction=mu, contacts=len(names))
+        rows = []
+        for c in doc["contacts"]:
+            n = np.array(c["normal"])
+            t = np.array([-n[1], n[0]])
+            r = np.asarray(c["point"]) - polygon.center
+            for f in (n + mu * t, n - mu * t):
+                rows.append([f[0], f[1], doc["torque_scale"] * (r[0] * f[1] - r[1] * f[0])])
+        assert hull_q(np.array(rows)) == pytest.approx(doc["quality"], abs=1e-9)
+        assert doc["quality"] <= result.quality + 1e-9  # (no set beats the part's optimum)
+    four = json.loads(run("solve", part, "--edges", "E1,E4,E6,E7", "--json").stdout)
+    assert four["stats"]["search"] == "edges" and four["contact_count"] == 4
+    none = run("solve", part, "--edges", "E4,E8")
+    assert none.returncode == 2 and "2 frictionless contacts cannot hold" in none.stderr
+    none = run("solve", part, "--edges", "E2,E2,E6", "--friction", "0.5")
+    assert none.returncode == 2 and "no form closure with friction on these edges" in none.stderr
+    for args, words in (
+        (("--edges", "E4,E8", "--friction", "0.5", "--contacts", "3"), "--contacts is 3"),
+        (("--edges", "E4", "--friction", "0.5"), "give two, three or four"),
+        (("--edges", "E4,E9", "--friction", "0.5"), "E9"),
+    ):
+        bad = run("solve", part, *args)
+        assert bad.returncode == 2 and "Traceback" not in bad.stderr, bad.stderr
+        assert words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
 def test_a_json_edge_table_with_distances_takes_friction(tmp_path):
     """A table written by hand: two opposite faces 2 apart (the centre 1 from each) and a
     third; with the distances column it solves, without it the one line names the column."""

@@ -19,6 +19,7 @@ from formclosure.app.document import (
     SolveOptions,
     StatusLine,
     file_error,
+    no_grasp_line,
     no_grasp_message,
     once,
     read,
@@ -36,6 +37,7 @@ from formclosure.search.object_optimal import (
     default_torque_scale,
     grasp_contacts,
     optimal_grasp,
+    with_cones,
 )
 
 
@@ -275,9 +277,10 @@ def _whole() -> Parser:
         "--contacts",
         type=int,
         choices=(2, 3, 4),
-        default=4,
+        default=None,
         metavar="K",
-        help="number of contacts, 2, 3 or 4 (default 4; fewer than four need --friction)",
+        help="number of contacts, 2, 3 or 4 (default 4; solve --edges: one per edge listed; "
+        "fewer than four need --friction)",
     )
     fixture = whole.add_argument_group("fixture constraints")
     fixture.add_argument(
@@ -486,15 +489,45 @@ class Progress(StatusLine):
             )
 
 
-def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> ObjectOptimalResult:
-    names = [s.strip() for s in labels.split(",") if s.strip()]
-    r = edge_optimal(table, names)
+def _edge_names(args) -> list[str]:
+    """``--edges``: the contact edges (two to four; repeats: two contacts on one edge), which
+    ``--contacts``, when given, must count."""
+    names = [s.strip() for s in args.edges.split(",") if s.strip()]
+    if args.contacts is not None and args.contacts != len(names):
+        raise UsageError(
+            f"formclosure: --edges lists {len(names)} edges but --contacts is {args.contacts}: "
+            "give one edge per contact (repeat an edge for two contacts on it)"
+        )
+    if len(names) not in (2, 3, 4):
+        raise UsageError(
+            f"formclosure: --edges lists {len(names)} edges: give two, three or four "
+            "(four without --friction)"
+        )
+    return names
+
+
+def _edge_result(
+    part, table: EdgeTable, names: list[str], margin, torque_scale, friction: float
+) -> ObjectOptimalResult:
+    """The edge-optimal grasp on ``names``: Algorithm 2 for four frictionless contacts, the
+    frictional search's proof of the one set otherwise (``edge_optimal(..., friction=)``)."""
+    frictional = friction > 0.0 or len(names) != 4
+    r = edge_optimal(table, names, friction=friction if frictional else None)
     contacts = (
         grasp_contacts(part, table, r.edges, r.torques, margin, torque_scale)
         if r.quality > 0
         else ()
     )
-    stats = {"search": "edges", "edge_sets": 1, "solved": 1}
+    extra = {}
+    if frictional:
+        contacts, extra = (
+            with_cones(contacts, friction),
+            {
+                "friction": friction,
+                "contact_count": len(names),
+            },
+        )
+    stats = {"search": "edges, friction" if frictional else "edges", "edge_sets": 1, "solved": 1}
     return ObjectOptimalResult(
         r.quality,
         tuple(c.edge for c in contacts),
@@ -505,14 +538,17 @@ def _edge_result(part, table: EdgeTable, labels: str, margin, torque_scale) -> O
         r.status,
         table,
         r,
-        r.quality + (r.diagnostics.gap if r.diagnostics else 0.0),
+        r.upper_bound if frictional else r.quality + (r.diagnostics.gap if r.diagnostics else 0.0),
         tuple(r.edges),
+        float(margin),
+        part.torque_scale(torque_scale) if isinstance(part, Polygon) else float(torque_scale),
+        **extra,
     )
 
 
 def _print_table(doc: dict) -> None:
     if not doc["form_closure"]:
-        print(f"no form-closure grasp: {doc['status']}")
+        print(no_grasp_line(doc["status"]))
     else:
         print(f"quality Q        {doc['quality']:.7f}")
         print(f"upper bound Q_f  {doc['upper_bound']:.7f}")
@@ -609,22 +645,18 @@ def _options(args) -> SolveOptions:
         allowed_edges=getattr(args, "allowed_edges", None),
         fixed=tuple(getattr(args, "fixed", ())),
         friction=getattr(args, "friction", 0.0),
-        contacts=getattr(args, "contacts", 4),
+        contacts=getattr(args, "contacts", None) or 4,
     )
 
 
 def _solve_edges(args) -> PartSolution:
-    """``--edges``: Algorithm 2 on the four given edges."""
+    """``--edges``: the edge-optimal grasp on the given edges (Algorithm 2 on four
+    frictionless contacts; with friction, two to four)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         if args.tolerance is not None:
             raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
-        if _options(args).frictional:
-            raise UsageError(
-                "formclosure: --edges solves four frictionless contacts (Algorithm 2); for "
-                "friction or other contact counts drop --edges (the API's edge_optimal(..., "
-                "friction=mu) takes two to four edges)"
-            )
+        names = _edge_names(args)
         if _options(args).constrained:
             raise UsageError(
                 "formclosure: keep-out zones, --allowed-edges and --fix constrain the "
@@ -639,7 +671,7 @@ def _solve_edges(args) -> PartSolution:
             if scale == "radius":
                 raise FormClosureError(f"{args.part}: --torque-scale radius needs a part outline")
             table, lam = part, float(scale)
-        result = _edge_result(part, table, args.edges, args.margin, scale)
+        result = _edge_result(part, table, names, args.margin, scale, args.friction)
     notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
     return PartSolution(part, result, lam, None, notes)
 

@@ -235,16 +235,27 @@ def once(notes: list[str]) -> list[str]:
 def no_grasp_message(result: ObjectOptimalResult, time_limit: float | None) -> str:
     """Why there is no grasp, in one line (the command's error and a batch row's)."""
     if result.status.startswith("time limit"):
-        return (
-            f"no grasp found within --time-limit {time_limit:g} s (the search had not "
-            "finished; give it more time)"
+        within = (
+            "its default time limit" if time_limit is None else f"--time-limit {time_limit:g} s"
         )
+        return f"no grasp found within {within} (the search had not finished; give it more time)"
     if result.status.startswith("memory limit"):
         return (
             "no grasp found before the search's queue reached its memory limit (the search "
             "had not finished; simplify the outline or coarsen the chord tolerance)"
         )
-    return f"no form-closure grasp is possible: {result.status}"
+    if result.status.startswith(PROVEN_NONE):  # (it says why)
+        return result.status
+    return f"no grasp found: {result.status}"
+
+
+PROVEN_NONE = ("no form-closure grasp", "no form closure")  # statuses that say there is none
+
+
+def no_grasp_line(status: str) -> str:
+    """A result without closure in one line: its status when that says so, else why none
+    was found, after ``no form-closure grasp:``."""
+    return status if status.startswith(PROVEN_NONE) else f"no form-closure grasp: {status}"
 
 
 def solve_document(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import html
 from datetime import UTC, datetime
 
+from formclosure.app.document import no_grasp_line
 from formclosure.display.picture import contacts_table, grasp_views, part_svg, rows_html
 
 STYLE = """
@@ -68,7 +69,7 @@ def html_report(
             f"has Q above {doc['upper_bound_global']:.7f} (certified gap {doc['gap']:.1e})"
         )
     else:
-        summary = f"<span class='bad'>no form-closure grasp: {html.escape(doc['status'])}</span>"
+        summary = f"<span class='bad'>{html.escape(no_grasp_line(doc['status']))}</span>"
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         f"<title>formclosure: {name}</title><style>{STYLE}</style></head><body>",

@@ -169,7 +169,12 @@ def part_svg(part, result=None, regions=None, margin: float = 0.0, width: int = 
 def summary(result) -> str:
     """'Q 0.3141075, optimal, gap 0' (a robust grasp: its worst case too)."""
     if not result.form_closure:
-        return f"no form closure: {result.status}"
+        status = result.status
+        return (
+            status
+            if status.startswith(("no form-closure", "no form closure"))
+            else (f"no form closure: {status}")
+        )
     text = f"Q {result.quality:.7g}, {result.status}"
     gap = getattr(result, "gap", None)
     if gap is not None and not isinstance(gap, np.ndarray):

@@ -151,6 +151,15 @@ def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale)
     return tuple(contacts)
 
 
+def with_cones(contacts: tuple, mu: float) -> tuple:
+    """The contacts with their friction cones' edges ``n + mu t``, ``n - mu t`` (``forces``)."""
+    forces = cones.cone_forces(np.array([c.angle for c in contacts]), mu)
+    return tuple(
+        replace(c, forces=tuple(tuple(float(x) for x in f) for f in cone))
+        for c, cone in zip(contacts, forces, strict=True)
+    )
+
+
 def default_torque_scale(part, torque_scale):
     """``"radius"`` for a part with an outline, 1 for an edge table, unless one is given."""
     if torque_scale is not None:
@@ -558,12 +567,7 @@ def _frictional_grasp(
         out.torques[b].copy(),
         float(out.quality[b]),
     )
-    contacts = grasp_contacts(part, table, best_set, torques, margin, torque_scale)
-    forces = cones.cone_forces(np.array([c.angle for c in contacts]), mu)
-    contacts = tuple(
-        replace(c, forces=tuple(tuple(float(x) for x in f) for f in cone))
-        for c, cone in zip(contacts, forces, strict=True)
-    )
+    contacts = with_cones(grasp_contacts(part, table, best_set, torques, margin, torque_scale), mu)
     if not out.finished:
         status = out.stopped
     else:
