@@ -520,13 +520,8 @@ def _edge_result(
     )
     extra = {}
     if frictional:
-        contacts, extra = (
-            with_cones(contacts, friction),
-            {
-                "friction": friction,
-                "contact_count": len(names),
-            },
-        )
+        contacts = with_cones(contacts, friction)
+        extra = {"friction": friction, "contact_count": len(names)}
     stats = {"search": "edges, friction" if frictional else "edges", "edge_sets": 1, "solved": 1}
     return ObjectOptimalResult(
         r.quality,

@@ -42,7 +42,7 @@ def _structure(angles, distances, torques, mu: float):
     kernel = compiled("_cones")
     if kernel is not None:
         below, above = kernel.grasp_facets(
-            *(np.asarray(x, dtype=float) for x in (angles, distances, torques)),
+            *(np.ascontiguousarray(x, dtype=float) for x in (angles, distances, torques)),
             float(mu),
             tri,
             SUPPORT_TOL,
