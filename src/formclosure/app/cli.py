@@ -19,7 +19,6 @@ from formclosure.app.document import (
     SolveOptions,
     StatusLine,
     file_error,
-    no_grasp_line,
     no_grasp_message,
     once,
     read,
@@ -29,6 +28,7 @@ from formclosure.app.document import (
 )
 from formclosure.base.errors import FormClosureError, MissingExtra
 from formclosure.base.extras import require
+from formclosure.base.status import no_grasp_line
 from formclosure.edge.edge_optimal import edge_optimal
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon

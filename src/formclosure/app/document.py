@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.base.errors import FormClosureError
+from formclosure.base.status import PROVEN_NONE
 from formclosure.friction.cones import check_contacts, check_friction
 from formclosure.geometry.polygon import GeometryWarning, Polygon
 from formclosure.readers import read_keep_out, read_part
@@ -247,15 +248,6 @@ def no_grasp_message(result: ObjectOptimalResult, time_limit: float | None) -> s
     if result.status.startswith(PROVEN_NONE):  # (it says why)
         return result.status
     return f"no grasp found: {result.status}"
-
-
-PROVEN_NONE = ("no form-closure grasp", "no form closure")  # statuses that say there is none
-
-
-def no_grasp_line(status: str) -> str:
-    """A result without closure in one line: its status when that says so, else why none
-    was found, after ``no form-closure grasp:``."""
-    return status if status.startswith(PROVEN_NONE) else f"no form-closure grasp: {status}"
 
 
 def solve_document(

@@ -11,7 +11,7 @@ from __future__ import annotations
 import html
 from datetime import UTC, datetime
 
-from formclosure.app.document import no_grasp_line
+from formclosure.base.status import no_grasp_line
 from formclosure.display.picture import contacts_table, grasp_views, part_svg, rows_html
 
 STYLE = """

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from formclosure.base.status import no_grasp_line
+
 COLOURS = {
     "part": "#eeeeee",
     "outline": "#8c8c8c",
@@ -169,12 +171,7 @@ def part_svg(part, result=None, regions=None, margin: float = 0.0, width: int = 
 def summary(result) -> str:
     """'Q 0.3141075, optimal, gap 0' (a robust grasp: its worst case too)."""
     if not result.form_closure:
-        status = result.status
-        return (
-            status
-            if status.startswith(("no form-closure", "no form closure"))
-            else (f"no form closure: {status}")
-        )
+        return no_grasp_line(result.status, "no form closure")
     text = f"Q {result.quality:.7g}, {result.status}"
     gap = getattr(result, "gap", None)
     if gap is not None and not isinstance(gap, np.ndarray):
