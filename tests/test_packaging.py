@@ -147,6 +147,34 @@ def test_solve_json_on_every_example_file(installed, example):
     assert doc["upper_bound_global"] >= doc["quality"] > 0
 
 
+def test_frictional_grasps_from_the_installed_wheel(installed):
+    """The frictional search's compiled kernels are in the wheel and run: three fingers on
+    the paper's part proven, and one set of two edges (``--edges``), with SciPy's optimisers
+    never imported (the climb and the certificate are compiled)."""
+    names = zipfile.ZipFile(installed["wheel"]).namelist()
+    for kernel in ("_cones", "_programme"):
+        assert any(n.startswith(f"formclosure/friction/kernels/{kernel}.") for n in names)
+    fc_bin = installed["bin"] / "formclosure"
+    for extra in (("--contacts", "3"), ("--edges", "E4,E8")):
+        done = _run(
+            [fc_bin, "solve", "paper_object.json", "--friction", "0.5", *extra, "--json"],
+            installed["work"],
+        )
+        doc = json.loads(done.stdout)
+        assert doc["status"] == "optimal" and doc["friction"] == 0.5, doc["status"]
+        assert all(len(c["forces"]) == 2 for c in doc["contacts"])
+    assert abs(doc["quality"] - 0.1806358) < 1e-6  # (the two-finger set E4, E8)
+    probe = (
+        "import sys, formclosure as fc\n"
+        "p = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8), (1.7, 0.5), "
+        "(3.6, -0.8), (0.8, -0.8)])\n"
+        "g = fc.optimal_grasp(p, friction=0.5, contacts=3)\n"
+        "print(g.status, round(g.quality, 7), 'scipy.optimize' in sys.modules)"
+    )
+    done = _run([installed["python"], "-I", "-c", probe], installed["work"])
+    assert done.stdout.split() == ["optimal", "0.4762763", "False"], done.stdout
+
+
 def test_python_dash_m_formclosure(installed):
     done = _run(
         [installed["python"], "-m", "formclosure", "table", "paper_object.json"], installed["work"]
