@@ -8,8 +8,10 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-# the compiled core (Cython) is rebuilt when its sources or the generated C kernels change
-CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard generated/c/*.h)
+# the compiled core (Cython) is rebuilt when its sources (.pyx, .pxd) or the generated C
+# kernels change
+CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard src/formclosure/*/kernels/*.pxd) \
+  $(wildcard generated/c/*.h)
 
 $(STAMP): pyproject.toml $(CORE)
 	$(PYTHON) -m venv $(VENV)

@@ -5,6 +5,7 @@ with the radius torque scale) or gets one typed error / one line and exit 2."""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import warnings
@@ -23,9 +24,20 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = np.array(json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"])
 
 
+GRIPS = {  # four frictionless contacts, and three frictional fingers
+    "frictionless": {},
+    "three fingers": {"friction": 0.5, "contacts": 3},
+}
+
+
 @pytest.fixture(scope="module")
 def unit_optimum():
     return fc.optimal_grasp(fc.Polygon(PAPER), 0.0)
+
+
+@functools.cache
+def unit_optimum_of(grip: str):
+    return fc.optimal_grasp(fc.Polygon(PAPER), 0.0, **GRIPS[grip])
 
 
 def attempt(call):
@@ -46,23 +58,26 @@ def attempt(call):
     shift=st.floats(-1e3, 1e3),
     angle=st.floats(0.0, 2 * math.pi),
 )
-def test_a_scaled_moved_turned_part_solves_as_at_unit_scale(
-    unit_optimum, exponent, mantissa, shift, angle
-):
+@pytest.mark.parametrize("grip", GRIPS)
+def test_a_scaled_moved_turned_part_solves_as_at_unit_scale(grip, exponent, mantissa, shift, angle):
+    """The same proven optimum (four frictionless contacts, or three frictional fingers) at
+    every scale the radius torque scale can take."""
+    unit = unit_optimum_of(grip)
     c, s = math.cos(angle), math.sin(angle)
     scale = mantissa * 10.0**exponent
     with np.errstate(over="ignore"):
         v = (PAPER @ np.array([[c, s], [-s, c]]) + shift) * scale
     if not np.all(np.isfinite(v)):
         return
-    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(v), 0.0))
+    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(v), 0.0, **GRIPS[grip]))
     if isinstance(got, fc.FormClosureError):
         # only where the part is too small for 1 / radius, or its offset swamps its size
         assert "too small" in str(got) or "distinct vertices" in str(got), str(got)
         return
     assert got.status == "optimal"
-    assert got.quality == pytest.approx(unit_optimum.quality, abs=1e-9)
-    assert [c.label for c in got.contacts] == [c.label for c in unit_optimum.contacts]
+    assert got.quality == pytest.approx(unit.quality, abs=1e-9)
+    assert [c.label for c in got.contacts] == [c.label for c in unit.contacts]
+    assert all(np.all(np.isfinite(c.point)) for c in got.contacts)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -76,11 +91,15 @@ def test_a_scaled_moved_turned_part_solves_as_at_unit_scale(
         max_size=8,
     )
 )
-def test_any_finite_vertices_solve_or_are_one_typed_error(vertices):
-    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(vertices), time_limit=5.0))
+@pytest.mark.parametrize(
+    "grip", [{}, {"friction": 0.1, "contacts": 2}, {"friction": 1e6, "contacts": 3}]
+)
+def test_any_finite_vertices_solve_or_are_one_typed_error(grip, vertices):
+    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(vertices), time_limit=5.0, **grip))
     if not isinstance(got, fc.FormClosureError):
         assert 0.0 <= got.quality <= got.upper_bound_global + 1e-9
         assert all(np.all(np.isfinite(c.point)) for c in got.contacts)
+        assert len(got.contacts) in (0, grip.get("contacts", 4))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -199,62 +218,6 @@ def test_every_reader_takes_any_finite_outline_or_says_why_in_one_line(tmp_path_
         if isinstance(direct, fc.FormClosureError) or isinstance(got, fc.FormClosureError):
             continue  # (a file may lose or merge what the direct polygon refuses, or the reverse)
         assert got.quality == pytest.approx(direct.quality, abs=1e-9), (fmt, vertices)
-
-
-@pytest.fixture(scope="module")
-def unit_frictional_optimum():
-    return fc.optimal_grasp(fc.Polygon(PAPER), friction=0.5, contacts=3)
-
-
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    exponent=st.integers(-305, 305),
-    mantissa=st.floats(1.0, 9.99),
-    shift=st.floats(-1e3, 1e3),
-    angle=st.floats(0.0, 2 * math.pi),
-)
-def test_a_scaled_moved_turned_part_grasped_with_friction_solves_as_at_unit_scale(
-    unit_frictional_optimum, exponent, mantissa, shift, angle
-):
-    """Three frictional fingers: the same proven optimum at every scale the radius torque
-    scale can take, or one typed error where the part is too small or its offset swamps it."""
-    c, s = math.cos(angle), math.sin(angle)
-    scale = mantissa * 10.0**exponent
-    with np.errstate(over="ignore"):
-        v = (PAPER @ np.array([[c, s], [-s, c]]) + shift) * scale
-    if not np.all(np.isfinite(v)):
-        return
-    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(v), friction=0.5, contacts=3))
-    if isinstance(got, fc.FormClosureError):
-        assert "too small" in str(got) or "distinct vertices" in str(got), str(got)
-        return
-    assert got.status == "optimal"
-    assert got.quality == pytest.approx(unit_frictional_optimum.quality, abs=1e-9)
-    assert [c.label for c in got.contacts] == [c.label for c in unit_frictional_optimum.contacts]
-    assert all(np.all(np.isfinite(c.point)) for c in got.contacts)
-
-
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    st.lists(
-        st.tuples(
-            st.floats(allow_nan=False, allow_infinity=False),
-            st.floats(allow_nan=False, allow_infinity=False),
-        ),
-        min_size=3,
-        max_size=8,
-    ),
-    st.sampled_from([0.1, 0.5, 1e6]),
-    st.sampled_from([2, 3]),
-)
-def test_any_finite_vertices_with_friction_solve_or_are_one_typed_error(vertices, mu, k):
-    got = attempt(
-        lambda: fc.optimal_grasp(fc.Polygon(vertices), friction=mu, contacts=k, time_limit=5.0)
-    )
-    if not isinstance(got, fc.FormClosureError):
-        assert 0.0 <= got.quality <= got.upper_bound_global + 1e-9
-        assert all(np.all(np.isfinite(c.point)) for c in got.contacts)
-        assert len(got.contacts) in (0, k)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

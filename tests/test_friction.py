@@ -112,6 +112,17 @@ def test_the_compiled_ball_radius_is_the_numpy_reference():
         assert np.mean(facet == want_facet) > 0.999, m
 
 
+def _random_contacts(rng, n: int, k: int):
+    """``n`` random sets of ``k`` contacts: angles, distances and torque boxes ``lo..hi``
+    (widths random, or 0, 0.25, 0.5: equal widths tie; a tenth of the boxes are points)."""
+    a = rng.uniform(0, 2 * np.pi, size=(n, k))
+    d = rng.normal(scale=0.5, size=(n, k))
+    lo = rng.normal(scale=0.5, size=(n, k))
+    width = rng.choice([0.0, 0.25, 0.5], size=(n, k))
+    width = np.where(rng.uniform(size=(n, k)) < 0.5, width, rng.uniform(0, 0.5, size=(n, k)))
+    return a, d, lo, lo + width * (rng.uniform(size=(n, 1)) > 0.1)
+
+
 def test_the_compiled_facets_and_split_are_the_numpy_reference():
     """``kernels._cones.grasp_facets`` (the facet structure a climb follows) against
     ``cones.supporting_planes``, and ``kernels._cones.box_bound``'s contact to split against
@@ -123,12 +134,7 @@ def test_the_compiled_facets_and_split_are_the_numpy_reference():
     for k in (2, 3, 4):
         for mu in (0.0, 0.3, 1.0, 1e6):
             n = 300
-            a = rng.uniform(0, 2 * np.pi, size=(n, k))
-            d = rng.normal(scale=0.5, size=(n, k))
-            lo = rng.normal(scale=0.5, size=(n, k))
-            width = rng.choice([0.0, 0.25, 0.5], size=(n, k))
-            width = np.where(rng.uniform(size=(n, k)) < 0.5, width, rng.uniform(size=(n, k)))
-            hi = lo + width * (rng.uniform(size=(n, 1)) > 0.1)  # (a tenth: points)
+            a, d, lo, hi = _random_contacts(rng, n, k)
             same = 0
             for b in range(n):
                 below, above = _cones.grasp_facets(
@@ -173,10 +179,7 @@ def test_the_compiled_grasp_and_box_radii_are_the_numpy_reference():
     for k in (2, 3, 4):
         for mu in (0.0, 0.3, 1.0, 1e6):
             n = 400
-            a = rng.uniform(0, 2 * np.pi, size=(n, k))
-            d = rng.normal(scale=0.5, size=(n, k))
-            lo = rng.normal(scale=0.5, size=(n, k))
-            hi = lo + rng.uniform(0, 0.5, size=(n, k)) * (rng.uniform(size=(n, 1)) > 0.1)
+            a, d, lo, hi = _random_contacts(rng, n, k)
             got, facet = _cones.grasp_radius(
                 a, d, lo, mu, friction._triples(2 * k), friction.SUPPORT_TOL
             )

@@ -12,8 +12,10 @@ the radius is the least signed distance from the origin to them (a point set's b
 time, one triple after another).
 """
 
-from libc.math cimport INFINITY, fabs, sqrt
+from libc.math cimport INFINITY
 from libc.stdlib cimport free, malloc
+
+from formclosure.friction.kernels._hull cimport plane, scale_of
 
 import numpy as np
 
@@ -23,64 +25,22 @@ cdef extern from "cones.h" nogil:
                              double *plus, double *minus)
 
 
-cdef double _scale(const double* points, Py_ssize_t m) noexcept nogil:
-    """The largest coordinate of ``points (m, 3)`` in magnitude."""
-    cdef double scale = 0.0
-    cdef Py_ssize_t q
-    for q in range(m):
-        scale = max(scale, fabs(points[3 * q]), fabs(points[3 * q + 1]),
-                    fabs(points[3 * q + 2]))
-    return scale
-
-
-cdef inline bint _plane(const double* points, Py_ssize_t m, long i, long j, long l, double scale,
-                 double tol, double* signed, bint* below, bint* above) noexcept nogil:
-    """The plane through points ``i, j, l`` (``cones.supporting_planes``'s test): False for
-    three points on one line; else its signed distance from the origin (``N . w_i / |N|``)
-    and whether every point lies below it, above it, to ``tol`` (the points are left as soon
-    as they lie on both sides: most planes are no facet's)."""
-    cdef double ax, ay, az, bx, by, bz, nx, ny, nz, norm, offset, eps, side, top, low
-    cdef Py_ssize_t q
-    ax = points[3 * j] - points[3 * i]
-    ay = points[3 * j + 1] - points[3 * i + 1]
-    az = points[3 * j + 2] - points[3 * i + 2]
-    bx = points[3 * l] - points[3 * i]
-    by = points[3 * l + 1] - points[3 * i + 1]
-    bz = points[3 * l + 2] - points[3 * i + 2]
-    nx = ay * bz - az * by
-    ny = az * bx - ax * bz
-    nz = ax * by - ay * bx
-    norm = sqrt(nx * nx + ny * ny + nz * nz)
-    if not norm > 1e-13 * scale * scale:  # three points on one line
-        return False
-    offset = nx * points[3 * i] + ny * points[3 * i + 1] + nz * points[3 * i + 2]
-    eps = tol * norm * scale
-    top = -INFINITY
-    low = INFINITY
-    for q in range(m):
-        side = (nx * points[3 * q] + ny * points[3 * q + 1] + nz * points[3 * q + 2]) - offset
-        top = max(top, side)
-        low = min(low, side)
-        if top > eps and low < -eps:
-            break
-    signed[0] = offset / norm
-    below[0] = top <= eps
-    above[0] = low >= -eps
-    return True
-
-
 cdef void _nearest(const double* points, Py_ssize_t m, const long[:, ::1] triples,
                    double tol, double* radius, long* facet) noexcept nogil:
     """The least signed distance from the origin to a supporting plane through three of
     ``points (m, 3)`` (row-major; ``inf`` when none) and the first triple at it."""
     cdef Py_ssize_t n_t = triples.shape[0], t
-    cdef double scale = _scale(points, m), best = INFINITY, signed, d
+    cdef double scale = scale_of(points, m), best = INFINITY, norm, offset, signed, d
+    cdef double ea[3]
+    cdef double eb[3]
+    cdef double n[3]
     cdef bint below, above
     cdef long best_t = 0
     for t in range(n_t):
-        if not _plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
-                      &signed, &below, &above):
+        if not plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
+                     ea, eb, n, &norm, &offset, &below, &above):
             continue
+        signed = offset / norm
         d = INFINITY
         if below:  # the hull below the plane
             d = signed
@@ -118,18 +78,21 @@ def grasp_facets(const double[::1] angles, const double[::1] distances,
     cdef unsigned char[::1] lo_side = below.view(np.uint8)
     cdef unsigned char[::1] hi_side = above.view(np.uint8)
     cdef double* points = <double*> malloc(3 * m * sizeof(double))
-    cdef double scale, signed
+    cdef double scale, norm, offset
+    cdef double ea[3]
+    cdef double eb[3]
+    cdef double n[3]
     cdef bint b, a
     if points == NULL:
         raise MemoryError("the wrenches of a grasp")
     with nogil:
         _grasp_points(angles, distances, torques, mu, points)
-        scale = _scale(points, m)
+        scale = scale_of(points, m)
         for t in range(n_t):
-            if _plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
-                      &signed, &b, &a):
-                lo_side[t] = b
-                hi_side[t] = a
+            plane(points, m, triples[t, 0], triples[t, 1], triples[t, 2], scale, tol,
+                  ea, eb, n, &norm, &offset, &b, &a)
+            lo_side[t] = b
+            hi_side[t] = a
     free(points)
     return below, above
 

@@ -27,6 +27,8 @@ maximises ``min_f a_f + c_f . eta``: the climb's step on the linearised facet di
 from libc.math cimport INFINITY, fabs, sqrt
 from libc.stdlib cimport free, malloc
 
+from formclosure.friction.kernels._hull cimport plane, scale_of
+
 import numpy as np
 
 
@@ -449,10 +451,13 @@ def structure_bounds(const double[:, ::1] angles, const double[:, ::1] distances
     cdef bint fine = _allocate(&sp, n_t, k)
     cdef double plus[3]
     cdef double minus[3]
-    cdef double scale, cubed, tol, ax, ay, az, bx, by, bz, nx, ny, nz, norm, offset, eps
-    cdef double side, top, low, orient, da, db, vx, vy, vz, d0, g, reach, ux, uy, uz, at
+    cdef double scale, cubed, tol, ax, ay, bx, by, nx, ny, nz, norm, offset
+    cdef double orient, da, db, vx, vy, vz, d0, g, reach, ux, uy, uz, at
     cdef double g0, dg, dnu, total, value, combo
-    cdef bint below, above, ok, any_valid, done, usable
+    cdef double ea[3]
+    cdef double eb[3]
+    cdef double nv[3]
+    cdef bint below, above, any_valid, done, usable
     if not (fine and w != NULL and centre != NULL and half != NULL and a_f != NULL
             and c_f != NULL and dn != NULL and y != NULL and valid != NULL):
         fine = False
@@ -467,36 +472,17 @@ def structure_bounds(const double[:, ::1] angles, const double[:, ::1] distances
                     for p in range(3):
                         w[3 * (2 * c) + p] = plus[p]
                         w[3 * (2 * c + 1) + p] = minus[p]
-                scale = 0.0
-                for p in range(3 * m):
-                    scale = max(scale, fabs(w[p]))
+                scale = scale_of(w, m)
                 cubed = scale * scale * scale
                 tol = relative * cubed
                 any_valid = False
                 done = False
                 for t in range(n_t):
                     i, j, l = triples[t, 0], triples[t, 1], triples[t, 2]
-                    ax = w[3 * j] - w[3 * i]
-                    ay = w[3 * j + 1] - w[3 * i + 1]
-                    az = w[3 * j + 2] - w[3 * i + 2]
-                    bx = w[3 * l] - w[3 * i]
-                    by = w[3 * l + 1] - w[3 * i + 1]
-                    bz = w[3 * l + 2] - w[3 * i + 2]
-                    nx = ay * bz - az * by
-                    ny = az * bx - ax * bz
-                    nz = ax * by - ay * bx
-                    norm = sqrt(nx * nx + ny * ny + nz * nz)
-                    offset = nx * w[3 * i] + ny * w[3 * i + 1] + nz * w[3 * i + 2]
-                    eps = support_tol * norm * scale
-                    top = -INFINITY
-                    low = INFINITY
-                    for q in range(m):
-                        side = (nx * w[3 * q] + ny * w[3 * q + 1] + nz * w[3 * q + 2]) - offset
-                        top = max(top, side)
-                        low = min(low, side)
-                    ok = norm > 1e-13 * scale * scale  # three points not on one line
-                    below = ok and top <= eps
-                    above = ok and low >= -eps
+                    plane(w, m, i, j, l, scale, support_tol, ea, eb, nv, &norm, &offset,
+                          &below, &above)  # (neither for three points on one line)
+                    ax, ay, bx, by = ea[0], ea[1], eb[0], eb[1]
+                    nx, ny, nz = nv[0], nv[1], nv[2]
                     valid[t] = below or above
                     a_f[t] = INFINITY
                     for r in range(k):
