@@ -61,7 +61,8 @@ def extensions() -> list[Extension]:
                 ".".join(rel.parts),
                 [str(pyx.relative_to(ROOT))],
                 include_dirs=["generated/c"],
-                extra_compile_args=["-O3", *openmp],
+                # no fused multiply-adds: the kernels round as their NumPy references do
+                extra_compile_args=["-O3", "-ffp-contract=off", *openmp],
                 extra_link_args=openmp,
             )
         )

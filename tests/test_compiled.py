@@ -7,7 +7,7 @@ import pytest
 
 from formclosure.base.backend import backend_in_use
 from formclosure.crosscheck import _solver
-from formclosure.edge import class_optimum
+from formclosure.edge import class_optimum, edge_optimal
 from formclosure.edge.certificate import certify_many, class_upper_bound
 from formclosure.edge.class_optimum import class_optima
 from formclosure.edge.closure_region import class_margins
@@ -153,6 +153,47 @@ def test_compiled_and_numpy_edge_optima_agree():
     np.testing.assert_allclose(fast.quality, ref.quality, atol=1e-12)
     assert fast.status == ref.status
     assert fast.certified[fast.quality > 0].all()
+
+
+@pytest.mark.parametrize("cutoff", [None, 0.2, "per set"])
+def test_the_compiled_driver_is_the_staged_steps(cutoff, monkeypatch):
+    """``kernels/_edge_optimal.pyx`` (every stage of a set in one call) gives what the staged
+    steps give, field by field, degenerate sets included; the sets it defers (a class its
+    multipliers do not certify) go through the staged steps and are merged in."""
+    angles, lo, hi = _with_degenerate_sets()
+    edges = np.tile(np.arange(4), (len(angles), 1))
+    edges[:40, 1] = 0  # the two contacts on one edge are on one edge
+    edges[160:170] = (0, 0, 1, 1)  # two edges only
+    cut = np.random.default_rng(3).uniform(0, 0.4, len(angles)) if cutoff == "per set" else cutoff
+    staged = edge_optimal._staged_edge_optima
+    deferred = []
+
+    def spy(a, *args):
+        deferred.append(len(a))
+        return staged(a, *args)
+
+    monkeypatch.setattr(edge_optimal, "_staged_edge_optima", spy)
+    fast = edge_optimal_contacts_many(angles, lo, hi, edges, cutoff=cut, backend="compiled")
+    assert 0 < sum(deferred) < 0.05 * len(angles)
+    broadcast = None if cut is None else np.broadcast_to(cut, (len(angles),))
+    ref = staged(angles, lo, hi, edges, "batched", "compiled", broadcast)
+    assert fast.status == ref.status
+    words = edge_optimal.STATUS
+    seen = {key for key, word in words.items() if word in fast.status}
+    assert {"optimal", "edges", "gap", "box"} | ({"below"} if cut is not None else set()) <= seen
+    for name in edge_optimal.BATCH_ARRAYS + ("upper_bound",):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), atol=1e-12)
+    for name in edge_optimal.CERT_FIELDS:
+        np.testing.assert_allclose(
+            getattr(fast.certificates, name), getattr(ref.certificates, name), atol=1e-9
+        )
+    assert [fast.searched(k) for k in range(len(angles))] == [
+        ref.searched(k) for k in range(len(angles))
+    ]
+    numpy = edge_optimal_contacts_many(angles, lo, hi, edges, cutoff=cut, backend="numpy")
+    both = fast.certified & numpy.certified
+    assert both.sum() > 100
+    np.testing.assert_allclose(fast.quality[both], numpy.quality[both], atol=1e-12)
 
 
 def test_class_upper_bound_is_never_below_the_class_optimum():

@@ -28,10 +28,10 @@ from formclosure.readers import read_part
 import numpy as np
 from formclosure.edge.kernels import _front
 from formclosure.model.force_space import bounds_and_case
-from formclosure.edge import class_optimum
+from formclosure.edge.kernels import _edge_optimal
 calls = []
-kernel = class_optimum._compiled_class_optima
-class_optimum._compiled_class_optima = lambda *a: calls.append(1) or kernel(*a)
+kernel = _edge_optimal.edge_optima
+_edge_optimal.edge_optima = lambda *a: calls.append(1) or kernel(*a)
 part, notes = read_part("paper_object.json")
 angles = np.random.default_rng(0).uniform(-7, 7, (50, 4))
 front = max(float(np.abs(a - b).max()) for a, b in zip(

@@ -7,5 +7,6 @@ orientation classes hold form closure), ``interior_point`` (the class optimum's 
 paper's way, with ``candidates``, ``constraints`` eq. 32, ``polynomials``, ``lagrange_newton``),
 and ``edge_optimal`` (the public entry points).  ``kernels/`` holds their compiled twins
 (Cython): ``_interior_point`` (``interior_point`` and ``structure_newton``),
-``_class_optimum`` and the first stages (``_front``).
+``_class_optimum``, the first stages (``_front``) and all stages of a batch in one call
+(``_edge_optimal``).
 """

@@ -170,6 +170,16 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
     return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
 
 
+def kernel_constants() -> tuple:
+    """What the compiled steps read of the reference's constants: the fixed-torque width, the
+    first barrier parameter, the interior point's nine constants, Newton's steps and the
+    certificate's three tolerances."""
+    params = (ip.MAX_ITERATIONS, ip.TOLERANCE, ip.KAPPA, ip.ARMIJO, ip.BARRIER_TOL)
+    params = tuple(float(x) for x in params + (ip.MU_FACTOR, ip.MU_MIN, ip.MAX_DAMPING, ip.DAMP0))
+    tols = (float(FACE_TOL), float(BOUND_TOL), float(RESIDUAL_TOL))
+    return float(ip.FIXED_WIDTH), float(ip.MU_START), params, int(structure_newton.STEPS), tols
+
+
 def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:
     """``class_optima`` by ``kernels/_class_optimum.pyx`` (the same steps); the problems that
     Newton's multipliers do not certify are finished by :func:`_finish`."""
@@ -179,8 +189,7 @@ def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> Cla
     lo, hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
     cut = np.full(n, -np.inf) if cutoff is None else np.broadcast_to(cutoff, (n,))
     cut = np.array(cut, dtype=float)  # writable, so one kernel signature (interior_point)
-    params = (ip.MAX_ITERATIONS, ip.TOLERANCE, ip.KAPPA, ip.ARMIJO, ip.BARRIER_TOL)
-    params = tuple(float(x) for x in params + (ip.MU_FACTOR, ip.MU_MIN, ip.MAX_DAMPING, ip.DAMP0))
+    fixed_width, mu_start, params, steps, tols = kernel_constants()
     ipm = InteriorPointResult(
         np.empty((n, 4)),
         np.empty(n),
@@ -210,11 +219,11 @@ def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> Cla
             hi,
             np.ascontiguousarray(closure_point, dtype=float),
             cut,
-            float(ip.FIXED_WIDTH),
-            float(ip.MU_START),
+            fixed_width,
+            mu_start,
             params,
-            structure_newton.STEPS,
-            (float(FACE_TOL), float(BOUND_TOL), float(RESIDUAL_TOL)),
+            steps,
+            tols,
             ipm.tau,
             ipm.t,
             ipm.face_multipliers,

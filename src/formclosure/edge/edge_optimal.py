@@ -16,8 +16,11 @@ Every stage works on a leading set axis; only the sets still undecided after a s
    bounded below it, and ``Diagnostics.gap`` is the proven distance to the true optimum.
 
 ``edge_optimal`` is the batch of one.  ``method="enumeration"`` runs step 4 for every class
-(the paper's route, kept for reproduction and comparison).  With the compiled backend, steps
-1-2 run as one compiled kernel (``kernels/_front.pyx``; the NumPy functions are the reference).
+(the paper's route, kept for reproduction and comparison).  With the compiled backend every
+stage of a set runs in one compiled call (``kernels/_edge_optimal.pyx``); a set with a class
+that Newton's multipliers do not certify is deferred to the staged steps (stages 1-2 by
+``kernels/_front.pyx``, 3 by ``kernels/_class_optimum.pyx``, then the NumPy finish and the
+enumeration), and the NumPy functions are the reference.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import numpy as np
 from formclosure.base.backend import backend_in_use
 from formclosure.base.errors import InvalidEdgeSet
 from formclosure.edge.certificate import Certificate, Certificates, certify_many
-from formclosure.edge.class_optimum import class_optima
+from formclosure.edge.class_optimum import class_optima, kernel_constants
 from formclosure.edge.closure_region import POSITIVE_TOL, class_margins
 from formclosure.edge.result import Diagnostics, EdgeOptimalResult
 from formclosure.edge.structures import STRUCTURES
@@ -43,6 +46,16 @@ from formclosure.model.wrench import ORIENTATIONS
 
 METHODS = ("batched", "enumeration")
 CERT_FIELDS = tuple(Certificates.__dataclass_fields__)
+BATCH_ARRAYS = (
+    "quality",
+    "torques",
+    "certified",
+    "case",
+    "orientation",
+    "iterations",
+    "candidates",
+    "gap",
+)
 GAP_TOL = 1e-10  # a class whose proven bound is this close to its value is solved
 STATUS = {
     "optimal": "optimal",
@@ -210,11 +223,82 @@ def edge_optimal_contacts_many(
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    angles = np.asarray(angles, dtype=float).reshape(-1, 4)
-    lo = np.asarray(lo, dtype=float).reshape(-1, 4)
-    hi = np.asarray(hi, dtype=float).reshape(-1, 4)
+    angles = np.ascontiguousarray(angles, dtype=float).reshape(-1, 4)
+    lo = np.ascontiguousarray(lo, dtype=float).reshape(-1, 4)
+    hi = np.ascontiguousarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
+    cut = None if cutoff is None else np.broadcast_to(np.asarray(cutoff, dtype=float), (n,))
+    compiled = backend_in_use(backend) == "compiled"
+    if compiled and method == "batched":
+        return _compiled_edge_optima(angles, lo, hi, edges, cut, backend)
+    return _staged_edge_optima(angles, lo, hi, edges, method, backend, cut)
+
+
+def compiled_constants() -> tuple:
+    """The constants ``kernels/_edge_optimal.pyx`` reads, in its order."""
+    fixed_width, mu_start, params, steps, tols = kernel_constants()
+    return (float(GAP_LIMIT), POSITIVE_TOL, GAP_TOL, fixed_width, mu_start, steps) + params + tols
+
+
+def _compiled_edge_optima(angles, lo, hi, edges, cut, backend) -> EdgeOptimalBatch:
+    """Every set by the one compiled call; the sets it defers (a class its multipliers do not
+    certify, values that are not numbers) by the staged steps, merged in."""
+    from formclosure.edge.kernels import _edge_optimal as kernel
+
+    n = angles.shape[0]
+    edges = np.ascontiguousarray(edges, dtype=np.int64)
+    limit = np.full(n, -np.inf) if cut is None else np.ascontiguousarray(cut, dtype=float)
+    out = kernel.edge_optima(angles, lo, hi, edges, limit, compiled_constants())
+    words = [_WORDS[c] for c in out["status"].tolist()]
+    problem_sets = np.repeat(np.arange(n), out["problems"])
+    paths = [STAGES[:2]] * problem_sets.size
+    cert = Certificates(*(out["cert_" + name] for name in CERT_FIELDS))
+    deferred = np.flatnonzero(out["deferred"])
+    if deferred.size:
+        sub = _staged_edge_optima(
+            angles[deferred],
+            lo[deferred],
+            hi[deferred],
+            edges[deferred],
+            "batched",
+            backend,
+            None if cut is None else cut[deferred],
+        )
+        for name in BATCH_ARRAYS:
+            out[name][deferred] = getattr(sub, name)
+        for name in CERT_FIELDS:
+            getattr(cert, name)[deferred] = getattr(sub.certificates, name)
+        for j, k in enumerate(deferred.tolist()):
+            words[k] = sub.status[j]
+        keep = np.flatnonzero(~out["deferred"][problem_sets])
+        paths = [paths[p] for p in keep.tolist()] + list(sub.problem_paths)
+        problem_sets = np.concatenate([problem_sets[keep], deferred[sub.problem_sets]])
+    return EdgeOptimalBatch(
+        out["quality"],
+        out["torques"],
+        out["certified"],
+        out["upper_bound"],
+        tuple(words),
+        edges,
+        angles,
+        lo,
+        hi,
+        out["case"],
+        out["orientation"],
+        out["iterations"],
+        out["candidates"],
+        out["gap"],
+        cert,
+        problem_sets,
+        tuple(paths),
+    )
+
+
+def _staged_edge_optima(angles, lo, hi, edges, method, backend, cut) -> EdgeOptimalBatch:
+    """The stages of the module docstring, each over every set still open (the reference; with
+    the compiled backend stages 1-3 call the compiled kernels)."""
+    n = angles.shape[0]
     compiled = backend_in_use(backend) == "compiled"
     if compiled:  # stages 1-2 compiled ahead of time (the NumPy functions stay the reference)
         from formclosure.edge.kernels import _front as front
@@ -256,7 +340,6 @@ def edge_optimal_contacts_many(
     path_p: list[tuple[str, ...]] = [()] * sets.size
     planes_p = planes.take(rows)
     pruned_p = np.zeros(sets.size, dtype=bool)
-    cut = None if cutoff is None else np.broadcast_to(np.asarray(cutoff, dtype=float), (n,))
     if method == "batched" and sets.size:
         opt = class_optima(
             angles[sets],

@@ -57,6 +57,14 @@ def face_planes(angles: np.ndarray) -> FacePlanes:
     return FacePlanes(det_rows, full[..., 1:3, :], offset[..., 3])
 
 
+def normal_gram(b: np.ndarray) -> np.ndarray:
+    """``B_l^T B_l`` of normal rows ``(..., 2, 4)``: ``(..., 4, 4)``, as the sum of the two
+    products, without fused multiply-adds (bit for bit what the compiled kernels compute; a
+    matrix product's rounding depends on the BLAS)."""
+    x, y = b[..., 0, :], b[..., 1, :]
+    return x[..., :, None] * x[..., None, :] + y[..., :, None] * y[..., None, :]
+
+
 @dataclass(frozen=True)
 class ClassFaces:
     """The faces of ``N`` problems (edge set and orientation class), ready to evaluate.
@@ -76,8 +84,7 @@ class ClassFaces:
         b = planes.normal_rows  # (N, 4, 2, 4)
         n = g.shape[0]
         rows = np.concatenate([g, b.reshape(n, 8, 4)], axis=1)
-        btb = np.matmul(np.swapaxes(b, 2, 3), b).reshape(n, 4, 16)
-        return ClassFaces(rows, planes.normal_z, btb)
+        return ClassFaces(rows, planes.normal_z, normal_gram(b).reshape(n, 4, 16))
 
     @property
     def g(self) -> np.ndarray:

@@ -141,6 +141,122 @@ cdef bint _certificate(
     return q > 0.0 and res <= residual_tol * scale
 
 
+cdef void class_optimum_one(
+    const double *rows, const double *nz, const double *btb, const double *lo, const double *hi,
+    const double *point, double cut, double fixed_width, double mu_start, const double *params,
+    int steps, const double *tols, double *itau, double *it_t, double *iz, double *ilo,
+    double *ihi, unsigned char *conv, int64_t *iters, unsigned char *bel, double *tau,
+    double *qual, double *resid, unsigned char *active, unsigned char *alo, unsigned char *ahi,
+    double *mult, unsigned char *settled,
+) noexcept nogil:
+    """One problem through the steps of ``class_optima`` (module docstring): the
+    interior-point iterate (``itau``, ``it_t``, ``iz``, ``ilo``, ``ihi``, ``conv``, ``iters``,
+    ``bel``) and the final point ``tau``, its quality, residual, masks and multipliers;
+    ``settled``: certified by Newton's multipliers, or proven below ``cut``."""
+    cdef unsigned char free[4]
+    cdef unsigned char act[4]
+    cdef unsigned char fixed[4]
+    cdef double bound[4]
+    cdef double mu0[4]
+    cdef double x[9]
+    cdef double start[4]
+    cdef double d[4]
+    cdef double clipped[4]
+    cdef double new_tau[4]
+    cdef double guess[4]
+    cdef double mu, inv_sum, z_sum, new_q, start_q
+    cdef bint fixed_m, lower, upper, in_active, better
+    cdef int f, m
+    # interior_start, then interior_point's first iterate
+    _start(rows, nz, lo, hi, point, start)
+    for m in range(4):
+        free[m] = not hi[m] - lo[m] <= fixed_width * (1.0 + fabs(lo[m]) + fabs(hi[m]))
+        itau[m] = start[m] if free[m] else lo[m]
+    it_t[0] = 0.5 * _least_distance(rows, nz, itau, d)
+    inv_sum = 0.0
+    for f in range(4):
+        inv_sum += _div(1.0, d[f] - it_t[0])
+    mu = _div(1.0, inv_sum)
+    for f in range(4):
+        iz[f] = _div(mu, d[f] - it_t[0])
+    for m in range(4):
+        if free[m]:
+            ilo[m] = _div(mu, itau[m] - lo[m])
+            ihi[m] = _div(mu, hi[m] - itau[m])
+        else:
+            ilo[m] = 0.0
+            ihi[m] = 0.0
+    mu *= mu_start
+    conv[0] = False
+    iters[0] = 0
+    bel[0] = False
+    solve_one(
+        rows, nz, btb, lo, hi, free, itau, it_t, iz, ilo, ihi, &mu, conv, iters, params, cut, bel,
+    )
+    if bel[0]:
+        # below the cutoff: the iterate stays, a lower bound (as the reference: its quality,
+        # no certificate, settled)
+        for m in range(4):
+            tau[m] = itau[m]
+        qual[0] = max(_least_distance(rows, nz, itau, d), 0.0)
+        resid[0] = INFINITY
+        settled[0] = True
+        z_sum = 0.0
+        for f in range(4):
+            z_sum += max(iz[f], 0.0)
+        for f in range(4):
+            mult[f] = max(iz[f], 0.0) / max(z_sum, 1e-300)
+            active[f] = False
+            alo[f] = False
+            ahi[f] = False
+        return
+    # identify and polish (structure_newton)
+    min_distance_minus(rows, nz, itau, it_t[0], d)  # the slacks
+    z_sum = 0.0
+    for f in range(4):
+        z_sum += max(iz[f], 0.0)
+        act[f] = iz[f] > d[f]
+    for f in range(4):
+        mu0[f] = max(iz[f], 0.0) / max(z_sum, 1e-300)
+    for m in range(4):
+        fixed_m = not free[m]
+        lower = ilo[m] > itau[m] - lo[m] or fixed_m
+        upper = ihi[m] > hi[m] - itau[m] and not fixed_m
+        in_active = False
+        for f in range(4):
+            in_active = in_active or (act[f] and f != m)
+        lower = lower or (not in_active and not upper)
+        fixed[m] = lower or upper
+        if upper:
+            bound[m] = hi[m]
+        elif in_active:
+            bound[m] = lo[m]
+        else:
+            bound[m] = itau[m]
+        x[m] = bound[m] if fixed[m] else itau[m]
+        clipped[m] = min(max(itau[m], lo[m]), hi[m])
+        x[4 + m] = mu0[m]
+    x[8] = it_t[0]
+    start_q = _least_distance(rows, nz, clipped, d)
+    newton_one(rows, nz, btb, x, act, fixed, bound, steps)
+    for m in range(4):
+        new_tau[m] = min(max(x[m], lo[m]), hi[m])
+    new_q = _least_distance(rows, nz, new_tau, d)
+    if new_q != new_q:
+        new_q = -INFINITY
+    better = new_q >= start_q - 1e-14 * (1.0 + fabs(start_q))
+    for m in range(4):
+        if better:
+            tau[m] = new_tau[m]
+            guess[m] = x[4 + m]
+        else:
+            tau[m] = min(max(itau[m], lo[m]), hi[m])
+            guess[m] = mu0[m]
+    settled[0] = _certificate(
+        rows, nz, lo, hi, tau, guess, tols, active, alo, ahi, mult, resid, qual,
+    )
+
+
 def _u8(a):
     """A boolean array as bytes, the same memory (typed memoryviews take no NumPy bool)."""
     return a.view(np.uint8)
@@ -151,10 +267,7 @@ def class_optima_all(
     int steps, tols, ipm_tau, ipm_t, ipm_z, ipm_lo, ipm_hi, converged, iterations, below, tau,
     quality, residual, active, at_lo, at_hi, multipliers, settled,
 ):
-    """Every problem through the steps of ``class_optima`` (module docstring); the outputs in
-    place: the interior-point iterate (``ipm_*``, ``converged``, ``iterations``, ``below``)
-    and, per problem, the final point, its quality, residual, masks and multipliers;
-    ``settled``: certified by Newton's multipliers, or proven below its cutoff."""
+    """Every problem through :func:`class_optimum_one`, the outputs in place (one row each)."""
     cdef const double[:, :, ::1] r = rows
     cdef const double[:, ::1] n_z = nz
     cdef const double[:, :, ::1] b = btb
@@ -179,121 +292,19 @@ def class_optima_all(
     cdef double[:, ::1] mult = multipliers
     cdef unsigned char[::1] sett = _u8(settled)
     cdef Py_ssize_t n = lo_v.shape[0], p
-    cdef unsigned char free[4]
-    cdef unsigned char act[4]
-    cdef unsigned char fixed[4]
-    cdef double bound[4]
-    cdef double mu0[4]
-    cdef double x[9]
     cdef double p9[9]
     cdef double t3[3]
-    cdef double start[4]
-    cdef double d[4]
-    cdef double clipped[4]
-    cdef double new_tau[4]
-    cdef double guess[4]
-    cdef double mu, inv_sum, z_sum, new_q, start_q
-    cdef bint fixed_m, lower, upper, in_active, better
-    cdef int f, m, k
+    cdef int k
     for k in range(9):
         p9[k] = float(params[k])
     for k in range(3):
         t3[k] = float(tols[k])
     with nogil:
-        for p in range(n):  # each problem through every step (they are independent)
-            # interior_start, then interior_point's first iterate
-            _start(&r[p, 0, 0], &n_z[p, 0], &lo_v[p, 0], &hi_v[p, 0], &pt[p, 0], start)
-            for m in range(4):
-                free[m] = not hi_v[p, m] - lo_v[p, m] <= fixed_width * (
-                    1.0 + fabs(lo_v[p, m]) + fabs(hi_v[p, m])
-                )
-                itau[p, m] = start[m] if free[m] else lo_v[p, m]
-            it_t[p] = 0.5 * _least_distance(&r[p, 0, 0], &n_z[p, 0], &itau[p, 0], d)
-            inv_sum = 0.0
-            for f in range(4):
-                inv_sum += _div(1.0, d[f] - it_t[p])
-            mu = _div(1.0, inv_sum)
-            for f in range(4):
-                iz[p, f] = _div(mu, d[f] - it_t[p])
-            for m in range(4):
-                if free[m]:
-                    ilo[p, m] = _div(mu, itau[p, m] - lo_v[p, m])
-                    ihi[p, m] = _div(mu, hi_v[p, m] - itau[p, m])
-                else:
-                    ilo[p, m] = 0.0
-                    ihi[p, m] = 0.0
-            mu *= mu_start
-            conv[p] = False
-            iters[p] = 0
-            bel[p] = False
-            solve_one(
-                &r[p, 0, 0], &n_z[p, 0], &b[p, 0, 0], &lo_v[p, 0], &hi_v[p, 0], free,
-                &itau[p, 0], &it_t[p], &iz[p, 0], &ilo[p, 0], &ihi[p, 0], &mu, &conv[p],
-                &iters[p], p9, cut[p], &bel[p],
+        for p in range(n):  # the problems are independent
+            class_optimum_one(
+                &r[p, 0, 0], &n_z[p, 0], &b[p, 0, 0], &lo_v[p, 0], &hi_v[p, 0], &pt[p, 0],
+                cut[p], fixed_width, mu_start, p9, steps, t3, &itau[p, 0], &it_t[p],
+                &iz[p, 0], &ilo[p, 0], &ihi[p, 0], &conv[p], &iters[p], &bel[p], &tau_v[p, 0],
+                &qual[p], &resid[p], &act_v[p, 0], &alo[p, 0], &ahi[p, 0], &mult[p, 0],
+                &sett[p],
             )
-            if bel[p]:
-                continue
-            # identify and polish (structure_newton)
-            min_distance_minus(&r[p, 0, 0], &n_z[p, 0], &itau[p, 0], it_t[p], d)  # the slacks
-            z_sum = 0.0
-            for f in range(4):
-                z_sum += max(iz[p, f], 0.0)
-                act[f] = iz[p, f] > d[f]
-            for f in range(4):
-                mu0[f] = max(iz[p, f], 0.0) / max(z_sum, 1e-300)
-            for m in range(4):
-                fixed_m = not free[m]
-                lower = ilo[p, m] > itau[p, m] - lo_v[p, m] or fixed_m
-                upper = ihi[p, m] > hi_v[p, m] - itau[p, m] and not fixed_m
-                in_active = False
-                for f in range(4):
-                    in_active = in_active or (act[f] and f != m)
-                lower = lower or (not in_active and not upper)
-                fixed[m] = lower or upper
-                if upper:
-                    bound[m] = hi_v[p, m]
-                elif in_active:
-                    bound[m] = lo_v[p, m]
-                else:
-                    bound[m] = itau[p, m]
-                x[m] = bound[m] if fixed[m] else itau[p, m]
-                clipped[m] = min(max(itau[p, m], lo_v[p, m]), hi_v[p, m])
-                x[4 + m] = mu0[m]
-            x[8] = it_t[p]
-            start_q = _least_distance(&r[p, 0, 0], &n_z[p, 0], clipped, d)
-            newton_one(&r[p, 0, 0], &n_z[p, 0], &b[p, 0, 0], x, act, fixed, bound, steps)
-            for m in range(4):
-                new_tau[m] = min(max(x[m], lo_v[p, m]), hi_v[p, m])
-            new_q = _least_distance(&r[p, 0, 0], &n_z[p, 0], new_tau, d)
-            if new_q != new_q:
-                new_q = -INFINITY
-            better = new_q >= start_q - 1e-14 * (1.0 + fabs(start_q))
-            for m in range(4):
-                if better:
-                    tau_v[p, m] = new_tau[m]
-                    guess[m] = x[4 + m]
-                else:
-                    tau_v[p, m] = min(max(itau[p, m], lo_v[p, m]), hi_v[p, m])
-                    guess[m] = mu0[m]
-            sett[p] = _certificate(
-                &r[p, 0, 0], &n_z[p, 0], &lo_v[p, 0], &hi_v[p, 0], &tau_v[p, 0], guess, t3,
-                &act_v[p, 0], &alo[p, 0], &ahi[p, 0], &mult[p, 0], &resid[p], &qual[p],
-            )
-        # the problems below their cutoff keep the iterate, a lower bound (as the reference:
-        # its quality, no certificate, settled)
-        for p in range(n):
-            if not bel[p]:
-                continue
-            for m in range(4):
-                tau_v[p, m] = itau[p, m]
-            qual[p] = max(_least_distance(&r[p, 0, 0], &n_z[p, 0], &itau[p, 0], d), 0.0)
-            resid[p] = INFINITY
-            sett[p] = True
-            z_sum = 0.0
-            for f in range(4):
-                z_sum += max(iz[p, f], 0.0)
-            for f in range(4):
-                mult[p, f] = max(iz[p, f], 0.0) / max(z_sum, 1e-300)
-                act_v[p, f] = False
-                alo[p, f] = False
-                ahi[p, f] = False

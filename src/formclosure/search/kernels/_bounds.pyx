@@ -807,6 +807,139 @@ cdef Py_ssize_t _emit(
             idx[j] = idx[j - 1] + 1
 
 
+cdef extern from *:
+    int __builtin_popcountll(unsigned long long) nogil
+    int __builtin_ctzll(unsigned long long) nogil
+
+
+cdef void _covering(
+    const double *sup, Py_ssize_t n, Py_ssize_t k_dir, double level, int64_t limit,
+    int64_t[:, ::1] o, int64_t *counters,
+) noexcept nogil:
+    """``covering_sets`` on a ``(n, k_dir)`` row-major support table: the rows into ``o``
+    (as many as fit), ``counters[0]`` the sets, ``counters[1]`` the nodes (``-1``, ``-1``:
+    out of memory)."""
+    cdef int words = (k_dir + 63) >> 6
+    cdef uint64_t *bits = <uint64_t *> malloc(((n + 6) * words + k_dir + 1) * sizeof(uint64_t))
+    cdef int64_t *ints = <int64_t *> malloc((2 * k_dir + 2 * n + 4) * sizeof(int64_t))
+    if bits == NULL or ints == NULL:
+        free(bits)
+        free(ints)
+        counters[0] = counters[1] = -1
+        return
+    cdef uint64_t *masks = bits  # (n, words): bit k of edge e: it covers direction k
+    cdef uint64_t *full = bits + n * words
+    cdef uint64_t *covered = full + words  # (5, words): per depth
+    cdef uint64_t *by_dir = covered + 5 * words  # (k_dir,): bit e: edge e covers it
+    cdef int64_t *count = ints
+    cdef int64_t *order = ints + k_dir
+    cdef int64_t *start = order + k_dir  # (n + 2,)
+    cdef int64_t *allowed = start + n + 2  # (n,)
+    cdef const double *row
+    cdef uint64_t chosen[5]
+    cdef uint64_t excl[5]
+    cdef uint64_t tried[5]
+    cdef uint64_t cand[5]
+    cdef int64_t picks[4]
+    cdef int64_t pos[5]
+    cdef Py_ssize_t scan[5]  # where the node's first uncovered direction is in ``order``
+    cdef uint64_t one = 1, bit, x
+    cdef Py_ssize_t total = 0, nodes = 0, e, k, t, cc
+    cdef int depth = 0, w, na
+    cdef bint enter = True, done, finished
+    for w in range(words * (n + 6)):
+        bits[w] = 0
+    for k in range(k_dir):
+        by_dir[k] = 0
+    for e in range(n):  # (no branch: the compiler vectorises it)
+        row = sup + e * k_dir
+        for k in range(k_dir):
+            by_dir[k] |= (<uint64_t> (row[k] > level)) << e
+    for k in range(k_dir):
+        x = by_dir[k]
+        count[k] = __builtin_popcountll(x)
+        while x:
+            e = __builtin_ctzll(x)
+            masks[e * words + (k >> 6)] |= one << (k & 63)
+            x &= x - 1
+        full[k >> 6] |= one << (k & 63)
+    # the rarest directions first (a stable counting sort)
+    for cc in range(n + 2):
+        start[cc] = 0
+    for k in range(k_dir):
+        start[count[k] + 1] += 1
+    for cc in range(1, n + 2):
+        start[cc] += start[cc - 1]
+    for k in range(k_dir):
+        order[start[count[k]]] = k
+        start[count[k]] += 1
+    for w in range(5):
+        chosen[w] = excl[w] = tried[w] = cand[w] = 0
+        pos[w] = scan[w] = 0
+    while depth >= 0:
+        if enter:
+            if total > limit:
+                break
+            enter = False
+            nodes += 1
+            cand[depth], tried[depth], pos[depth] = 0, 0, 0
+            done = True
+            for w in range(words):
+                if covered[depth * words + w] != full[w]:
+                    done = False
+                    break
+            if done:
+                na = 0
+                for e in range(n):
+                    if not ((excl[depth] | chosen[depth]) >> e) & one:
+                        allowed[na] = e
+                        na += 1
+                total = _emit(picks, depth, allowed, na, 4 - depth, False, o, total)
+                total = _emit(picks, depth, allowed, na, 3 - depth, True, o, total)
+            else:
+                # covered only grows with depth: the parent's first uncovered direction in
+                # ``order`` is where this node's search for one starts
+                for t in range(scan[depth], k_dir):
+                    k = order[t]
+                    if not (covered[depth * words + (k >> 6)] >> (k & 63)) & one:
+                        cand[depth] = by_dir[k] & ~excl[depth] & ~chosen[depth]
+                        scan[depth] = t
+                        break
+                if depth == 3:  # the last pick: the candidates that finish the cover
+                    for e in range(n):
+                        if not (cand[depth] >> e) & one:
+                            continue
+                        finished = True
+                        for w in range(words):
+                            if covered[3 * words + w] | masks[e * words + w] != full[w]:
+                                finished = False
+                                break
+                        if finished:
+                            picks[3] = e
+                            total = _emit(picks, 4, allowed, 0, 0, False, o, total)
+                    cand[depth] = 0
+        while pos[depth] < n and not (cand[depth] >> pos[depth]) & one:
+            pos[depth] += 1
+        if pos[depth] == n:
+            depth -= 1
+            continue
+        e = pos[depth]
+        pos[depth] += 1
+        bit = one << e
+        picks[depth] = e
+        chosen[depth + 1] = chosen[depth] | bit
+        excl[depth + 1] = excl[depth] | tried[depth]  # the candidates tried before it
+        tried[depth] |= bit
+        scan[depth + 1] = scan[depth]
+        for w in range(words):
+            covered[(depth + 1) * words + w] = covered[depth * words + w] | masks[e * words + w]
+        depth += 1
+        enter = True
+    counters[0], counters[1] = total, nodes
+    free(bits)
+    free(ints)
+
+
 def covering_sets(support, double level, int64_t limit, out, counters):
     """``bands.covering_sets`` from the edges' supports ``support (E, K)`` (E <= 64): the
     sets written to ``out`` (sorted rows, as many as fit, in the reference's order);
@@ -815,119 +948,42 @@ def covering_sets(support, double level, int64_t limit, out, counters):
     cdef const double[:, ::1] sup = np.ascontiguousarray(support, dtype=float)
     cdef int64_t[:, ::1] o = out
     cdef int64_t[::1] cnt = counters
-    cdef Py_ssize_t n = sup.shape[0], k_dir = sup.shape[1]
-    cdef int words = (k_dir + 63) >> 6
-    cdef uint64_t[:, ::1] masks = np.zeros((n, words), dtype=np.uint64)
-    cdef uint64_t[::1] by_dir = np.zeros(k_dir, dtype=np.uint64)  # bit e: edge e covers it
-    cdef int64_t[::1] count = np.zeros(k_dir, dtype=np.int64)
-    cdef int64_t[::1] start = np.zeros(n + 2, dtype=np.int64)
-    cdef int64_t[::1] order = np.empty(k_dir, dtype=np.int64)
-    cdef uint64_t[::1] full = full_mask(k_dir, words)
-    cdef uint64_t[:, ::1] covered = np.zeros((5, words), dtype=np.uint64)
-    cdef int64_t[::1] allowed = np.empty(max(n, 1), dtype=np.int64)
-    cdef uint64_t chosen[5]
-    cdef uint64_t excl[5]
-    cdef uint64_t tried[5]
-    cdef uint64_t cand[5]
-    cdef int64_t picks[4]
-    cdef int64_t pos[5]
-    cdef uint64_t one = 1, bit
-    cdef Py_ssize_t total = 0, nodes = 0, e, k, t, cc
-    cdef int depth = 0, w, na
-    cdef bint enter = True, done, finished
+    if sup.shape[0] == 0 or sup.shape[1] == 0:
+        cnt[0], cnt[1] = 0, 1
+        return
     with nogil:
-        for e in range(n):
-            bit = one << e
-            for k in range(k_dir):
-                if sup[e, k] > level:
-                    masks[e, k >> 6] |= one << (k & 63)
-                    by_dir[k] |= bit
-                    count[k] += 1
-        # the rarest directions first (a stable counting sort)
-        for k in range(k_dir):
-            start[count[k] + 1] += 1
-        for cc in range(1, n + 2):
-            start[cc] += start[cc - 1]
-        for k in range(k_dir):
-            order[start[count[k]]] = k
-            start[count[k]] += 1
-        for w in range(5):
-            chosen[w] = excl[w] = tried[w] = cand[w] = 0
-            pos[w] = 0
-        while depth >= 0:
-            if enter:
-                if total > limit:
-                    break
-                enter = False
-                nodes += 1
-                cand[depth], tried[depth], pos[depth] = 0, 0, 0
-                done = True
-                for w in range(words):
-                    if covered[depth, w] != full[w]:
-                        done = False
-                        break
-                if done:
-                    na = 0
-                    for e in range(n):
-                        if not ((excl[depth] | chosen[depth]) >> e) & one:
-                            allowed[na] = e
-                            na += 1
-                    total = _emit(picks, depth, &allowed[0], na, 4 - depth, False, o, total)
-                    total = _emit(picks, depth, &allowed[0], na, 3 - depth, True, o, total)
-                else:
-                    for t in range(k_dir):
-                        k = order[t]
-                        if not (covered[depth, k >> 6] >> (k & 63)) & one:
-                            cand[depth] = by_dir[k] & ~excl[depth] & ~chosen[depth]
-                            break
-                    if depth == 3:  # the last pick: the candidates that finish the cover
-                        for e in range(n):
-                            if not (cand[depth] >> e) & one:
-                                continue
-                            finished = True
-                            for w in range(words):
-                                if covered[depth, w] | masks[e, w] != full[w]:
-                                    finished = False
-                                    break
-                            if finished:
-                                picks[3] = e
-                                total = _emit(picks, 4, &allowed[0], 0, 0, False, o, total)
-                        cand[depth] = 0
-            while pos[depth] < n and not (cand[depth] >> pos[depth]) & one:
-                pos[depth] += 1
-            if pos[depth] == n:
-                depth -= 1
-                continue
-            e = pos[depth]
-            pos[depth] += 1
-            bit = one << e
-            picks[depth] = e
-            chosen[depth + 1] = chosen[depth] | bit
-            excl[depth + 1] = excl[depth] | tried[depth]  # the candidates tried before it
-            tried[depth] |= bit
-            for w in range(words):
-                covered[depth + 1, w] = covered[depth, w] | masks[e, w]
-            depth += 1
-            enter = True
-    cnt[0], cnt[1] = total, nodes
+        _covering(&sup[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
+    if cnt[0] < 0:
+        raise MemoryError("no memory for the band search's listing")
 
 
 def band_sets(support, angles, points, double level, int64_t limit, out, ub, counters):
     """``covering_sets`` at ``level`` and their bounds (``hull_level_bounds``): the sets
     bounded above ``level`` first in ``out`` and ``ub`` (in listing order); ``counters``: how
     many sets the band has, the nodes visited, how many are above ``level``."""
-    covering_sets(support, level, limit, out, counters)
-    cdef int64_t[::1] cnt = counters
-    cdef Py_ssize_t total = cnt[0], kept = 0, i
-    cnt[2] = 0
-    if total > limit or total > out.shape[0]:
-        return
-    hull_level_bounds(angles, points, out[:total], level, ub)
+    cdef const double[:, ::1] sup = support
+    cdef const double[::1] a = angles
+    cdef const double[:, :, ::1] p = points
     cdef int64_t[:, ::1] o = out
     cdef double[::1] u = ub
-    for i in range(total):
-        if u[i] > level:
-            o[kept, 0], o[kept, 1], o[kept, 2], o[kept, 3] = o[i, 0], o[i, 1], o[i, 2], o[i, 3]
-            u[kept] = u[i]
-            kept += 1
-    cnt[2] = kept
+    cdef int64_t[::1] cnt = counters
+    cdef Py_ssize_t total, kept = 0, i
+    if sup.shape[0] == 0 or sup.shape[1] == 0:
+        cnt[0], cnt[1], cnt[2] = 0, 1, 0
+        return
+    with nogil:
+        _covering(&sup[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
+        total = cnt[0]
+        cnt[2] = 0
+        if total >= 0 and total <= limit and total <= o.shape[0]:
+            _hull_level_bounds(a, p, o[:total], level, u)
+            for i in range(total):
+                if u[i] > level:
+                    o[kept, 0], o[kept, 1], o[kept, 2], o[kept, 3] = (
+                        o[i, 0], o[i, 1], o[i, 2], o[i, 3]
+                    )
+                    u[kept] = u[i]
+                    kept += 1
+            cnt[2] = kept
+    if cnt[0] < 0:
+        raise MemoryError("no memory for the band search's listing")
