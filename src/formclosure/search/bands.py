@@ -110,17 +110,21 @@ class BandSearch:
         self.solved: set[tuple[int, ...]] = set()
         self._counters = np.zeros(3, dtype=np.int64)
         self._out, self._ub = np.empty((256, 4), dtype=np.int64), np.empty(256)
+        self._blocks = None  # the compiled listing's block_maxima, made at the first band
 
     def band(self, level: float) -> tuple[np.ndarray, np.ndarray] | None:
         """The band's sets bounded above ``level``, with their bounds (highest first, ties in
         listing order), or None when it holds more than ``BAND_SETS`` sets."""
         self.bands += 1
         if self.bounds.compiled:
-            from formclosure.search.kernels._bounds import band_sets
+            from formclosure.search.kernels._bounds import band_sets, block_maxima
 
+            if self._blocks is None:
+                self._blocks = block_maxima(self.support)
             while True:
                 band_sets(
                     self.support,
+                    self._blocks,
                     self.bounds.angles,
                     self.bounds.groups.points,
                     level,

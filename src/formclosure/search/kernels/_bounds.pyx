@@ -807,18 +807,29 @@ cdef Py_ssize_t _emit(
             idx[j] = idx[j - 1] + 1
 
 
-cdef extern from *:
-    int __builtin_popcountll(unsigned long long) nogil
-    int __builtin_ctzll(unsigned long long) nogil
+def block_maxima(support):
+    """Per edge of ``support (E, K)``, the largest support in each block of 64 grid
+    directions (NaN ignored): ``(E, ceil(K / 64))``, for ``band_sets`` (a block no larger than
+    the level covers nothing there)."""
+    cdef const double[:, ::1] sup = np.ascontiguousarray(support, dtype=float)
+    cdef Py_ssize_t n = sup.shape[0], k_dir = sup.shape[1], e, k
+    out = np.full((n, (k_dir + 63) >> 6), -INFINITY)
+    cdef double[:, ::1] o = out
+    with nogil:
+        for e in range(n):
+            for k in range(k_dir):
+                if sup[e, k] > o[e, k >> 6]:
+                    o[e, k >> 6] = sup[e, k]
+    return out
 
 
 cdef void _covering(
-    const double *sup, Py_ssize_t n, Py_ssize_t k_dir, double level, int64_t limit,
-    int64_t[:, ::1] o, int64_t *counters,
+    const double *sup, const double *blocks, Py_ssize_t n, Py_ssize_t k_dir, double level,
+    int64_t limit, int64_t[:, ::1] o, int64_t *counters,
 ) noexcept nogil:
-    """``covering_sets`` on a ``(n, k_dir)`` row-major support table: the rows into ``o``
-    (as many as fit), ``counters[0]`` the sets, ``counters[1]`` the nodes (``-1``, ``-1``:
-    out of memory)."""
+    """``covering_sets`` on an ``(n, k_dir)`` row-major support table with its
+    ``block_maxima``: the rows into ``o`` (as many as fit), ``counters[0]`` the sets,
+    ``counters[1]`` the nodes (``-1``, ``-1``: out of memory)."""
     cdef int words = (k_dir + 63) >> 6
     cdef uint64_t *bits = <uint64_t *> malloc(((n + 6) * words + k_dir + 1) * sizeof(uint64_t))
     cdef int64_t *ints = <int64_t *> malloc((2 * k_dir + 2 * n + 4) * sizeof(int64_t))
@@ -851,18 +862,19 @@ cdef void _covering(
         bits[w] = 0
     for k in range(k_dir):
         by_dir[k] = 0
-    for e in range(n):  # (no branch: the compiler vectorises it)
-        row = sup + e * k_dir
-        for k in range(k_dir):
-            by_dir[k] |= (<uint64_t> (row[k] > level)) << e
-    for k in range(k_dir):
-        x = by_dir[k]
-        count[k] = __builtin_popcountll(x)
-        while x:
-            e = __builtin_ctzll(x)
-            masks[e * words + (k >> 6)] |= one << (k & 63)
-            x &= x - 1
+        count[k] = 0
         full[k >> 6] |= one << (k & 63)
+    for e in range(n):
+        row = sup + e * k_dir
+        bit = one << e
+        for w in range(words):
+            if not blocks[e * words + w] > level:  # no direction of the block is covered
+                continue
+            for k in range(w << 6, min((w + 1) << 6, k_dir)):
+                if row[k] > level:
+                    masks[e * words + w] |= one << (k & 63)
+                    by_dir[k] |= bit
+                    count[k] += 1
     # the rarest directions first (a stable counting sort)
     for cc in range(n + 2):
         start[cc] = 0
@@ -951,17 +963,22 @@ def covering_sets(support, double level, int64_t limit, out, counters):
     if sup.shape[0] == 0 or sup.shape[1] == 0:
         cnt[0], cnt[1] = 0, 1
         return
+    cdef const double[:, ::1] blocks = block_maxima(sup)
     with nogil:
-        _covering(&sup[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
+        _covering(&sup[0, 0], &blocks[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
     if cnt[0] < 0:
         raise MemoryError("no memory for the band search's listing")
 
 
-def band_sets(support, angles, points, double level, int64_t limit, out, ub, counters):
-    """``covering_sets`` at ``level`` and their bounds (``hull_level_bounds``): the sets
-    bounded above ``level`` first in ``out`` and ``ub`` (in listing order); ``counters``: how
-    many sets the band has, the nodes visited, how many are above ``level``."""
+def band_sets(
+    support, blocks, angles, points, double level, int64_t limit, out, ub, counters
+):
+    """``covering_sets`` at ``level`` (``blocks``: the support table's ``block_maxima``) and
+    their bounds (``hull_level_bounds``): the sets bounded above ``level`` first in ``out``
+    and ``ub`` (in listing order); ``counters``: how many sets the band has, the nodes
+    visited, how many are above ``level``."""
     cdef const double[:, ::1] sup = support
+    cdef const double[:, ::1] bl = blocks
     cdef const double[::1] a = angles
     cdef const double[:, :, ::1] p = points
     cdef int64_t[:, ::1] o = out
@@ -972,7 +989,7 @@ def band_sets(support, angles, points, double level, int64_t limit, out, ub, cou
         cnt[0], cnt[1], cnt[2] = 0, 1, 0
         return
     with nogil:
-        _covering(&sup[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
+        _covering(&sup[0, 0], &bl[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
         total = cnt[0]
         cnt[2] = 0
         if total >= 0 and total <= limit and total <= o.shape[0]:
