@@ -57,10 +57,10 @@ class EdgeTable:
                 arr = np.array(values, dtype=float).reshape(-1)
             except (TypeError, ValueError) as exc:
                 raise InvalidEdgeTable(f"{name} must be a sequence of numbers: {exc}") from None
-            bad = np.flatnonzero(~np.isfinite(arr))
-            if bad.size:
+            if not np.isfinite(arr).all():
+                k = int(np.flatnonzero(~np.isfinite(arr))[0])
                 raise InvalidEdgeTable(
-                    f"{name}[{bad[0]}] is {arr[bad[0]]}: every angle and torque must be finite"
+                    f"{name}[{k}] is {arr[k]}: every angle and torque must be finite"
                 )
             arrays.append(arr)
         a, lo, hi = arrays
@@ -72,16 +72,15 @@ class EdgeTable:
         if a.size == 0:
             raise InvalidEdgeTable("the edge table is empty: give at least three edges")
         for name, arr in (("tau_min", lo), ("tau_max", hi)):
-            big = np.flatnonzero(np.abs(arr) > MAX_TORQUE)
-            if big.size:
+            if not np.abs(arr).max() <= MAX_TORQUE:
+                k = int(np.flatnonzero(np.abs(arr) > MAX_TORQUE)[0])
                 raise InvalidEdgeTable(
-                    f"{name}[{big[0]}] is {arr[big[0]]:.3g}: torques beyond {MAX_TORQUE:g} "
+                    f"{name}[{k}] is {arr[k]:.3g}: torques beyond {MAX_TORQUE:g} "
                     "overflow the solver's squares; scale the table's torques (a smaller "
                     "torque scale)"
                 )
-        bad = np.flatnonzero(lo > hi)
-        if bad.size:
-            k = bad[0]
+        if (lo > hi).any():
+            k = int(np.flatnonzero(lo > hi)[0])
             raise InvalidEdgeTable(
                 f"edge {k + 1}: tau_min {lo[k]} > tau_max {hi[k]}; swap them or fix the range"
             )

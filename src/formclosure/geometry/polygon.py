@@ -347,13 +347,16 @@ class Polygon:
         """Where ``point`` (on edge ``label``) is: its source in the file (None for outlines
         given as vertices) and its distance along the outline from the first vertex."""
         k = self._edge_index(label)
-        p = np.asarray(point, dtype=float)
+        x, y = (float(c) for c in point)
         before = float(self._frame.before[k])
-        along = math.hypot(*(p - self.vertices[k]))
+        vx, vy = self.vertices[k].tolist()
+        along = math.hypot(x - vx, y - vy)
+        if self._sources is None:  # (no source to find along the pieces)
+            return None, before + along
         source, walked = None, 0.0
         pieces = self.pieces_of(k)
         for j, (_, src, a, b) in enumerate(pieces):
-            length = float(np.hypot(*(b - a)))
+            length = math.hypot(float(b[0] - a[0]), float(b[1] - a[1]))
             last = j == len(pieces) - 1
             if last or along <= walked + length:
                 if src is not None:
