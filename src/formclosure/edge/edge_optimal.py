@@ -228,7 +228,12 @@ def edge_optimal_contacts_many(
     hi = np.ascontiguousarray(hi, dtype=float).reshape(-1, 4)
     n = angles.shape[0]
     edges = np.tile(np.arange(4), (n, 1)) if edges is None else np.asarray(edges).reshape(-1, 4)
-    cut = None if cutoff is None else np.broadcast_to(np.asarray(cutoff, dtype=float), (n,))
+    if cutoff is None:
+        cut = None
+    elif np.ndim(cutoff) == 0:
+        cut = np.full(n, float(cutoff))
+    else:
+        cut = np.broadcast_to(np.asarray(cutoff, dtype=float), (n,))
     compiled = backend_in_use(backend) == "compiled"
     if compiled and method == "batched":
         return _compiled_edge_optima(angles, lo, hi, edges, cut, backend)

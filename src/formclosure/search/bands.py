@@ -117,10 +117,9 @@ class BandSearch:
         listing order), or None when it holds more than ``BAND_SETS`` sets."""
         self.bands += 1
         if self.bounds.compiled:
-            from formclosure.search.kernels._bounds import band_sets, block_maxima
-
+            band_sets = self.bounds.kernels.band_sets
             if self._blocks is None:
-                self._blocks = block_maxima(self.support)
+                self._blocks = self.bounds.kernels.block_maxima(self.support)
             while True:
                 band_sets(
                     self.support,
@@ -153,6 +152,8 @@ class BandSearch:
         if total > BAND_SETS:
             return None
         self.bounded += total
+        if len(ub) < 2:
+            return sets.copy(), ub.copy()
         rank = np.argsort(-ub, kind="stable")
         return sets[rank], ub[rank]
 

@@ -99,13 +99,14 @@ class GroupBound:
         levels = max(n, 1).bit_length() if ranges else 1
         # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
         table = np.zeros((levels, n, u.shape[0]))
+        cos_a, sin_a = np.cos(angles), np.sin(angles)
         if compiled:  # the same values, in one pass (bounds_compiled.support_table)
             from formclosure.search.kernels._bounds import support_table
 
-            support_table(np.cos(angles), np.sin(angles), lo, hi, u, table)
+            support_table(cos_a, sin_a, lo, hi, u, table)
         else:
-            planar = np.multiply(np.cos(angles)[:, None], u[None, :, 0], out=table[0])
-            planar += np.sin(angles)[:, None] * u[None, :, 1]
+            planar = np.multiply(cos_a[:, None], u[None, :, 0], out=table[0])
+            planar += sin_a[:, None] * u[None, :, 1]
             planar += np.maximum(hi[:, None] * u[None, :, 2], lo[:, None] * u[None, :, 2])
             width = 1
             for level in range(1, levels):
@@ -119,13 +120,10 @@ class GroupBound:
         self.table = table
         self.lengths = n - (1 << np.arange(levels)) + 1
         self.directions = directions
-        self.points = np.stack(
-            [
-                np.column_stack([np.cos(angles), np.sin(angles), lo]),
-                np.column_stack([np.cos(angles), np.sin(angles), hi]),
-            ],
-            axis=1,
-        )  # (E, 2, 3): both ends of each wrench segment
+        points = np.empty((n, 2, 3))  # (E, 2, 3): both ends of each wrench segment
+        points[:, :, 0], points[:, :, 1] = cos_a[:, None], sin_a[:, None]
+        points[:, 0, 2], points[:, 1, 2] = lo, hi
+        self.points = points
         self._masks: list[int] = []  # ``cover_masks`` at ``_mask_level``
         self._mask_level: float | None = None
 

@@ -299,6 +299,27 @@ def hull_level_bounds(angles, points, sets, double level, out):
         _hull_level_bounds(a, p, s, level, o)
 
 
+cdef void _support_rows(
+    const double *c, const double *sn, const double *l, const double *h, const double *u0,
+    const double *u1, const double *u2, Py_ssize_t n, Py_ssize_t k_dir, double *t,
+) noexcept nogil:
+    """Level 0 of ``support_table``: ``t[e, k]`` for ``n`` edges and ``k_dir`` directions,
+    in the reference's order of operations."""
+    cdef Py_ssize_t e, k
+    cdef double ce, se, le, he, top, bottom, x
+    cdef double *row
+    for e in range(n):
+        ce, se, le, he = c[e], sn[e], l[e], h[e]
+        row = t + e * k_dir
+        for k in range(k_dir):
+            top = he * u2[k]
+            bottom = le * u2[k]
+            x = ce * u0[k]
+            x += se * u1[k]
+            x += top if top > bottom or top != top else bottom
+            row[k] = x
+
+
 def support_table(cos_a, sin_a, lo, hi, u, table):
     """``GroupBound``'s sparse table of range maxima (``table (L, E, K)``, zeros beyond each
     level's valid starts) in place: the same operations in the same order, one pass a level."""
@@ -306,18 +327,17 @@ def support_table(cos_a, sin_a, lo, hi, u, table):
     cdef const double[::1] sn = np.ascontiguousarray(sin_a, dtype=float)
     cdef const double[::1] l = np.ascontiguousarray(lo, dtype=float)
     cdef const double[::1] h = np.ascontiguousarray(hi, dtype=float)
-    cdef const double[:, ::1] uu = np.ascontiguousarray(u, dtype=float)
+    cdef const double[:, ::1] cols = np.ascontiguousarray(np.asarray(u, dtype=float).T)
     cdef double[:, :, ::1] t = table
-    cdef Py_ssize_t n = c.shape[0], k_dir = uu.shape[0], e, k, level, width
-    cdef double top, bottom, x, av, bv
+    cdef Py_ssize_t n = c.shape[0], k_dir = cols.shape[1], e, k, level, width
+    cdef double av, bv
+    if n == 0 or k_dir == 0:
+        return
     with nogil:
-        for e in range(n):
-            for k in range(k_dir):
-                top, bottom = h[e] * uu[k, 2], l[e] * uu[k, 2]
-                x = c[e] * uu[k, 0]
-                x += sn[e] * uu[k, 1]
-                x += top if top > bottom or top != top else bottom
-                t[0, e, k] = x
+        _support_rows(
+            &c[0], &sn[0], &l[0], &h[0], &cols[0, 0], &cols[1, 0], &cols[2, 0], n, k_dir,
+            &t[0, 0, 0],
+        )
         width = 1
         for level in range(1, t.shape[0]):
             for e in range(n - 2 * width + 1):
@@ -580,7 +600,7 @@ def cover_masks(table, double level, masks):
         _cover_masks(t, level, m)
 
 
-def full_mask(directions, words):
+def full_mask(Py_ssize_t directions, Py_ssize_t words):
     """Every grid direction's bit set (``words`` uint64 words)."""
     full = np.zeros(words, dtype=np.uint64)
     cdef uint64_t[::1] f = full
@@ -812,15 +832,51 @@ def block_maxima(support):
     directions (NaN ignored): ``(E, ceil(K / 64))``, for ``band_sets`` (a block no larger than
     the level covers nothing there)."""
     cdef const double[:, ::1] sup = np.ascontiguousarray(support, dtype=float)
-    cdef Py_ssize_t n = sup.shape[0], k_dir = sup.shape[1], e, k
-    out = np.full((n, (k_dir + 63) >> 6), -INFINITY)
+    cdef Py_ssize_t n = sup.shape[0], k_dir = sup.shape[1], words = (k_dir + 63) >> 6
+    cdef Py_ssize_t e, w, k, stop
+    cdef const double *row
+    cdef double m, v
+    out = np.full((n, words), -INFINITY)
     cdef double[:, ::1] o = out
+    if n == 0 or k_dir == 0:
+        return out
     with nogil:
         for e in range(n):
-            for k in range(k_dir):
-                if sup[e, k] > o[e, k >> 6]:
-                    o[e, k >> 6] = sup[e, k]
+            row = &sup[e, 0]
+            for w in range(words):
+                m = -INFINITY
+                stop = min((w + 1) << 6, k_dir)
+                for k in range(w << 6, stop):
+                    v = row[k]
+                    m = v if v > m else m
+                o[e, w] = m
     return out
+
+
+cdef extern from *:
+    """
+    #include <stdint.h>
+    #if defined(__SSE2__)
+    #include <emmintrin.h>
+    #endif
+    /* bit b: row[b] > level, for the count <= 64 values of one block (NaN: no bit) */
+    static inline uint64_t fc_block_mask(const double *row, int count, double level) {
+        uint64_t m = 0;
+        int k = 0;
+    #if defined(__SSE2__)
+        __m128d lv = _mm_set1_pd(level);
+        for (; k + 2 <= count; k += 2) {
+            __m128d gt = _mm_cmpgt_pd(_mm_loadu_pd(row + k), lv);
+            m |= (uint64_t)_mm_movemask_pd(gt) << k;
+        }
+    #endif
+        for (; k < count; k++)
+            m |= (uint64_t)(row[k] > level) << k;
+        return m;
+    }
+    """
+    uint64_t fc_block_mask(const double *row, int count, double level) nogil
+    int __builtin_ctzll(unsigned long long) nogil
 
 
 cdef void _covering(
@@ -870,11 +926,13 @@ cdef void _covering(
         for w in range(words):
             if not blocks[e * words + w] > level:  # no direction of the block is covered
                 continue
-            for k in range(w << 6, min((w + 1) << 6, k_dir)):
-                if row[k] > level:
-                    masks[e * words + w] |= one << (k & 63)
-                    by_dir[k] |= bit
-                    count[k] += 1
+            x = fc_block_mask(row + (w << 6), <int> (min((w + 1) << 6, k_dir) - (w << 6)), level)
+            masks[e * words + w] = x
+            while x:
+                k = (w << 6) + __builtin_ctzll(x)
+                by_dir[k] |= bit
+                count[k] += 1
+                x &= x - 1
     # the rarest directions first (a stable counting sort)
     for cc in range(n + 2):
         start[cc] = 0
