@@ -65,6 +65,26 @@ def test_covering_sets_are_exactly_the_sets_whose_edges_cover_the_grid(seed):
         assert fast_nodes == nodes and total == len(rows)
 
 
+@pytest.mark.parametrize("directions", [1, 63, 64, 131])
+def test_the_compiled_listing_reads_nan_ties_and_partial_blocks_as_the_reference(directions):
+    """The compiled listing reads its directions 64 to a block (two at a time by SSE2, the odd
+    one alone): supports that are NaN (covering nothing), equal to the level (not above it)
+    and grids that end inside a block list the reference's rows."""
+    rng = np.random.default_rng(directions)
+    support = rng.uniform(0.0, 1.0, (9, directions)) ** 0.25  # (most edges cover most)
+    support[rng.uniform(size=support.shape) < 0.1] = np.nan
+    level = 0.5
+    support[rng.uniform(size=support.shape) < 0.1] = level
+    support[0, ::2] = 2.0  # every other direction covered by one edge
+    covers = support > level
+    rows, nodes = bands.covering_sets(*_masks(covers))
+    assert len(rows) > 0  # (some sets cover the grid)
+    np.testing.assert_array_equal(_lex(rows), _brute_force(covers))
+    fast, fast_nodes, total = _compiled(support, level)
+    np.testing.assert_array_equal(fast, rows)
+    assert fast_nodes == nodes and total == len(rows)
+
+
 def test_covering_sets_stop_past_their_limit():
     support = np.random.default_rng(3).uniform(0.0, 1.0, (12, 40))
     full, _ = bands.covering_sets(*_masks(support > 0.3))

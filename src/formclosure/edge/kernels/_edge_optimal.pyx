@@ -24,7 +24,7 @@ import numpy as np
 from formclosure.edge.kernels._class_optimum cimport class_optimum_one
 from formclosure.edge.kernels._front cimport _class_margins, _face_planes, _force_space
 
-# status codes (``edge_optimal._CODE``; checked there at import)
+# status codes: ``edge_optimal._CODE`` (the driver test compares statuses with the staged steps)
 cdef int8_t OPTIMAL = 1, NOT_CERTIFIED = 2, EDGES = 3, GAP = 4, BOX = 5, NONE = 6, BELOW = 7
 
 
