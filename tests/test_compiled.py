@@ -181,11 +181,12 @@ def test_the_compiled_driver_is_the_staged_steps(cutoff, monkeypatch):
     words = edge_optimal.STATUS
     seen = {key for key, word in words.items() if word in fast.status}
     assert {"optimal", "edges", "gap", "box"} | ({"below"} if cut is not None else set()) <= seen
+    # the same C arithmetic on the same inputs (B^T B rounded alike): equal to the last bit
     for name in edge_optimal.BATCH_ARRAYS + ("upper_bound",):
-        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), atol=1e-12)
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
     for name in edge_optimal.CERT_FIELDS:
-        np.testing.assert_allclose(
-            getattr(fast.certificates, name), getattr(ref.certificates, name), atol=1e-9
+        np.testing.assert_array_equal(
+            getattr(fast.certificates, name), getattr(ref.certificates, name), err_msg=name
         )
     assert [fast.searched(k) for k in range(len(angles))] == [
         ref.searched(k) for k in range(len(angles))
