@@ -231,9 +231,44 @@ def test_a_frictionless_solve_imports_only_what_it_runs():
         "formclosure.tolerance.robust",
         "formclosure.tolerance.worst_case",
         "scipy.optimize",
+        "shapely",  # (a small outline whose edges are certainly apart: no GEOS)
         "shutil",  # (argparse's formatter imports it for the terminal's width: ours does not)
     ):
         assert later not in mods, later
+
+
+def test_the_command_ends_without_teardown_but_with_its_output_and_exit_code(tmp_path):
+    """The ``formclosure`` script and ``python -m formclosure`` end by ``os._exit`` after
+    flushing: block-buffered output into a pipe (no ``PYTHONUNBUFFERED``) arrives whole, the
+    exit codes are kept, and a reader that goes away early is no error."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    part = ROOT / "examples" / "paper_object.json"
+    script = str(Path(sys.executable).with_name("formclosure"))
+    for command in ([script], [sys.executable, "-m", "formclosure"]):
+        done = subprocess.run(
+            [*command, "solve", str(part), "--json"], capture_output=True, text=True, env=env
+        )
+        assert done.returncode == 0, done.stderr
+        assert json.loads(done.stdout)["status"] == "optimal"
+        done = subprocess.run(
+            [*command, "solve", str(tmp_path / "none.json")],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
+        assert done.returncode == 2 and done.stdout == ""
+        assert len(done.stderr.splitlines()) == 1 and "none.json" in done.stderr
+    star = tmp_path / "star.json"  # a table longer than a pipe's buffer
+    t = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    r = np.where(np.arange(2000) % 2, 1.0, 2.0)
+    star.write_text(json.dumps({"vertices": np.c_[r * np.cos(t), r * np.sin(t)].tolist()}))
+    reader = subprocess.Popen(
+        [script, "table", str(star)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
+    reader.stdout.read(10)
+    reader.stdout.close()  # the reader goes away (| head)
+    assert reader.wait(timeout=120) == 0
+    assert reader.stderr.read() == b""
 
 
 def test_help_takes_the_terminal_width_from_columns():

@@ -102,3 +102,80 @@ def test_contact_points_have_the_torque_asked_for_within_the_margins():
             assert gap == pytest.approx(0.0, abs=1e-12)
     with pytest.raises(fc.InvalidPolygon, match="no edge 'E9'"):
         part.contact_points(["E1", "E9"], [0.0, 0.0])
+
+
+def _geos_touching_pairs(v: np.ndarray) -> int:
+    """How many non-adjacent pairs of edges GEOS finds touching (the reference)."""
+    import shapely
+
+    n = len(v)
+    edges = shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
+    i, j = np.triu_indices(n, 1)
+    keep = (j != i + 1) & ~((i == 0) & (j == n - 1))
+    with np.errstate(all="ignore"):  # GEOS's own arithmetic at 1e300
+        return int(shapely.intersects(edges[i[keep]], edges[j[keep]]).sum())
+
+
+def _rounding_traps():
+    """Outlines a, b, w1, c, w2 whose vertex c, a few ulps from edge ab's middle, is on the
+    other side of ab's line (or on it) than orient2d in floats says, with w1 and w2 on the
+    float's side: the edges w1-c and c-w2 cross or touch ab, which floats alone would miss."""
+    from fractions import Fraction
+
+    a, b = np.array([0.1, 0.3]), np.array([17.3, 24.9])
+
+    def det(c, exact):
+        x = [Fraction(t) if exact else t for t in (*a, *b, *c)]
+        return (x[0] - x[4]) * (x[3] - x[5]) - (x[1] - x[5]) * (x[2] - x[4])
+
+    normal = np.array([a[1] - b[1], b[0] - a[0]])  # det(c) grows along it
+    mid, found = (a + b) / 2, 0
+    for i in range(-20, 21):
+        for j in range(-20, 21):
+            c = mid + np.array([i, j]) * 2.0**-49
+            f, e = det(c, False), det(c, True)
+            if f != 0 and (e == 0 or (e > 0) != (f > 0)):
+                found += 1
+                out = np.sign(f) * normal
+                yield np.array([a, b, c + out + (b - a) / 4, c, c + out - (b - a) / 4])
+    assert found >= 2
+
+
+def _outlines(rng: np.random.Generator):
+    """Random outlines, simple and not, and degenerate ones: a vertex on another edge,
+    collinear edges apart, touching corners, near-touching within rounding, huge and tiny."""
+    for _ in range(300):
+        n = int(rng.integers(3, 30))
+        yield rng.normal(size=(n, 2))  # mostly self-crossing
+        t = np.sort(rng.uniform(0, 2 * np.pi, n))
+        r = rng.uniform(0.5, 1.5, n)
+        yield np.c_[r * np.cos(t), r * np.sin(t)]  # star-shaped: simple
+    yield np.array([(0, 0), (4, 0), (4, 1), (2, 0), (0, 1)], float)  # a vertex on an edge
+    yield np.array([(0, 0), (4, 0), (4, 1), (2, 1e-17), (0, 1)], float)  # within rounding
+    yield np.array([(0, 0), (4, 0), (4, 1), (2, -1e-17), (0, 1)], float)
+    yield np.array([(0, 0), (1, 0), (1, 1), (2, 1), (2, 2), (1, 2), (1, 1), (0, 1)], float)
+    yield np.array([(0, 0), (3, 0), (3, 1), (2, 1), (2, 0.5), (1, 0.5), (1, 1), (0, 1)])
+    yield np.array([(0, 0), (1, 0), (1, 1), (3, 1), (3, 0), (4, 0), (4, 2), (0, 2)], float)
+    yield from _rounding_traps()
+    square = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], float)
+    for scale in (1e-300, 1e-150, 1e150, 1e300):
+        yield square * scale
+        yield np.array([(0, 0), (2, 2), (2, 0), (0, 2)], float) * scale
+
+
+def test_the_apart_filter_never_passes_an_outline_that_geos_finds_touching():
+    """The pairwise filter before GEOS says "apart" only where GEOS finds no touching pair,
+    and it does pass the simple random outlines (it is not always False)."""
+    from formclosure.geometry.polygon import _certainly_apart, _first_self_intersection
+
+    rng = np.random.default_rng(17)
+    passed = touching = 0
+    for v in _outlines(rng):
+        hits = _geos_touching_pairs(v)
+        touching += hits > 0
+        if _certainly_apart(v):
+            passed += 1
+            assert hits == 0, v
+        with np.errstate(all="ignore"):
+            assert (_first_self_intersection(v) is None) == (hits == 0), v
+    assert passed >= 300 and touching >= 200

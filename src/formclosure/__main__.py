@@ -1,7 +1,5 @@
 """``python -m formclosure``: the ``formclosure`` command."""
 
-import sys
+from formclosure.app.cli import run
 
-from formclosure.app.cli import main
-
-sys.exit(main())
+run()

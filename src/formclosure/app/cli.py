@@ -950,5 +950,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def run() -> None:
+    """The ``formclosure`` command (and ``python -m formclosure``): :func:`main`, then the
+    process ends without the interpreter's teardown, stdout and stderr flushed first (every
+    file the command wrote is closed by then).  Freeing NumPy's and the kernels' modules one
+    by one and joining OpenBLAS's threads costs ~25 ms, a sixth of a short solve's process.
+    ``batch`` exits normally: its Dask cluster closes through the interpreter's exit hooks."""
+    code = main()
+    if sys.argv[1:2] == ["batch"]:
+        sys.exit(code)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError):  # the reader went away, or the stream is closed
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -14,6 +14,7 @@ from formclosure.base.errors import InvalidPolygon, LimitExceeded
 from formclosure.generated.numpy import faces as faces_kernels
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
 
+EPS = 2.0**-53  # the unit roundoff of a float
 COLLINEAR_TOL = 1e-12  # |sin| of the turn below which two consecutive edges are one edge
 MAX_VERTICES = 1_000_000  # outlines: validated by GEOS in O(n log n)
 
@@ -89,13 +90,45 @@ def _centroid(v: np.ndarray, area: float) -> np.ndarray:
     return origin + local
 
 
+APART_FILTER_EDGES = 256  # outlines up to this many edges: the pairwise filter before GEOS
+ORIENT_ERROR = (3.0 + 16.0 * EPS) * EPS  # Shewchuk's bound on orient2d's rounding, relative
+
+
+def _certainly_apart(v: np.ndarray) -> bool:
+    """True only when every two non-adjacent edges are certainly apart: the two ends of one
+    lie strictly on one side of the other's line, by float orientation tests whose signs
+    Shewchuk's error bound makes certain (a zero, a sign within the bound, an overflow or an
+    underflow is not certain: then GEOS decides).  A filter, O(n^2): no import of shapely
+    for the small outlines (most files)."""
+    n = len(v)
+    a, b = v[:, None, :], np.roll(v, -1, axis=0)[:, None, :]  # edge i from a_i to b_i
+    c = v[None, :, :]  # vertex k
+    with np.errstate(all="ignore"):
+        left = (a[..., 0] - c[..., 0]) * (b[..., 1] - c[..., 1])
+        right = (a[..., 1] - c[..., 1]) * (b[..., 0] - c[..., 0])
+        det = left - right  # (i, k): the side of vertex k from edge i's line
+        bound = ORIENT_ERROR * (np.abs(left) + np.abs(right))
+        certain = (np.abs(det) > bound) & (bound > 1e-280)
+    side = np.where(certain, np.sign(det), 0.0)
+    # edge j (vertices j, j + 1) strictly on one side of edge i's line
+    one_side = side * np.roll(side, -1, axis=1) > 0
+    apart = one_side | one_side.T
+    k = np.arange(n)
+    gap = (k[None, :] - k[:, None]) % n
+    adjacent = (gap <= 1) | (gap == n - 1)
+    return bool(np.all(apart | adjacent))
+
+
 def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
     """The first pair ``(i, j)``, ``i < j``, of non-adjacent edges that touch, or None (edge k
     joins v[k] to v[k+1]); GEOS decides (``is_simple`` first, an STRtree for the pair), in
-    O(n log n) for the outlines that do not cross."""
+    O(n log n) for the outlines that do not cross, after a filter that passes the small
+    outlines whose edges are certainly apart."""
+    n = len(v)
+    if n <= APART_FILTER_EDGES and _certainly_apart(v):
+        return None
     import shapely
 
-    n = len(v)
     if shapely.is_simple(shapely.LinearRing(v)):
         return None
     edges = shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
