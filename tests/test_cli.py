@@ -14,6 +14,7 @@ import pytest
 import formclosure as fc
 from conftest import run, write_formats
 from formclosure.app.cli import COMMANDS, build_parser
+from formclosure.base.backend import backend_in_use
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -235,6 +236,15 @@ def test_a_frictionless_solve_imports_only_what_it_runs():
         "shutil",  # (argparse's formatter imports it for the terminal's width: ours does not)
     ):
         assert later not in mods, later
+    if backend_in_use() == "compiled":  # Algorithm 2 in one kernel call: no staged steps
+        for staged in (
+            "formclosure.edge.class_optimum",
+            "formclosure.edge.interior_point",
+            "formclosure.edge.structure_newton",
+            "formclosure.model.face_affine",
+            "formclosure.geometry.fixture",
+        ):
+            assert staged not in mods, staged
 
 
 def test_the_command_ends_without_teardown_but_with_its_output_and_exit_code(tmp_path):

@@ -29,14 +29,14 @@ from formclosure.edge.edge_optimal import (
 )
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-from formclosure.model.force_space import force_space
-from formclosure.model.wrench import quality
 from formclosure.search.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
 
 _moved.install(sys.modules[__name__])  # the module paths of version 0.1, for one more version
 
 # imported when first named: a process that solves a part does not pay for them
 LAZY = {
+    "force_space": "formclosure.model.force_space",
+    "quality": "formclosure.model.wrench",
     "solve_many": "formclosure.app.batch",
     "ContactRegions": "formclosure.tolerance.worst_case",
     "WorstCase": "formclosure.tolerance.worst_case",

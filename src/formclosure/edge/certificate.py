@@ -17,14 +17,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from itertools import combinations
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formclosure.model.face_affine import ClassFaces, face_planes
+from formclosure.edge.constants import BOUND_TOL, FACE_TOL, RESIDUAL_TOL
 
-FACE_TOL = 1e-9  # relative: a face within this of the minimum is active
-BOUND_TOL = 1e-10  # relative to the range: a torque this close to an extreme is at it
-RESIDUAL_TOL = 1e-8  # relative to the largest active gradient
+if TYPE_CHECKING:  # (a compiled solve reads the certificates, not the faces' NumPy model)
+    from formclosure.model.face_affine import ClassFaces
 
 
 @dataclass(frozen=True)
@@ -228,6 +228,8 @@ def least_level(a_coef, b_coef, c0, c1, lo, hi, q0, lam, weight) -> np.ndarray:
 
 def certify(angles, lo, hi, orientation: float, torques: np.ndarray) -> Certificate:
     """KKT certificate for ``torques`` in the given orientation class (one candidate)."""
+    from formclosure.model.face_affine import ClassFaces, face_planes
+
     angles = np.asarray(angles, dtype=float)[None]
     faces = ClassFaces.build(face_planes(angles), np.array([float(orientation)]))
     lo, hi = np.asarray(lo, dtype=float)[None], np.asarray(hi, dtype=float)[None]

@@ -25,16 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.base.backend import backend_in_use
-from formclosure.edge import interior_point as ip
-from formclosure.edge import structure_newton
 from formclosure.edge.certificate import (
-    BOUND_TOL,
-    FACE_TOL,
-    RESIDUAL_TOL,
     Certificates,
     certify_many,
     class_upper_bound,
 )
+from formclosure.edge.constants import kernel_constants
 from formclosure.edge.interior_point import (
     InteriorPointResult,
     fixed_torques,
@@ -168,16 +164,6 @@ def _finish(faces, lo, hi, ipm, backend, below) -> ClassOptima:
             faces.take(open_), lo[open_], hi[open_], tau[open_], cert.multipliers[open_]
         )
     return ClassOptima(cert.quality.copy(), tau, cert, bound, ipm.iterations, retried, below)
-
-
-def kernel_constants() -> tuple:
-    """What the compiled steps read of the reference's constants: the fixed-torque width, the
-    first barrier parameter, the interior point's nine constants, Newton's steps and the
-    certificate's three tolerances."""
-    params = (ip.MAX_ITERATIONS, ip.TOLERANCE, ip.KAPPA, ip.ARMIJO, ip.BARRIER_TOL)
-    params = tuple(float(x) for x in params + (ip.MU_FACTOR, ip.MU_MIN, ip.MAX_DAMPING, ip.DAMP0))
-    tols = (float(FACE_TOL), float(BOUND_TOL), float(RESIDUAL_TOL))
-    return float(ip.FIXED_WIDTH), float(ip.MU_START), params, int(structure_newton.STEPS), tols
 
 
 def _compiled_class_optima(faces, lo, hi, closure_point, backend, cutoff) -> ClassOptima:

@@ -24,7 +24,6 @@ from itertools import combinations, product
 
 import numpy as np
 
-from formclosure.model.face_affine import face_planes as face_affine_planes
 from formclosure.model.wrench import FACE_SIGN, ORIENTATIONS, face_planes
 
 POSITIVE_TOL = 1e-12
@@ -148,7 +147,10 @@ def class_margins(
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     n_sets = lo.shape[0]
-    planes = face_affine_planes(angles) if planes is None else planes
+    if planes is None:
+        from formclosure.model.face_affine import face_planes as face_affine_planes
+
+        planes = face_affine_planes(angles)
     rows = planes.det_rows  # (S, 4, 4): (-1)^l det_l = rows[l] . tau
     norms = np.sqrt(np.einsum("slm,slm->sl", rows, rows))
     g = rows / np.where(norms > 0.0, norms, 1.0)[..., None]

@@ -33,14 +33,13 @@ import numpy as np
 from formclosure.base.backend import backend_in_use
 from formclosure.base.errors import InvalidEdgeSet
 from formclosure.edge.certificate import Certificate, Certificates, certify_many
-from formclosure.edge.class_optimum import class_optima, kernel_constants
 from formclosure.edge.closure_region import POSITIVE_TOL, class_margins
+from formclosure.edge.constants import kernel_constants
 from formclosure.edge.result import Diagnostics, EdgeOptimalResult
 from formclosure.edge.structures import STRUCTURES
 from formclosure.friction import cones
 from formclosure.generated.numpy import lagrange
 from formclosure.geometry.edge_table import EdgeTable
-from formclosure.model.face_affine import ClassFaces, face_planes
 from formclosure.model.force_space import GAP_LIMIT, bounds_and_case
 from formclosure.model.wrench import ORIENTATIONS
 
@@ -303,6 +302,10 @@ def _compiled_edge_optima(angles, lo, hi, edges, cut, backend) -> EdgeOptimalBat
 def _staged_edge_optima(angles, lo, hi, edges, method, backend, cut) -> EdgeOptimalBatch:
     """The stages of the module docstring, each over every set still open (the reference; with
     the compiled backend stages 1-3 call the compiled kernels)."""
+    # (imported here: a compiled solve whose sets Newton's multipliers certify never needs them)
+    from formclosure.edge.class_optimum import class_optima
+    from formclosure.model.face_affine import ClassFaces, face_planes
+
     n = angles.shape[0]
     compiled = backend_in_use(backend) == "compiled"
     if compiled:  # stages 1-2 compiled ahead of time (the NumPy functions stay the reference)

@@ -24,20 +24,22 @@ import numpy as np
 
 from formclosure.base.backend import backend_in_use
 from formclosure.edge.certificate import below_level
+from formclosure.edge.constants import (  # (the compiled kernel reads the same ones)
+    ARMIJO,
+    BARRIER_TOL,
+    DAMP0,
+    FIXED_WIDTH,
+    KAPPA,
+    MAX_DAMPING,
+    MAX_ITERATIONS,
+    MU_FACTOR,
+    MU_MIN,
+    MU_START,
+    TOLERANCE,
+)
 from formclosure.model.face_affine import ClassFaces
 
-MAX_ITERATIONS = 80
-TOLERANCE = 1e-12  # on the complementarity and the dual residual
-KAPPA = 0.995  # fraction to the boundary
 TRIALS = 0.5 ** np.arange(8)  # step lengths tried at once, as fractions of the longest
-ARMIJO = 1e-4
-BARRIER_TOL = 10.0  # kappa_epsilon of IPOPT's monotone barrier rule
-MU_FACTOR = 0.2
-MU_START = 0.1  # first barrier parameter, relative to the start's complementarity
-MU_MIN = 1e-14
-MAX_DAMPING = 1e8
-DAMP0 = 1e-8
-FIXED_WIDTH = 1e-12  # a torque range narrower than this (relative) is a fixed torque
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.base.backend import backend_in_use
+from formclosure.edge.constants import STEPS
 from formclosure.edge.interior_point import _compiled
 from formclosure.model.face_affine import ClassFaces
 
-STEPS = 4
 PINV_RCOND = 1e-12
 BACKWARD_TOL = 1e-10  # relative backward error above which a solve counts as singular
 

@@ -23,9 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.generated.numpy import faces as faces_kernels
+from formclosure.model.wrench import FACE_SIGN, FACES
 
-FACES = np.array([(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)])
-FACE_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 _FACE_INDEX = np.arange(4)[:, None]  # with FACES: (face, vertex) pairs for scattering
 
 

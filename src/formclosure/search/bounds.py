@@ -32,8 +32,8 @@ from __future__ import annotations
 import numpy as np
 
 from formclosure.generated.numpy import faces as faces_kernels
-from formclosure.model.face_affine import FACES
 from formclosure.model.force_space import upper_bounds
+from formclosure.model.wrench import FACES
 from formclosure.search.constants import (
     COVER_EDGES,
     COVER_STEPS,

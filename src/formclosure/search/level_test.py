@@ -28,7 +28,6 @@ from itertools import combinations
 
 import numpy as np
 
-from formclosure.model.face_affine import face_planes
 from formclosure.model.wrench import ORIENTATIONS
 
 PAIRS = np.array(list(combinations(range(4), 2)))
@@ -74,6 +73,8 @@ def below_level(angles, lo, hi, level) -> np.ndarray:
     angles = np.asarray(angles, dtype=float)
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     level = np.broadcast_to(np.asarray(level, dtype=float), (angles.shape[0],))
+    from formclosure.model.face_affine import face_planes  # (the NumPy path's; not compiled)
+
     planes = face_planes(angles)
     proven = np.ones(angles.shape[0], dtype=bool)
     for orientation in ORIENTATIONS:

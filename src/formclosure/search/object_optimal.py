@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 from itertools import combinations
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,13 +38,14 @@ from formclosure.base.errors import (
 )
 from formclosure.edge.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.friction import cones
-from formclosure.geometry import fixture
 from formclosure.geometry.edge_table import EdgeTable
-from formclosure.geometry.fixture import Constraints
 from formclosure.geometry.polygon import Polygon
 from formclosure.model.force_space import GAP_LIMIT, upper_bounds
 from formclosure.search import branch_and_bound as search
 from formclosure.tolerance.options import BOXES, check_length
+
+if TYPE_CHECKING:
+    from formclosure.geometry.fixture import Constraints
 
 METHODS = ("analytic", "ipopt")
 SEARCHES = ("best-first", "paper")
@@ -426,6 +428,8 @@ def optimal_grasp(
                 "keep-out zones, allowed edges and fixed contacts need the part's outline "
                 "(a Polygon), not an edge table"
             )
+        from formclosure.geometry import fixture  # (a part without constraints: not)
+
         limits = fixture.constraints(part, keep_out, allowed_edges, fixed)
     if limits is not None:
         lam = part.torque_scale(torque_scale)

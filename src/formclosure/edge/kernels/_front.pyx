@@ -16,7 +16,7 @@ from libc.stdint cimport int64_t
 import numpy as np
 
 from formclosure.edge.closure_region import _PAIR_ROLES, _box_points
-from formclosure.model.face_affine import FACE_SIGN, FACES, FacePlanes
+from formclosure.model.wrench import FACE_SIGN, FACES
 
 
 cdef extern from "faces.h" nogil:
@@ -288,4 +288,6 @@ def planes_and_margins(angles, lo, hi):
         margin,
         point,
     )
+    from formclosure.model.face_affine import FacePlanes  # (the staged steps' type)
+
     return FacePlanes(det_rows, normal_rows, normal_z), margin, point

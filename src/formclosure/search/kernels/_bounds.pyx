@@ -17,7 +17,7 @@ from libc.stdlib cimport free, malloc
 import numpy as np
 
 from formclosure.edge.kernels._front cimport _face_planes, _sorted_angles, q_f
-from formclosure.model.face_affine import FACES
+from formclosure.model.wrench import FACES
 from formclosure.search.constants import (
     COVER_EDGES as _COVER_EDGES,
     COVER_STEPS as _COVER_STEPS,
