@@ -94,7 +94,9 @@ class _Top(types.ModuleType):
     """The top package: an old module path imported does not replace a function's name."""
 
     def __setattr__(self, name: str, value) -> None:
-        if name in PROTECTED and isinstance(value, types.ModuleType) and name in self.__dict__:
+        if name in PROTECTED and isinstance(value, types.ModuleType):
+            if name not in self.__dict__:
+                getattr(self, name)  # a name imported when first named (``LAZY``): bound now
             return
         super().__setattr__(name, value)
 
