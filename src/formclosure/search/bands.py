@@ -9,13 +9,13 @@ each set is found once): on a random 32-edge part 83 of its 50,840 sets at the o
 in about 200 nodes.  Their bounds (r(H), the level test) leave a handful above the level.
 
 ``BandSearch.run`` lists bands from the hull of all segments down, ``BAND_STEP`` apart, until
-one has a set bounded above its level, and solves those sets in order of bound
-(``SOLVE_SETS`` per call, the level test at the risen incumbent in between).  Once the
-incumbent reaches the band's level the search is proven: every set outside the band is at
-most the level.  Otherwise the next band is at the incumbent (``BAND_STEP`` lower while there
-is none), which closes the proof.  With an incumbent given, its band is the proof alone.  A
-band of more than ``BAND_SETS`` sets hands the search over to the branch and bound
-(``search.best_first``), with the incumbent found so far.
+one has a set bounded above its level (the compiled kernels list these in one call), and
+solves those sets in order of bound (``SOLVE_SETS`` per call, the level test at the risen
+incumbent in between).  Once the incumbent reaches the band's level the search is proven:
+every set outside the band is at most the level.  Otherwise the next band is at the incumbent
+(``BAND_STEP`` lower while there is none), which closes the proof.  With an incumbent given,
+its band is the proof alone.  A band of more than ``BAND_SETS`` sets hands the search over to
+the branch and bound (``search.best_first``), with the incumbent found so far.
 """
 
 from __future__ import annotations
@@ -108,54 +108,75 @@ class BandSearch:
         self.upper = float(support.max(axis=0).min()) if len(support) else 0.0
         self.bounded = self.nodes = self.bands = 0
         self.solved: set[tuple[int, ...]] = set()
-        self._counters = np.zeros(3, dtype=np.int64)
+        self.floor = BAND_FLOOR * self.upper  # a band below this level hands over
+        self._counters = np.zeros(6, dtype=np.int64)
         self._out, self._ub = np.empty((256, 4), dtype=np.int64), np.empty(256)
         self._blocks = None  # the compiled listing's block_maxima, made at the first band
 
-    def band(self, level: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def band(self, level: float, descend: bool) -> tuple[np.ndarray, np.ndarray, float] | None:
         """The band's sets bounded above ``level``, with their bounds (highest first, ties in
-        listing order), or None when it holds more than ``BAND_SETS`` sets."""
-        self.bands += 1
+        listing order) and its level, or None when it holds more than ``BAND_SETS`` sets or
+        the level falls below the floor.  ``descend``: while a band has no set above its
+        level, the next one ``BAND_STEP`` lower (one compiled call lists them all)."""
+        step = BAND_STEP if descend else 1.0
         if self.bounds.compiled:
-            band_sets = self.bounds.kernels.band_sets
+            descent = self.bounds.kernels.band_descent
             if self._blocks is None:
                 self._blocks = self.bounds.kernels.block_maxima(self.support)
+            c = self._counters
             while True:
-                band_sets(
+                level = descent(
                     self.support,
                     self._blocks,
                     self.bounds.angles,
                     self.bounds.groups.points,
                     level,
+                    step,
+                    self.floor,
                     BAND_SETS,
                     self._out,
                     self._ub,
-                    self._counters,
+                    c,
                 )
-                total = int(self._counters[0])
-                if total <= len(self._out) or total > BAND_SETS:
+                self.bands += int(c[3])
+                self.nodes += int(c[1])
+                self.bounded += int(c[4])
+                if c[5] != 3:
                     break
+                total = int(c[0])  # a band larger than the buffers: again, with room for it
                 self._out, self._ub = np.empty((total, 4), dtype=np.int64), np.empty(total)
-            self.nodes += int(self._counters[1])
-            kept = int(self._counters[2])
+            if c[5] in (1, 2):
+                return None
+            kept = int(c[2])
             sets, ub = self._out[:kept], self._ub[:kept]
         else:
-            groups = self.bounds.groups
-            sets, nodes = covering_sets(
-                groups.cover_masks(level), (1 << groups.directions.shape[0]) - 1
-            )
-            total = len(sets)
-            self.nodes += nodes
-            if total <= BAND_SETS:
-                ub = self.bounds.sets(sets, level) if total else np.empty(0)
-                sets, ub = sets[ub > level], ub[ub > level]
-        if total > BAND_SETS:
-            return None
-        self.bounded += total
+            while True:
+                if not level >= self.floor:
+                    return None
+                found = self._band_numpy(level)
+                if found is None:
+                    return None
+                sets, ub = found
+                if len(sets) or not descend:
+                    break
+                level *= step
         if len(ub) < 2:
-            return sets.copy(), ub.copy()
+            return sets.copy(), ub.copy(), level
         rank = np.argsort(-ub, kind="stable")
-        return sets[rank], ub[rank]
+        return sets[rank], ub[rank], level
+
+    def _band_numpy(self, level: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """One band by the reference (``covering_sets``, ``bounds.sets``), counted."""
+        self.bands += 1
+        groups = self.bounds.groups
+        full = (1 << groups.directions.shape[0]) - 1
+        sets, nodes = covering_sets(groups.cover_masks(level), full)
+        self.nodes += nodes
+        if len(sets) > BAND_SETS:
+            return None
+        self.bounded += len(sets)
+        ub = self.bounds.sets(sets, level) if len(sets) else np.empty(0)
+        return sets[ub > level], ub[ub > level]
 
     def solve(self, sets: np.ndarray, ub: np.ndarray, level: float) -> None:
         """Solve the band's sets not solved before, ``SOLVE_SETS`` at a time; those whose
@@ -181,17 +202,17 @@ class BandSearch:
     def run(self, expired: Callable[[], bool]) -> str:
         """``"proved"`` (no set is above the incumbent), ``"handed over"`` (a band too large)
         or ``"time limit"``.  With an incumbent already, its band is the only one."""
-        floor = BAND_FLOOR * self.upper
         level = self.incumbent()
         if not level > 0.0:
             level = BAND_STEP * self.upper
         while True:
             if expired():
                 return "time limit"
-            found = self.band(level) if level >= floor else None
+            found = self.band(level, descend=not self.incumbent() > 0.0)
             if found is None:
                 return "handed over"
-            self.solve(*found, level)
+            sets, ub, level = found
+            self.solve(sets, ub, level)
             incumbent = self.incumbent()
             if level <= incumbent + self.tol:
                 return "proved"

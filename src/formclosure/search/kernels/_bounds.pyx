@@ -181,9 +181,19 @@ cdef bint _below_level(
     const double *a4, const double *lo, const double *hi, double level
 ) noexcept nogil:
     """``level_test.below_level`` of one set."""
-    cdef double det_rows[16]
-    cdef double normal_rows[32]
-    cdef double normal_z[4]
+    cdef double planes[52]
+    _face_planes(a4, planes, planes + 16, planes + 48)
+    return _below_level_planes(planes, lo, hi, level)
+
+
+cdef bint _below_level_planes(
+    const double *planes, const double *lo, const double *hi, double level
+) noexcept nogil:
+    """``_below_level`` from the set's face planes (``_face_planes``: 16 det rows, 32
+    normal rows, 4 normal z), which do not depend on the level."""
+    cdef const double *det_rows = planes
+    cdef const double *normal_rows = planes + 16
+    cdef const double *normal_z = planes + 48
     cdef double c[16]
     cdef double d[4]
     cdef double mu[4]
@@ -192,7 +202,6 @@ cdef bint _below_level(
     cdef bint proven
     cdef int si, f, m, g, p, fa, fb
     signs[0], signs[1] = 1.0, -1.0
-    _face_planes(a4, det_rows, normal_rows, normal_z)
     for si in range(2):
         sign = signs[si]
         for f in range(4):
@@ -262,6 +271,7 @@ cdef void _hull_level_bounds(
     cdef double a4[4]
     cdef double t_lo[4]
     cdef double t_hi[4]
+    cdef double planes[52]
     cdef double bound, mid
     cdef Py_ssize_t s, e
     cdef int m, it
@@ -272,7 +282,8 @@ cdef void _hull_level_bounds(
         for m in range(4):
             e = sets[s, m]
             a4[m], t_lo[m], t_hi[m] = angles[e], points[e, 0, 2], points[e, 1, 2]
-        if _below_level(a4, t_lo, t_hi, level):
+        _face_planes(a4, planes, planes + 16, planes + 48)
+        if _below_level_planes(planes, t_lo, t_hi, level):
             out[s] = level
             continue
         bound = out[s]
@@ -280,7 +291,7 @@ cdef void _hull_level_bounds(
             if not bound - level > TIGHTEN_GAP * bound:
                 break
             mid = 0.5 * (bound + level)
-            if not _below_level(a4, t_lo, t_hi, mid):
+            if not _below_level_planes(planes, t_lo, t_hi, mid):
                 break
             bound = mid
         out[s] = bound
@@ -829,13 +840,13 @@ cdef Py_ssize_t _emit(
 
 def block_maxima(support):
     """Per edge of ``support (E, K)``, the largest support in each block of 64 grid
-    directions (NaN ignored): ``(E, ceil(K / 64))``, for ``band_sets`` (a block no larger than
+    directions (NaN ignored): ``(E, ceil(K / 64))``, for ``band_descent`` (a block no larger than
     the level covers nothing there)."""
     cdef const double[:, ::1] sup = np.ascontiguousarray(support, dtype=float)
     cdef Py_ssize_t n = sup.shape[0], k_dir = sup.shape[1], words = (k_dir + 63) >> 6
     cdef Py_ssize_t e, w, k, stop
     cdef const double *row
-    cdef double m, v
+    cdef double m0, m1, m2, m3
     out = np.full((n, words), -INFINITY)
     cdef double[:, ::1] o = out
     if n == 0 or k_dir == 0:
@@ -844,12 +855,21 @@ def block_maxima(support):
         for e in range(n):
             row = &sup[e, 0]
             for w in range(words):
-                m = -INFINITY
                 stop = min((w + 1) << 6, k_dir)
-                for k in range(w << 6, stop):
-                    v = row[k]
-                    m = v if v > m else m
-                o[e, w] = m
+                m0 = m1 = m2 = m3 = -INFINITY  # four chains: no wait on one comparison
+                k = w << 6
+                while k + 4 <= stop:
+                    m0 = row[k] if row[k] > m0 else m0
+                    m1 = row[k + 1] if row[k + 1] > m1 else m1
+                    m2 = row[k + 2] if row[k + 2] > m2 else m2
+                    m3 = row[k + 3] if row[k + 3] > m3 else m3
+                    k += 4
+                while k < stop:
+                    m0 = row[k] if row[k] > m0 else m0
+                    k += 1
+                m0 = m1 if m1 > m0 else m0
+                m2 = m3 if m3 > m2 else m2
+                o[e, w] = m2 if m2 > m0 else m0
     return out
 
 
@@ -874,8 +894,48 @@ cdef extern from *:
             m |= (uint64_t)(row[k] > level) << k;
         return m;
     }
+    /* fc_block_mask of a whole block of 64 values, unrolled (four independent words) */
+    static inline uint64_t fc_block_mask64(const double *row, double level) {
+    #if defined(__SSE2__)
+        __m128d lv = _mm_set1_pd(level);
+        uint64_t m0 = 0, m1 = 0, m2 = 0, m3 = 0;
+        int k;
+        for (k = 0; k < 64; k += 8) {
+            m0 |= (uint64_t)_mm_movemask_pd(_mm_cmpgt_pd(_mm_loadu_pd(row + k), lv)) << k;
+            m1 |= (uint64_t)_mm_movemask_pd(_mm_cmpgt_pd(_mm_loadu_pd(row + k + 2), lv)) << (k + 2);
+            m2 |= (uint64_t)_mm_movemask_pd(_mm_cmpgt_pd(_mm_loadu_pd(row + k + 4), lv)) << (k + 4);
+            m3 |= (uint64_t)_mm_movemask_pd(_mm_cmpgt_pd(_mm_loadu_pd(row + k + 6), lv)) << (k + 6);
+        }
+        return m0 | m1 | m2 | m3;
+    #else
+        return fc_block_mask(row, 64, level);
+    #endif
+    }
+    /* the number of bits set (SWAR: no call into libgcc without -mpopcnt) */
+    static inline int fc_popcount(uint64_t x) {
+        x = x - ((x >> 1) & 0x5555555555555555ULL);
+        x = (x & 0x3333333333333333ULL) + ((x >> 2) & 0x3333333333333333ULL);
+        x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0FULL;
+        return (int)((x * 0x0101010101010101ULL) >> 56);
+    }
+    /* a[r] bit c -> a[c] bit r: the 64 x 64 bit matrix transposed in place (bit 0 the least
+       significant), by swapping off-diagonal blocks of 32, 16, ..., 1 */
+    static inline void fc_transpose64(uint64_t *a) {
+        uint64_t m = 0x00000000FFFFFFFFULL, t;
+        int j, k;
+        for (j = 32; j != 0; j >>= 1, m ^= m << j) {
+            for (k = 0; k < 64; k = ((k | j) + 1) & ~j) {
+                t = ((a[k] >> j) ^ a[k | j]) & m;
+                a[k | j] ^= t;
+                a[k] ^= t << j;
+            }
+        }
+    }
     """
     uint64_t fc_block_mask(const double *row, int count, double level) nogil
+    uint64_t fc_block_mask64(const double *row, double level) nogil
+    int fc_popcount(uint64_t x) nogil
+    void fc_transpose64(uint64_t *a) nogil
     int __builtin_ctzll(unsigned long long) nogil
 
 
@@ -903,12 +963,12 @@ cdef void _covering(
     cdef int64_t *start = order + k_dir  # (n + 2,)
     cdef int64_t *allowed = start + n + 2  # (n,)
     cdef const double *row
+    cdef uint64_t block[64]
     cdef uint64_t chosen[5]
     cdef uint64_t excl[5]
     cdef uint64_t tried[5]
     cdef uint64_t cand[5]
     cdef int64_t picks[4]
-    cdef int64_t pos[5]
     cdef Py_ssize_t scan[5]  # where the node's first uncovered direction is in ``order``
     cdef uint64_t one = 1, bit, x
     cdef Py_ssize_t total = 0, nodes = 0, e, k, t, cc
@@ -922,17 +982,25 @@ cdef void _covering(
         full[k >> 6] |= one << (k & 63)
     for e in range(n):
         row = sup + e * k_dir
-        bit = one << e
         for w in range(words):
             if not blocks[e * words + w] > level:  # no direction of the block is covered
                 continue
-            x = fc_block_mask(row + (w << 6), <int> (min((w + 1) << 6, k_dir) - (w << 6)), level)
-            masks[e * words + w] = x
-            while x:
-                k = (w << 6) + __builtin_ctzll(x)
-                by_dir[k] |= bit
-                count[k] += 1
-                x &= x - 1
+            if (w + 1) << 6 <= k_dir:
+                masks[e * words + w] = fc_block_mask64(row + (w << 6), level)
+            else:
+                masks[e * words + w] = fc_block_mask(
+                    row + (w << 6), <int> (k_dir - (w << 6)), level
+                )
+    for w in range(words):  # by_dir: each block of 64 directions' edge bits, transposed
+        x = 0
+        for e in range(64):
+            block[e] = masks[e * words + w] if e < n else 0
+            x |= block[e]
+        if x:
+            fc_transpose64(block)
+        for k in range(w << 6, min((w + 1) << 6, k_dir)):
+            by_dir[k] = block[k - (w << 6)]
+            count[k] = fc_popcount(by_dir[k])
     # the rarest directions first (a stable counting sort)
     for cc in range(n + 2):
         start[cc] = 0
@@ -945,14 +1013,14 @@ cdef void _covering(
         start[count[k]] += 1
     for w in range(5):
         chosen[w] = excl[w] = tried[w] = cand[w] = 0
-        pos[w] = scan[w] = 0
+        scan[w] = 0
     while depth >= 0:
         if enter:
             if total > limit:
                 break
             enter = False
             nodes += 1
-            cand[depth], tried[depth], pos[depth] = 0, 0, 0
+            cand[depth], tried[depth] = 0, 0
             done = True
             for w in range(words):
                 if covered[depth * words + w] != full[w]:
@@ -976,9 +1044,10 @@ cdef void _covering(
                         scan[depth] = t
                         break
                 if depth == 3:  # the last pick: the candidates that finish the cover
-                    for e in range(n):
-                        if not (cand[depth] >> e) & one:
-                            continue
+                    x = cand[depth]
+                    while x:
+                        e = __builtin_ctzll(x)
+                        x &= x - 1
                         finished = True
                         for w in range(words):
                             if covered[3 * words + w] | masks[e * words + w] != full[w]:
@@ -988,13 +1057,11 @@ cdef void _covering(
                             picks[3] = e
                             total = _emit(picks, 4, allowed, 0, 0, False, o, total)
                     cand[depth] = 0
-        while pos[depth] < n and not (cand[depth] >> pos[depth]) & one:
-            pos[depth] += 1
-        if pos[depth] == n:
+        x = cand[depth] & ~tried[depth]  # the candidates not tried yet, lowest edge first
+        if not x:
             depth -= 1
             continue
-        e = pos[depth]
-        pos[depth] += 1
+        e = __builtin_ctzll(x)
         bit = one << e
         picks[depth] = e
         chosen[depth + 1] = chosen[depth] | bit
@@ -1028,13 +1095,37 @@ def covering_sets(support, double level, int64_t limit, out, counters):
         raise MemoryError("no memory for the band search's listing")
 
 
-def band_sets(
-    support, blocks, angles, points, double level, int64_t limit, out, ub, counters
+cdef Py_ssize_t _band_bounds(
+    const double[::1] angles, const double[:, :, ::1] points, double level, Py_ssize_t total,
+    int64_t[:, ::1] o, double[::1] u,
+) noexcept nogil:
+    """The band's ``total`` sets in ``o`` bounded (``_hull_level_bounds``), those above
+    ``level`` moved to the front of ``o`` and ``u`` (in listing order); returns how many."""
+    cdef Py_ssize_t kept = 0, i
+    _hull_level_bounds(angles, points, o[:total], level, u)
+    for i in range(total):
+        if u[i] > level:
+            o[kept, 0], o[kept, 1], o[kept, 2], o[kept, 3] = o[i, 0], o[i, 1], o[i, 2], o[i, 3]
+            u[kept] = u[i]
+            kept += 1
+    return kept
+
+
+def band_descent(
+    support, blocks, angles, points, double level, double step, double floor, int64_t limit,
+    out, ub, counters,
 ):
-    """``covering_sets`` at ``level`` (``blocks``: the support table's ``block_maxima``) and
-    their bounds (``hull_level_bounds``): the sets bounded above ``level`` first in ``out``
-    and ``ub`` (in listing order); ``counters``: how many sets the band has, the nodes
-    visited, how many are above ``level``."""
+    """The band at ``level``: the sets ``covering_sets`` lists (``blocks``: the support
+    table's ``block_maxima``) bounded by ``hull_level_bounds``, those above ``level`` first in
+    ``out`` and ``ub`` (in listing order).  Then (``step`` < 1) the band at ``step`` times
+    the level, and so on while a band has no set bounded above its level
+    (``bands.BandSearch.run`` without an incumbent): one call for the empty bands at the
+    top.  Returns the last band's level; ``counters``:
+    that band's sets, the nodes of every band listed, its sets above the level, the bands
+    listed, the sets they bounded, and why it stopped (0: a band with sets above its level,
+    or the one band; 1: a band of more than ``limit`` sets; 2: the level fell below
+    ``floor``; 3: a band of more sets than ``out`` holds, not counted: grow it and call again
+    at the level returned)."""
     cdef const double[:, ::1] sup = support
     cdef const double[:, ::1] bl = blocks
     cdef const double[::1] a = angles
@@ -1042,23 +1133,38 @@ def band_sets(
     cdef int64_t[:, ::1] o = out
     cdef double[::1] u = ub
     cdef int64_t[::1] cnt = counters
-    cdef Py_ssize_t total, kept = 0, i
-    if sup.shape[0] == 0 or sup.shape[1] == 0:
-        cnt[0], cnt[1], cnt[2] = 0, 1, 0
-        return
+    cdef int64_t band[2]
+    cdef Py_ssize_t total, kept
+    cdef int64_t bands = 0, nodes = 0, bounded = 0, state = 0
+    total = kept = 0
+    band[0] = band[1] = 0
     with nogil:
-        _covering(&sup[0, 0], &bl[0, 0], sup.shape[0], sup.shape[1], level, limit, o, &cnt[0])
-        total = cnt[0]
-        cnt[2] = 0
-        if total >= 0 and total <= limit and total <= o.shape[0]:
-            _hull_level_bounds(a, p, o[:total], level, u)
-            for i in range(total):
-                if u[i] > level:
-                    o[kept, 0], o[kept, 1], o[kept, 2], o[kept, 3] = (
-                        o[i, 0], o[i, 1], o[i, 2], o[i, 3]
-                    )
-                    u[kept] = u[i]
-                    kept += 1
-            cnt[2] = kept
-    if cnt[0] < 0:
+        while True:
+            if not level >= floor:
+                state = 2
+                break
+            if sup.shape[0] == 0 or sup.shape[1] == 0:
+                band[0], band[1] = 0, 1
+            else:
+                _covering(&sup[0, 0], &bl[0, 0], sup.shape[0], sup.shape[1], level, limit, o, band)
+                if band[0] < 0:
+                    break
+            total, kept = band[0], 0
+            if total <= limit and total > o.shape[0]:
+                state = 3
+                break
+            bands += 1
+            nodes += band[1]
+            if total > limit:
+                state = 1
+                break
+            bounded += total
+            if total:
+                kept = _band_bounds(a, p, level, total, o, u)
+            if kept or not step < 1.0:
+                break
+            level = step * level
+    if band[0] < 0:
         raise MemoryError("no memory for the band search's listing")
+    cnt[0], cnt[1], cnt[2], cnt[3], cnt[4], cnt[5] = total, nodes, kept, bands, bounded, state
+    return level
