@@ -50,14 +50,14 @@ class Certificates:
     multipliers: np.ndarray  # (N, 4) on the faces (0 on inactive ones)
 
     def row(self, k: int) -> Certificate:
-        active = np.flatnonzero(self.active[k])
+        active = np.flatnonzero(self.active[k])  # (lists: no NumPy iteration for 4 numbers)
         return Certificate(
             bool(self.certified[k]),
             float(self.residual[k]),
-            tuple(int(f) for f in active),
-            tuple(int(m) for m in np.flatnonzero(self.at_lower[k])),
-            tuple(int(m) for m in np.flatnonzero(self.at_upper[k])),
-            tuple(float(self.multipliers[k, f]) for f in active),
+            tuple(active.tolist()),
+            tuple(np.flatnonzero(self.at_lower[k]).tolist()),
+            tuple(np.flatnonzero(self.at_upper[k]).tolist()),
+            tuple(self.multipliers[k, active].tolist()),
         )
 
 

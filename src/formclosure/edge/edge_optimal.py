@@ -140,7 +140,7 @@ class EdgeOptimalBatch:
     def searched(self, k: int) -> tuple[str, ...]:
         """The stages run for set ``k`` (over its classes, in order)."""
         out: list[str] = []
-        for p in np.flatnonzero(self.problem_sets == k):
+        for p in np.flatnonzero(self.problem_sets == k).tolist():
             out += [x for x in self.problem_paths[p] if x not in out]
         return tuple(out)
 
@@ -149,7 +149,7 @@ class EdgeOptimalBatch:
 
     def result(self, k: int) -> EdgeOptimalResult:
         """The usual :class:`EdgeOptimalResult` of set ``k``, with its diagnostics."""
-        edges = tuple(int(e) for e in self.edges[k])
+        edges = tuple(self.edges[k].tolist())
         status, q, tau = self.status[k], float(self.quality[k]), self.torques[k].copy()
         a = self.angles[k]
         if self.orientation[k] == 0:

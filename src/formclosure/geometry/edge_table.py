@@ -57,33 +57,10 @@ class EdgeTable:
                 arr = np.array(values, dtype=float).reshape(-1)
             except (TypeError, ValueError) as exc:
                 raise InvalidEdgeTable(f"{name} must be a sequence of numbers: {exc}") from None
-            if not np.isfinite(arr).all():
-                k = int(np.flatnonzero(~np.isfinite(arr))[0])
-                raise InvalidEdgeTable(
-                    f"{name}[{k}] is {arr[k]}: every angle and torque must be finite"
-                )
             arrays.append(arr)
         a, lo, hi = arrays
-        if not (a.size == lo.size == hi.size):
-            raise InvalidEdgeTable(
-                f"angles, tau_min and tau_max have lengths {a.size}, {lo.size}, {hi.size}; "
-                "give one of each per edge"
-            )
-        if a.size == 0:
-            raise InvalidEdgeTable("the edge table is empty: give at least three edges")
-        for name, arr in (("tau_min", lo), ("tau_max", hi)):
-            if not np.abs(arr).max() <= MAX_TORQUE:
-                k = int(np.flatnonzero(np.abs(arr) > MAX_TORQUE)[0])
-                raise InvalidEdgeTable(
-                    f"{name}[{k}] is {arr[k]:.3g}: torques beyond {MAX_TORQUE:g} "
-                    "overflow the solver's squares; scale the table's torques (a smaller "
-                    "torque scale)"
-                )
-        if (lo > hi).any():
-            k = int(np.flatnonzero(lo > hi)[0])
-            raise InvalidEdgeTable(
-                f"edge {k + 1}: tau_min {lo[k]} > tau_max {hi[k]}; swap them or fix the range"
-            )
+        if not _in_range(a, lo, hi):
+            _range_error(a, lo, hi)
         if labels is None:
             labels = tuple(f"E{k + 1}" for k in range(a.size))
         else:
@@ -154,3 +131,41 @@ class EdgeTable:
                 self.labels, self.angles, self.tau_min, self.tau_max, strict=True
             )
         ]
+
+
+def _in_range(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Every check of ``_range_error`` passes (one test: the usual table is good)."""
+    if not (a.size == lo.size == hi.size) or a.size == 0:
+        return False
+    reach = np.abs(np.concatenate((lo, hi))).max()  # (NaN: False below)
+    return bool(np.isfinite(a).all() and reach <= MAX_TORQUE and not (lo > hi).any())
+
+
+def _range_error(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """The first thing wrong with the table's arrays, raised."""
+    for name, arr in (("angles", a), ("tau_min", lo), ("tau_max", hi)):
+        if not np.isfinite(arr).all():
+            k = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise InvalidEdgeTable(
+                f"{name}[{k}] is {arr[k]}: every angle and torque must be finite"
+            )
+    if not (a.size == lo.size == hi.size):
+        raise InvalidEdgeTable(
+            f"angles, tau_min and tau_max have lengths {a.size}, {lo.size}, {hi.size}; "
+            "give one of each per edge"
+        )
+    if a.size == 0:
+        raise InvalidEdgeTable("the edge table is empty: give at least three edges")
+    for name, arr in (("tau_min", lo), ("tau_max", hi)):
+        if not np.abs(arr).max() <= MAX_TORQUE:
+            k = int(np.flatnonzero(np.abs(arr) > MAX_TORQUE)[0])
+            raise InvalidEdgeTable(
+                f"{name}[{k}] is {arr[k]:.3g}: torques beyond {MAX_TORQUE:g} "
+                "overflow the solver's squares; scale the table's torques (a smaller "
+                "torque scale)"
+            )
+    if (lo > hi).any():
+        k = int(np.flatnonzero(lo > hi)[0])
+        raise InvalidEdgeTable(
+            f"edge {k + 1}: tau_min {lo[k]} > tau_max {hi[k]}; swap them or fix the range"
+        )

@@ -181,7 +181,7 @@ class BandSearch:
     def solve(self, sets: np.ndarray, ub: np.ndarray, level: float) -> None:
         """Solve the band's sets not solved before, ``SOLVE_SETS`` at a time; those whose
         bound the risen incumbent (or its level test) reaches are dropped."""
-        new = [k for k in range(len(sets)) if tuple(sets[k]) not in self.solved]
+        new = [k for k, s in enumerate(map(tuple, sets.tolist())) if s not in self.solved]
         sets, ub = sets[new], ub[new]
         while len(sets):
             prune = self.incumbent() + self.tol
@@ -193,7 +193,7 @@ class BandSearch:
                 break
             self.upper = max(level, float(ub[0]))
             self.evaluate(sets[:SOLVE_SETS], ub[:SOLVE_SETS])
-            self.solved.update(tuple(s) for s in sets[:SOLVE_SETS])
+            self.solved.update(map(tuple, sets[:SOLVE_SETS].tolist()))
             if self.report is not None:
                 self.report()
             sets, ub = sets[SOLVE_SETS:], ub[SOLVE_SETS:]

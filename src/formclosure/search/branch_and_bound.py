@@ -581,15 +581,12 @@ class Incumbent:
         idx = np.sort(rows, axis=1)  # table indices, sorted as Algorithm 1 lists them
         quality, results = self.solve(idx, self.prune if self.quality > 0 else None)
         self.stats.solved += len(sets)
-        for k in range(len(sets)):
-            proven = quality[k] + getattr(results[k], "gap", 0.0)
-            self.open_bound = max(self.open_bound, min(float(ub[k]), proven))
-            if quality[k] > self.quality:
-                self.quality, self.best_set, self.best = (
-                    float(quality[k]),
-                    tuple(idx[k]),
-                    results[k],
-                )
+        quality, ub = np.asarray(quality, float).tolist(), np.asarray(ub, float).tolist()
+        for k, (q, bound) in enumerate(zip(quality, ub, strict=True)):
+            proven = q + getattr(results[k], "gap", 0.0)
+            self.open_bound = max(self.open_bound, min(bound, proven))
+            if q > self.quality:
+                self.quality, self.best_set, self.best = q, tuple(idx[k].tolist()), results[k]
 
 
 class Clock:

@@ -131,13 +131,12 @@ def grasp_contacts(part, table: EdgeTable, edges, torques, margin, torque_scale)
         spans = None if table.spans is None else [table.spans[e] for e in edges]
         points = part.contact_points(labels, torques, margin, torque_scale, spans)
     contacts = []
-    for m, (e, t) in enumerate(zip(edges, torques, strict=True)):
+    for m, (e, t) in enumerate(zip(edges, np.asarray(torques).tolist(), strict=True)):
         point, number, source, position = None, int(e), None, None
         if isinstance(part, Polygon):
-            p = points[m]
-            point = (float(p[0]), float(p[1]))
+            point = tuple(points[m].tolist())
             number = part.number(labels[m])
-            source, position = part.locate(labels[m], p)
+            source, position = part.locate(labels[m], point)
         contacts.append(
             Contact(
                 number,
