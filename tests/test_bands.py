@@ -134,6 +134,23 @@ def test_the_band_search_proves_the_branch_and_bounds_optimum(n):
         assert reference.stats == band.stats and reference.best_set == band.best_set
 
 
+@pytest.mark.parametrize("buffer", [1, 4, 40])
+def test_the_compiled_band_search_takes_the_references_steps_whatever_its_buffers(
+    monkeypatch, buffer
+):
+    """Bands larger than the compiled listing's buffers are listed again with room for them
+    (``band_descent`` stops there without counting the band): the same bands, nodes, sets
+    bounded and solved as the NumPy reference, and the same best set."""
+    part = _part(32)
+    table = part.edge_table(0.005, "radius")
+    solve = make_solver(table, "analytic")
+    reference = search.best_first(table, solve, bands=True, backend="numpy")
+    monkeypatch.setattr(bands, "BUFFER_SETS", buffer)
+    got = search.best_first(table, solve, bands=True)
+    assert got.stats == reference.stats and got.best_set == reference.best_set
+    assert got.stats.rounds >= 2  # the empty bands at the top, then the one with sets
+
+
 @pytest.mark.parametrize("limit", [3, 95])
 def test_a_band_too_large_hands_over_to_the_branch_and_bound(monkeypatch, limit):
     """With small bands allowed the search hands over, at the first band with sets (3) or

@@ -31,6 +31,7 @@ BAND_STEP = 0.8  # each band is this fraction of the one above while none has a 
 BAND_SETS = 1 << 13  # a band of more sets than this goes to the branch and bound
 SOLVE_SETS = 8  # sets per solver call, highest bounds first
 BAND_FLOOR = 1e-6  # ... and so does a band below this fraction of the first level
+BUFFER_SETS = 256  # the compiled listing's first buffers (a larger band: listed again)
 
 
 def covering_sets(masks: list[int], full: int, limit: int = BAND_SETS) -> tuple[np.ndarray, int]:
@@ -110,7 +111,7 @@ class BandSearch:
         self.solved: set[tuple[int, ...]] = set()
         self.floor = BAND_FLOOR * self.upper  # a band below this level hands over
         self._counters = np.zeros(6, dtype=np.int64)
-        self._out, self._ub = np.empty((256, 4), dtype=np.int64), np.empty(256)
+        self._out, self._ub = np.empty((BUFFER_SETS, 4), dtype=np.int64), np.empty(BUFFER_SETS)
         self._blocks = None  # the compiled listing's block_maxima, made at the first band
 
     def band(self, level: float, descend: bool) -> tuple[np.ndarray, np.ndarray, float] | None:
