@@ -59,8 +59,7 @@ class EdgeTable:
                 raise InvalidEdgeTable(f"{name} must be a sequence of numbers: {exc}") from None
             arrays.append(arr)
         a, lo, hi = arrays
-        if not _in_range(a, lo, hi):
-            _range_error(a, lo, hi)
+        _check_ranges(a, lo, hi)
         if labels is None:
             labels = tuple(f"E{k + 1}" for k in range(a.size))
         else:
@@ -133,16 +132,14 @@ class EdgeTable:
         ]
 
 
-def _in_range(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-    """Every check of ``_range_error`` passes (one test: the usual table is good)."""
-    if not (a.size == lo.size == hi.size) or a.size == 0:
-        return False
-    reach = np.abs(np.concatenate((lo, hi))).max()  # (NaN: False below)
-    return bool(np.isfinite(a).all() and reach <= MAX_TORQUE and not (lo > hi).any())
-
-
-def _range_error(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
-    """The first thing wrong with the table's arrays, raised."""
+def _check_ranges(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """The first thing wrong with the table's arrays, raised.  The usual table passes one
+    combined test first (equal non-zero sizes, finite angles, torques within MAX_TORQUE: NaN
+    fails it, tau_min <= tau_max); the checks below name what fails it."""
+    if a.size == lo.size == hi.size and a.size:
+        reach = np.abs(np.concatenate((lo, hi))).max()
+        if np.isfinite(a).all() and reach <= MAX_TORQUE and not (lo > hi).any():
+            return
     for name, arr in (("angles", a), ("tau_min", lo), ("tau_max", hi)):
         if not np.isfinite(arr).all():
             k = int(np.flatnonzero(~np.isfinite(arr))[0])

@@ -498,7 +498,8 @@ class Polygon:
         k, _, _, p0, p1 = self._spans(margin)
         f = self._frame
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
-        t0, t1 = lam * faces_kernels.contact_torque(np.stack((p0, p1)), self.center, a)
+        ends = lam * faces_kernels.contact_torque(np.stack((p0, p1)), self.center, a)
+        t0, t1 = ends[0], ends[1]  # (indexed: unpacking would iterate the array)
         self.check_torques(t0, t1, lam)
         if len(k) < need:
             grasp = "a form-closure grasp needs three" if need == 3 else f"a grasp needs {need}"
