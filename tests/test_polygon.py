@@ -179,3 +179,62 @@ def test_the_apart_filter_never_passes_an_outline_that_geos_finds_touching():
         with np.errstate(all="ignore"):
             assert (_first_self_intersection(v) is None) == (hits == 0), v
     assert passed >= 300 and touching >= 200
+
+
+def _outline_steps(parts):
+    """The edge tables, piece tables and contact points of ``parts`` on the backend in use."""
+    from formclosure.geometry import fixture
+
+    out = []
+    for part in parts:
+        for share, scale in ((0.0, "radius"), (0.004, "radius"), (0.01, 1.0)):
+            margin = share * part.radius()
+            t = part.edge_table(margin, scale)
+            rows = np.array([t.angles, t.tau_min, t.tau_max, t.distances])
+            # torques across each range and past its ends (the points are clipped to them)
+            k = np.arange(len(t)) % len(t)
+            tau = t.tau_min + np.linspace(-0.2, 1.2, len(t)) * (t.tau_max - t.tau_min)
+            points = part.contact_points([t.labels[j] for j in k], tau, margin, scale)
+            lo, hi = part.vertices.min(axis=0), part.vertices.max(axis=0)
+            zone = (*lo - 1, *(0.6 * lo + 0.4 * hi))  # a corner of the part's box kept out
+            limits = fixture.constraints(part, [zone], None, None)
+            pieces = fixture.piece_table(part, margin, scale, limits)
+            spans = [pieces.spans[j] for j in range(len(pieces))]
+            mid = 0.5 * (pieces.tau_min + pieces.tau_max)
+            kept = part.contact_points(list(pieces.edges), mid, margin, scale, spans)
+            piece_rows = np.array([pieces.angles, pieces.tau_min, pieces.tau_max])
+            out.append((t.labels, rows, points, pieces.labels, piece_rows, kept))
+    return out
+
+
+def test_the_compiled_outline_steps_follow_the_numpy_reference(monkeypatch):
+    """The edge table's rows, the piece table's and the contact points (edges, pieces), on
+    random stars from 1e-3 to 1e6 across and on parts read from files, alike to 1e-12."""
+    from formclosure.geometry.samples import random_polygon
+    from formclosure.readers import read_part
+
+    rng = np.random.default_rng(8)
+    parts = [fc.Polygon(random_polygon(rng, n, convex=False, scale=s)) for n, s in
+             ((6, 1.0), (40, 1e6), (90, 1e-3))]  # fmt: skip
+    parts += [read_part(f"examples/{name}")[0] for name in ("bracket.dxf", "plate.svg")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fc.GeometryWarning)
+        monkeypatch.setenv("FORMCLOSURE_BACKEND", "numpy")
+        want = _outline_steps(parts)
+        monkeypatch.setenv("FORMCLOSURE_BACKEND", "compiled")
+        got = _outline_steps(parts)
+    for w, g in zip(want, got, strict=True):
+        assert w[0] == g[0] and w[3] == g[3]  # the same rows
+        for a, b in zip(w[1:], g[1:], strict=True):
+            if isinstance(a, tuple):
+                continue
+            scale = np.maximum(np.abs(a), 1.0) if a.shape == b.shape else 1.0
+            assert a.shape == b.shape and np.all(np.abs(a - b) <= 1e-12 * scale)
+
+
+def test_the_compiled_outline_says_the_same_of_torques_too_large(monkeypatch):
+    part = fc.Polygon(np.array([(0, 0), (4, 0), (4, 3), (0, 3)]) * 1e151)
+    for backend in ("numpy", "compiled"):
+        monkeypatch.setenv("FORMCLOSURE_BACKEND", backend)
+        with pytest.raises(fc.InvalidPolygon, match=r"the torques reach 2e\+151 \(at most"):
+            part.edge_table(0.0, 1.0)

@@ -50,14 +50,16 @@ class Certificates:
     multipliers: np.ndarray  # (N, 4) on the faces (0 on inactive ones)
 
     def row(self, k: int) -> Certificate:
-        active = np.flatnonzero(self.active[k])  # (lists: no NumPy iteration for 4 numbers)
+        # (lists: NumPy's indexing and iteration cost more than the four numbers)
+        active = [m for m, on in enumerate(self.active[k].tolist()) if on]
+        multipliers = self.multipliers[k].tolist()
         return Certificate(
             bool(self.certified[k]),
             float(self.residual[k]),
-            tuple(active.tolist()),
-            tuple(np.flatnonzero(self.at_lower[k]).tolist()),
-            tuple(np.flatnonzero(self.at_upper[k]).tolist()),
-            tuple(self.multipliers[k, active].tolist()),
+            tuple(active),
+            tuple(m for m, on in enumerate(self.at_lower[k].tolist()) if on),
+            tuple(m for m, on in enumerate(self.at_upper[k].tolist()) if on),
+            tuple(multipliers[m] for m in active),
         )
 
 

@@ -63,28 +63,26 @@ class EdgeTable:
         if labels is None:
             labels = tuple(f"E{k + 1}" for k in range(a.size))
         else:
-            labels = tuple(str(s) for s in labels)
+            labels = tuple(map(str, labels))
             if len(labels) != a.size:
                 raise InvalidEdgeTable(f"{len(labels)} labels for {a.size} edges")
             if len(set(labels)) != len(labels):
                 raise InvalidEdgeTable("edge labels must be unique")
-        edges = labels if edges is None else tuple(str(e) for e in edges)
+        edges = labels if edges is None else tuple(map(str, edges))
         if len(edges) != a.size or (spans is not None and len(spans) != a.size):
             raise InvalidEdgeTable(f"give one part edge and one span per row ({a.size} rows)")
-        fixed = tuple(sorted(int(k) for k in fixed))
-        if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
-            raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
+        if not (isinstance(fixed, tuple) and not fixed):  # (the usual table: none)
+            fixed = tuple(sorted(int(k) for k in fixed))
+            if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
+                raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
         if distances is not None:
             try:
                 distances = np.array(distances, dtype=float).reshape(-1)
             except (TypeError, ValueError) as exc:
                 raise InvalidEdgeTable(f"distances must be a sequence of numbers: {exc}") from None
-            if distances.size != a.size or not np.all(np.isfinite(distances)):
-                raise InvalidEdgeTable(f"give one finite distance per row ({a.size} rows)")
-            if np.abs(distances).max() > MAX_TORQUE:
-                raise InvalidEdgeTable(
-                    f"distances beyond {MAX_TORQUE:g} overflow the solver's squares; scale them"
-                )
+            # (NaN and infinities fail the first test, which is all a usual table runs)
+            if distances.size != a.size or not np.abs(distances).max() <= MAX_TORQUE:
+                _check_distances(distances, a.size)
             distances.setflags(write=False)
         object.__setattr__(self, "distances", distances)
         for name, arr in (("angles", a), ("tau_min", lo), ("tau_max", hi)):
@@ -130,6 +128,15 @@ class EdgeTable:
                 self.labels, self.angles, self.tau_min, self.tau_max, strict=True
             )
         ]
+
+
+def _check_distances(distances: np.ndarray, rows: int) -> None:
+    """What is wrong with the table's distances, raised."""
+    if distances.size != rows or not np.all(np.isfinite(distances)):
+        raise InvalidEdgeTable(f"give one finite distance per row ({rows} rows)")
+    raise InvalidEdgeTable(
+        f"distances beyond {MAX_TORQUE:g} overflow the solver's squares; scale them"
+    )
 
 
 def _check_ranges(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from formclosure.base.errors import InvalidConstraint
-from formclosure.generated.numpy import faces as faces_kernels
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import Polygon
 
@@ -335,18 +334,14 @@ def piece_table(
     if not len(rows):
         return None
     lam = part.torque_scale(torque_scale)
-    f = part.frame
-    a = np.arctan2(f.inward[rows.edge, 1], f.inward[rows.edge, 0])  # as Polygon.edge_table
-    t0 = lam * faces_kernels.contact_torque(rows.a, part.center, a)
-    t1 = lam * faces_kernels.contact_torque(rows.b, part.center, a)
-    part.check_torques(t0, t1, lam)
+    angles, lo, hi, distances = part.table_rows(rows.edge, rows.a, rows.b, lam)
     return EdgeTable(
-        f.angle[rows.edge],
-        np.minimum(t0, t1),
-        np.maximum(t0, t1),
+        angles,
+        lo,
+        hi,
         _row_labels(part, rows),
         edges=[part.labels[e] for e in rows.edge.tolist()],
         spans=list(zip(rows.start.tolist(), rows.stop.tolist(), strict=True)),
         fixed=np.flatnonzero(rows.fixed).tolist(),
-        distances=lam * part.line_distances()[rows.edge],
+        distances=distances,
     )

@@ -10,6 +10,7 @@ from functools import cached_property
 
 import numpy as np
 
+from formclosure.base.backend import backend_in_use
 from formclosure.base.errors import InvalidPolygon, LimitExceeded
 from formclosure.generated.numpy import faces as faces_kernels
 from formclosure.geometry.edge_table import MAX_TORQUE, EdgeTable
@@ -140,6 +141,11 @@ def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
         return None  # only neighbours overlap (a spike along one edge)
     first = np.lexsort((j[hit], i[hit]))[0]
     return int(i[hit][first]), int(j[hit][first])
+
+
+def _c(x) -> np.ndarray:
+    """``x`` as a C-contiguous float array (the compiled kernels' memoryviews)."""
+    return np.ascontiguousarray(x, dtype=float)
 
 
 def _lengths(d: np.ndarray) -> np.ndarray:
@@ -496,21 +502,38 @@ class Polygon:
         """
         lam = self.torque_scale(torque_scale)
         k, _, _, p0, p1 = self._spans(margin)
-        f = self._frame
-        a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
-        ends = lam * faces_kernels.contact_torque(np.stack((p0, p1)), self.center, a)
-        t0, t1 = ends[0], ends[1]  # (indexed: unpacking would iterate the array)
-        self.check_torques(t0, t1, lam)
+        angles, lo, hi, distances = self.table_rows(k, p0, p1, lam)
         if len(k) < need:
             grasp = "a form-closure grasp needs three" if need == 3 else f"a grasp needs {need}"
             raise InvalidPolygon(
                 f"only {len(k)} edges are usable with margin {margin}: {grasp}; lower the margin"
             )
-        labels = [self.labels[j] for j in k]
-        distances = lam * self.line_distances()[k]
-        return EdgeTable(
-            f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), labels, distances=distances
-        )
+        labels = [self.labels[j] for j in k.tolist()]
+        return EdgeTable(angles, lo, hi, labels, distances=distances)
+
+    def table_rows(self, k, p0, p1, lam: float):
+        """The Fig. 6 rows of edges ``k`` (repeats allowed) whose usable parts run from ``p0``
+        to ``p1`` ``(U, 2)``: the inward normal angle, tau_min and tau_max (lambda times the
+        torques at the two ends) and lambda times the signed distance from the centre to the
+        edge's line, each ``(U,)``; torques too large for the solver are an error
+        (``check_torques``).  Compiled (``geometry/kernels/_outline``) unless the backend is
+        NumPy's, which runs the reference below."""
+        f = self._frame
+        k = np.ascontiguousarray(k, dtype=np.int64)
+        if backend_in_use() == "compiled":
+            from formclosure.geometry.kernels import _outline as outline
+
+            rows = np.empty((4, k.size))
+            reach = outline.edge_rows(
+                f.start, f.inward, f.angle, k, _c(p0), _c(p1), self.center, lam, rows
+            )
+            self._check_reach(reach, lam)
+            return rows[0], rows[1], rows[2], rows[3]
+        a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
+        t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
+        t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
+        self.check_torques(t0, t1, lam)
+        return f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), lam * self.line_distances()[k]
 
     def line_distances(self) -> np.ndarray:
         """Per edge, the signed distance from the centre to its line (positive when the centre
@@ -555,7 +578,9 @@ class Polygon:
     def check_torques(self, t0, t1, lam: float) -> None:
         """Scaled torques this large would overflow the solver's squares: say which scale
         keeps them in range."""
-        reach = float(np.max(np.abs(np.concatenate([t0, t1])), initial=0.0))
+        self._check_reach(float(np.max(np.abs(np.concatenate([t0, t1])), initial=0.0)), lam)
+
+    def _check_reach(self, reach: float, lam: float) -> None:
         if not reach <= MAX_TORQUE:
             raise InvalidPolygon(
                 f"with torque scale {lam:g} the torques reach {reach:.3g} (at most "
@@ -583,16 +608,26 @@ class Polygon:
         lam = self.torque_scale(torque_scale)
         k = np.array([self._edge_index(label) for label in labels], dtype=np.int64)
         f = self._frame
-        start, normal, d = f.start[k], f.inward[k], f.direction[k]
-        slope = d[:, 0] * normal[:, 1] - d[:, 1] * normal[:, 0]  # d tau / d s = +-1
         if spans is None:
             at_start = np.where(self.corners[k], float(margin), 0.0)
             at_end = f.length[k] - np.where(self.corners[(k + 1) % len(self.corners)], margin, 0.0)
         else:
             at_start, at_end = np.asarray(spans, dtype=float).reshape(-1, 2).T
+        torques = np.asarray(torques, dtype=float).reshape(-1)
+        if backend_in_use() == "compiled":
+            from formclosure.geometry.kernels import _outline as outline
+
+            points = np.empty((k.size, 2))
+            outline.contact_points(
+                f.start, f.inward, f.direction, k, torques, self.center, lam,
+                _c(at_start), _c(at_end), points,
+            )  # fmt: skip
+            return points
+        start, normal, d = f.start[k], f.inward[k], f.direction[k]
+        slope = d[:, 0] * normal[:, 1] - d[:, 1] * normal[:, 0]  # d tau / d s = +-1
         angle = np.arctan2(normal[:, 1], normal[:, 0])
         t0 = faces_kernels.contact_torque(start, self.center, angle)
-        s = (np.asarray(torques, dtype=float) / lam - t0) / slope
+        s = (torques / lam - t0) / slope
         s = np.clip(s, at_start, at_end)
         return start + s[:, None] * d
 

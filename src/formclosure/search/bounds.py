@@ -98,7 +98,8 @@ class GroupBound:
         # level l holds maxima over 2**l edges (``ranges=False``: the edges' own, level 0)
         levels = max(n, 1).bit_length() if ranges else 1
         # (L, E, K): level l is valid for the first ``lengths[l]`` starts (the rest is padding)
-        table = np.zeros((levels, n, u.shape[0]))
+        # (level 0 is filled whole: zeros only for the padding of the levels above it)
+        table = (np.zeros if levels > 1 else np.empty)((levels, n, u.shape[0]))
         cos_a, sin_a = np.cos(angles), np.sin(angles)
         if compiled:  # the same values, in one pass (bounds_compiled.support_table)
             from formclosure.search.kernels._bounds import support_table

@@ -250,10 +250,11 @@ class Bounds:
 
             self.kernels = bounds_compiled
             self.table, self.lengths = self.groups.table, self.groups.lengths
-            k = self.groups.directions.shape[0]
-            self.masks = np.zeros((len(angles), (k + 63) // 64), dtype=np.uint64)
-            self.mask_level = np.array([np.nan])  # the level of ``masks``
-            self.full = bounds_compiled.full_mask(k, self.masks.shape[1])
+            if ranges:  # (the nodes' cover test; the band search lists its own masks)
+                k = self.groups.directions.shape[0]
+                self.masks = np.zeros((len(angles), (k + 63) // 64), dtype=np.uint64)
+                self.mask_level = np.array([np.nan])  # the level of ``masks``
+                self.full = bounds_compiled.full_mask(k, self.masks.shape[1])
 
     def nodes(self, ranges: np.ndarray, parent: np.ndarray, prune: float):
         """Bounds and their directions for nodes ``ranges (N, 4, 2)``."""

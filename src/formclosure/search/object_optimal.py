@@ -197,10 +197,10 @@ def _scaled_table(table: EdgeTable, margin: float, torque_scale) -> EdgeTable:
 class _LazyResult:
     """One set of a batch; the full result (with diagnostics) is built only when needed."""
 
-    def __init__(self, batch, k: int) -> None:
+    def __init__(self, batch, k: int, quality: float, gap: float) -> None:
         self.batch, self.k = batch, k
-        self.quality = float(batch.quality[k])
-        self.gap = float(batch.gap[k])  # proven distance to the set's optimum
+        self.quality = quality
+        self.gap = gap  # proven distance to the set's optimum
 
     def resolve(self) -> EdgeOptimalResult:
         return self.batch.result(self.k)
@@ -214,7 +214,9 @@ def _solver(table: EdgeTable, method: str):
             batch = edge_optimal_contacts_many(
                 table.angles[sets], table.tau_min[sets], table.tau_max[sets], sets, cutoff=cutoff
             )
-            return batch.quality, [_LazyResult(batch, k) for k in range(len(batch))]
+            gap = batch.gap.tolist()
+            lazy = [_LazyResult(batch, k, q, gap[k]) for k, q in enumerate(batch.quality.tolist())]
+            return batch.quality, lazy
         from formclosure.crosscheck import ipopt_contacts  # CasADi: only for this method
 
         out = []
@@ -478,7 +480,7 @@ def optimal_grasp(
         result = _nominal_grasp(
             part, table, margin, torque_scale, lam, method, search, time_limit, progress, threads
         )
-    if isinstance(part, Polygon):
+    if isinstance(part, Polygon) and result.part is not part:
         result = replace(result, part=part)
     if limits is None:
         return result
@@ -527,6 +529,7 @@ def _nominal_grasp(
         tuple(int(e) for e in best_set),
         float(margin),
         lam,
+        part=part if isinstance(part, Polygon) else None,
     )
 
 

@@ -310,25 +310,57 @@ def hull_level_bounds(angles, points, sets, double level, out):
         _hull_level_bounds(a, p, s, level, o)
 
 
+cdef extern from *:
+    """
+    #if defined(__SSE2__)
+    #include <emmintrin.h>
+    #endif
+    /* row[k] = ce u0[k] + se u1[k] + max(he u2[k], le u2[k]) for k < count, two at a time:
+       the reference's operations in its order (a NaN product is taken, as np.maximum does) */
+    static inline void fc_support_row(
+        double ce, double se, double le, double he, const double *u0, const double *u1,
+        const double *u2, Py_ssize_t count, double *row
+    ) {
+        Py_ssize_t k = 0;
+        double top, bottom, x;
+    #if defined(__SSE2__)
+        __m128d c = _mm_set1_pd(ce), s = _mm_set1_pd(se), l = _mm_set1_pd(le);
+        __m128d h = _mm_set1_pd(he);
+        for (; k + 2 <= count; k += 2) {
+            __m128d w = _mm_loadu_pd(u2 + k);
+            __m128d up = _mm_mul_pd(h, w), down = _mm_mul_pd(l, w);
+            __m128d v = _mm_mul_pd(c, _mm_loadu_pd(u0 + k));
+            v = _mm_add_pd(v, _mm_mul_pd(s, _mm_loadu_pd(u1 + k)));
+            __m128d pick = _mm_or_pd(_mm_cmpgt_pd(up, down), _mm_cmpunord_pd(up, up));
+            v = _mm_add_pd(v, _mm_or_pd(_mm_and_pd(pick, up), _mm_andnot_pd(pick, down)));
+            _mm_storeu_pd(row + k, v);
+        }
+    #endif
+        for (; k < count; k++) {
+            top = he * u2[k];
+            bottom = le * u2[k];
+            x = ce * u0[k];
+            x += se * u1[k];
+            x += (top > bottom || top != top) ? top : bottom;
+            row[k] = x;
+        }
+    }
+    """
+    void fc_support_row(
+        double ce, double se, double le, double he, const double *u0, const double *u1,
+        const double *u2, Py_ssize_t count, double *row
+    ) nogil
+
+
 cdef void _support_rows(
     const double *c, const double *sn, const double *l, const double *h, const double *u0,
     const double *u1, const double *u2, Py_ssize_t n, Py_ssize_t k_dir, double *t,
 ) noexcept nogil:
     """Level 0 of ``support_table``: ``t[e, k]`` for ``n`` edges and ``k_dir`` directions,
     in the reference's order of operations."""
-    cdef Py_ssize_t e, k
-    cdef double ce, se, le, he, top, bottom, x
-    cdef double *row
+    cdef Py_ssize_t e
     for e in range(n):
-        ce, se, le, he = c[e], sn[e], l[e], h[e]
-        row = t + e * k_dir
-        for k in range(k_dir):
-            top = he * u2[k]
-            bottom = le * u2[k]
-            x = ce * u0[k]
-            x += se * u1[k]
-            x += top if top > bottom or top != top else bottom
-            row[k] = x
+        fc_support_row(c[e], sn[e], l[e], h[e], u0, u1, u2, k_dir, t + e * k_dir)
 
 
 def support_table(cos_a, sin_a, lo, hi, u, table):
@@ -947,21 +979,25 @@ cdef void _covering(
     ``block_maxima``: the rows into ``o`` (as many as fit), ``counters[0]`` the sets,
     ``counters[1]`` the nodes (``-1``, ``-1``: out of memory)."""
     cdef int words = (k_dir + 63) >> 6
-    cdef uint64_t *bits = <uint64_t *> malloc(((n + 6) * words + k_dir + 1) * sizeof(uint64_t))
-    cdef int64_t *ints = <int64_t *> malloc((2 * k_dir + 2 * n + 4) * sizeof(int64_t))
-    if bits == NULL or ints == NULL:
+    cdef uint64_t *bits = <uint64_t *> malloc(
+        ((2 * n + 9) * words + k_dir + 1) * sizeof(uint64_t)
+    )
+    cdef int64_t *allowed = <int64_t *> malloc((n + 1) * sizeof(int64_t))
+    if bits == NULL or allowed == NULL:
         free(bits)
-        free(ints)
+        free(allowed)
         counters[0] = counters[1] = -1
         return
     cdef uint64_t *masks = bits  # (n, words): bit k of edge e: it covers direction k
     cdef uint64_t *full = bits + n * words
     cdef uint64_t *covered = full + words  # (5, words): per depth
-    cdef uint64_t *by_dir = covered + 5 * words  # (k_dir,): bit e: edge e covers it
-    cdef int64_t *count = ints
-    cdef int64_t *order = ints + k_dir
-    cdef int64_t *start = order + k_dir  # (n + 2,)
-    cdef int64_t *allowed = start + n + 2  # (n,)
+    # (n + 1, words): bit k of row c: direction k has c covering edges.  The reference takes
+    # the uncovered direction of fewest covering edges, ties by index: the lowest bit of the
+    # first row with an uncovered one
+    cdef uint64_t *by_count = covered + 5 * words
+    cdef uint64_t *missing = by_count + (n + 1) * words  # (2 words): at a last pick, pairs of
+    # the directions still to cover in a word and the word's index
+    cdef uint64_t *by_dir = missing + 2 * words  # (k_dir,): bit e: edge e covers it
     cdef const double *row
     cdef uint64_t block[64]
     cdef uint64_t chosen[5]
@@ -969,16 +1005,14 @@ cdef void _covering(
     cdef uint64_t tried[5]
     cdef uint64_t cand[5]
     cdef int64_t picks[4]
-    cdef Py_ssize_t scan[5]  # where the node's first uncovered direction is in ``order``
+    cdef Py_ssize_t scan[5]  # the fewest covering edges of an uncovered direction, per depth
     cdef uint64_t one = 1, bit, x
-    cdef Py_ssize_t total = 0, nodes = 0, e, k, t, cc
-    cdef int depth = 0, w, na
+    cdef Py_ssize_t total = 0, nodes = 0, e, k, c
+    cdef int depth = 0, w, na, nw
     cdef bint enter = True, done, finished
-    for w in range(words * (n + 6)):
+    for w in range(words * (2 * n + 8)):
         bits[w] = 0
     for k in range(k_dir):
-        by_dir[k] = 0
-        count[k] = 0
         full[k >> 6] |= one << (k & 63)
     for e in range(n):
         row = sup + e * k_dir
@@ -1000,17 +1034,7 @@ cdef void _covering(
             fc_transpose64(block)
         for k in range(w << 6, min((w + 1) << 6, k_dir)):
             by_dir[k] = block[k - (w << 6)]
-            count[k] = fc_popcount(by_dir[k])
-    # the rarest directions first (a stable counting sort)
-    for cc in range(n + 2):
-        start[cc] = 0
-    for k in range(k_dir):
-        start[count[k] + 1] += 1
-    for cc in range(1, n + 2):
-        start[cc] += start[cc - 1]
-    for k in range(k_dir):
-        order[start[count[k]]] = k
-        start[count[k]] += 1
+            by_count[fc_popcount(by_dir[k]) * words + w] |= one << (k & 63)
     for w in range(5):
         chosen[w] = excl[w] = tried[w] = cand[w] = 0
         scan[w] = 0
@@ -1035,22 +1059,35 @@ cdef void _covering(
                 total = _emit(picks, depth, allowed, na, 4 - depth, False, o, total)
                 total = _emit(picks, depth, allowed, na, 3 - depth, True, o, total)
             else:
-                # covered only grows with depth: the parent's first uncovered direction in
-                # ``order`` is where this node's search for one starts
-                for t in range(scan[depth], k_dir):
-                    k = order[t]
-                    if not (covered[depth * words + (k >> 6)] >> (k & 63)) & one:
-                        cand[depth] = by_dir[k] & ~excl[depth] & ~chosen[depth]
-                        scan[depth] = t
+                # covered only grows with depth: the fewest covering edges of an uncovered
+                # direction only grows, so the row of the parent's is where the search starts
+                k = -1
+                for c in range(scan[depth], n + 1):
+                    for w in range(words):
+                        x = by_count[c * words + w] & ~covered[depth * words + w]
+                        if x:
+                            k = (w << 6) + __builtin_ctzll(x)
+                            break
+                    if k >= 0:
+                        scan[depth] = c
                         break
+                cand[depth] = by_dir[k] & ~excl[depth] & ~chosen[depth]
                 if depth == 3:  # the last pick: the candidates that finish the cover
+                    nw = 0  # the words still to cover, packed with their indices
+                    for w in range(words):
+                        x = full[w] & ~covered[3 * words + w]
+                        if x:
+                            missing[2 * nw] = x
+                            missing[2 * nw + 1] = w
+                            nw += 1
                     x = cand[depth]
                     while x:
                         e = __builtin_ctzll(x)
                         x &= x - 1
                         finished = True
-                        for w in range(words):
-                            if covered[3 * words + w] | masks[e * words + w] != full[w]:
+                        for w in range(nw):
+                            k = <Py_ssize_t> missing[2 * w + 1]
+                            if missing[2 * w] & ~masks[e * words + k]:
                                 finished = False
                                 break
                         if finished:
@@ -1074,7 +1111,7 @@ cdef void _covering(
         enter = True
     counters[0], counters[1] = total, nodes
     free(bits)
-    free(ints)
+    free(allowed)
 
 
 def covering_sets(support, double level, int64_t limit, out, counters):
