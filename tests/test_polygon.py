@@ -194,7 +194,8 @@ def _outline_steps(parts):
             # torques across each range and past its ends (the points are clipped to them)
             k = np.arange(len(t)) % len(t)
             tau = t.tau_min + np.linspace(-0.2, 1.2, len(t)) * (t.tau_max - t.tau_min)
-            points = part.contact_points([t.labels[j] for j in k], tau, margin, scale)
+            strided = np.repeat(tau, 2)[::2]  # (not contiguous: as a column of a table is)
+            points = part.contact_points([t.labels[j] for j in k], strided, margin, scale)
             lo, hi = part.vertices.min(axis=0), part.vertices.max(axis=0)
             zone = (*lo - 1, *(0.6 * lo + 0.4 * hi))  # a corner of the part's box kept out
             limits = fixture.constraints(part, [zone], None, None)

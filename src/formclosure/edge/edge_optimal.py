@@ -262,9 +262,9 @@ def _compiled_edge_optima(angles, lo, hi, edges, cut, backend) -> EdgeOptimalBat
     words = [_WORDS[c] for c in out["status"].tolist()]
     problem_sets = np.repeat(np.arange(n), out["problems"])
     paths = [STAGES[:2]] * problem_sets.size
-    cert = Certificates(*(out["cert_" + name] for name in CERT_FIELDS))
-    deferred = np.flatnonzero(out["deferred"])
-    if deferred.size:
+    cert = Certificates(*[out["cert_" + name] for name in CERT_FIELDS])
+    if out["deferred"].any():
+        deferred = np.flatnonzero(out["deferred"])
         sub = _staged_edge_optima(
             angles[deferred],
             lo[deferred],

@@ -613,7 +613,7 @@ class Polygon:
             at_end = f.length[k] - np.where(self.corners[(k + 1) % len(self.corners)], margin, 0.0)
         else:
             at_start, at_end = np.asarray(spans, dtype=float).reshape(-1, 2).T
-        torques = np.asarray(torques, dtype=float).reshape(-1)
+        torques = np.ascontiguousarray(torques, dtype=float).reshape(-1)
         if backend_in_use() == "compiled":
             from formclosure.geometry.kernels import _outline as outline
 
