@@ -239,3 +239,23 @@ def test_the_compiled_outline_says_the_same_of_torques_too_large(monkeypatch):
         monkeypatch.setenv("FORMCLOSURE_BACKEND", backend)
         with pytest.raises(fc.InvalidPolygon, match=r"the torques reach 2e\+151 \(at most"):
             part.edge_table(0.0, 1.0)
+
+
+def test_the_compiled_contact_points_broadcast_as_the_reference_does(monkeypatch):
+    """One torque for every contact, as NumPy broadcasts it; torques or spans of another
+    length than the labels are NumPy's ValueError on both backends, and rows of edges the part
+    does not have an IndexError (the compiled kernels read by row: never past an end)."""
+    part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8), (1.7, 0.5),
+                       (3.6, -0.8), (0.8, -0.8)])  # fmt: skip
+    got = {}
+    for backend in ("numpy", "compiled"):
+        monkeypatch.setenv("FORMCLOSURE_BACKEND", backend)
+        got[backend] = part.contact_points(["E1", "E2", "E5"], 0.1)
+        with pytest.raises(ValueError, match="broadcast"):
+            part.contact_points(["E1", "E2", "E3"], [0.1, 0.2])
+        with pytest.raises(ValueError, match="broadcast"):
+            part.contact_points(["E1", "E2"], [0.1, 0.2], spans=[(0.0, 0.1)] * 3)
+        with pytest.raises(IndexError):  # (rows of edges the part does not have)
+            part.table_rows([0, 8], np.zeros((2, 2)), np.ones((2, 2)), 1.0)
+    np.testing.assert_allclose(got["compiled"], got["numpy"], rtol=1e-12, atol=1e-12)
+    assert got["numpy"].shape == (3, 2)

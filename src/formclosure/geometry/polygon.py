@@ -143,9 +143,13 @@ def _first_self_intersection(v: np.ndarray) -> tuple[int, int] | None:
     return int(i[hit][first]), int(j[hit][first])
 
 
-def _c(x) -> np.ndarray:
-    """``x`` as a C-contiguous float array (the compiled kernels' memoryviews)."""
-    return np.ascontiguousarray(x, dtype=float)
+def _per_row(x, shape: tuple) -> np.ndarray:
+    """``x`` as a C-contiguous float array of ``shape`` (the compiled kernels read it by row):
+    broadcast as NumPy would (a number for every row), a wrong length a ValueError."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != shape:
+        x = np.broadcast_to(x, shape)
+    return np.ascontiguousarray(x)
 
 
 def _lengths(d: np.ndarray) -> np.ndarray:
@@ -524,9 +528,8 @@ class Polygon:
             from formclosure.geometry.kernels import _outline as outline
 
             rows = np.empty((4, k.size))
-            reach = outline.edge_rows(
-                f.start, f.inward, f.angle, k, _c(p0), _c(p1), self.center, lam, rows
-            )
+            ends = [_per_row(p, (k.size, 2)) for p in (p0, p1)]
+            reach = outline.edge_rows(f.start, f.inward, f.angle, k, *ends, self.center, lam, rows)
             self._check_reach(reach, lam)
             return rows[0], rows[1], rows[2], rows[3]
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
@@ -613,16 +616,17 @@ class Polygon:
             at_end = f.length[k] - np.where(self.corners[(k + 1) % len(self.corners)], margin, 0.0)
         else:
             at_start, at_end = np.asarray(spans, dtype=float).reshape(-1, 2).T
-        torques = np.ascontiguousarray(torques, dtype=float).reshape(-1)
         if backend_in_use() == "compiled":
             from formclosure.geometry.kernels import _outline as outline
 
+            torques, at_start, at_end = (_per_row(x, k.shape) for x in (torques, at_start, at_end))
             points = np.empty((k.size, 2))
             outline.contact_points(
-                f.start, f.inward, f.direction, k, torques, self.center, lam,
-                _c(at_start), _c(at_end), points,
+                f.start, f.inward, f.direction, k, torques, self.center, lam, at_start, at_end,
+                points,
             )  # fmt: skip
             return points
+        torques = np.asarray(torques, dtype=float)
         start, normal, d = f.start[k], f.inward[k], f.direction[k]
         slope = d[:, 0] * normal[:, 1] - d[:, 1] * normal[:, 0]  # d tau / d s = +-1
         angle = np.arctan2(normal[:, 1], normal[:, 0])

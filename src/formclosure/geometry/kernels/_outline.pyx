@@ -4,7 +4,7 @@
 ``Polygon.edge_table``'s rows and ``Polygon.contact_points`` (``FORMCLOSURE_BACKEND=numpy``
 runs those NumPy references), with the same operations in the same order.  The contact torque
 is the generated C kernel (``generated/c/faces.h``, from ``derivation/wrench_faces.py``);
-``tests/test_compiled.py`` compares the values."""
+``tests/test_polygon.py`` compares the values."""
 
 from libc.math cimport atan2, fabs
 from libc.stdint cimport int64_t
@@ -12,6 +12,14 @@ from libc.stdint cimport int64_t
 
 cdef extern from "faces.h" nogil:
     void faces_contact_torque(const double *point, const double *center, double angle, double *torque)
+
+
+cdef void _check_edges(const int64_t[::1] idx, Py_ssize_t n) except *:
+    """The edges' indices within the outline's ``n`` (the loops read by them unchecked)."""
+    cdef Py_ssize_t j
+    for j in range(idx.shape[0]):
+        if not 0 <= idx[j] < n:
+            raise IndexError(f"edge index {idx[j]} is outside 0..{n - 1}")
 
 
 def edge_rows(start, inward, angle, k, p0, p1, center, double lam, rows):
@@ -29,6 +37,7 @@ def edge_rows(start, inward, angle, k, p0, p1, center, double lam, rows):
     cdef double[:, ::1] o = rows
     cdef Py_ssize_t j, e
     cdef double a, t0, t1, reach = 0.0
+    _check_edges(idx, s.shape[0])
     with nogil:
         for j in range(idx.shape[0]):
             e = idx[j]
@@ -63,6 +72,7 @@ def contact_points(
     cdef double[:, ::1] o = points
     cdef Py_ssize_t j, e
     cdef double slope, a, t0, arc
+    _check_edges(idx, s.shape[0])
     with nogil:
         for j in range(idx.shape[0]):
             e = idx[j]
