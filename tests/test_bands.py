@@ -151,13 +151,13 @@ def test_the_compiled_band_search_takes_the_references_steps_whatever_its_buffer
     assert got.stats.rounds >= 2  # the empty bands at the top, then the one with sets
 
 
-@pytest.mark.parametrize("limit", [3, 95])
+@pytest.mark.parametrize("limit", [3, 140])
 def test_a_band_too_large_hands_over_to_the_branch_and_bound(monkeypatch, limit):
     """With small bands allowed the search hands over, at the first band with sets (3) or
     after solving one whose best set falls short of its level, so that the next band, at the
-    incumbent, is too large (95 on this part: bands of 89 and 101 sets); the branch and bound
-    goes on from that incumbent to the same proven optimum."""
-    part = _part(32, seed=8)
+    incumbent, is too large (140 on this part: bands of 128 and 146 sets); the branch and
+    bound goes on from that incumbent to the same proven optimum."""
+    part = _part(32, seed=14)
     table = part.edge_table(0.005, "radius")
     solve = make_solver(table, "analytic")
     want = search.best_first(table, solve, bands=False)
@@ -172,7 +172,7 @@ def test_a_band_too_large_hands_over_to_the_branch_and_bound(monkeypatch, limit)
     monkeypatch.setattr(bands.BandSearch, "run", spy)
     got = search.best_first(table, solve, bands=True)
     ((outcome, incumbent),) = outcomes
-    assert outcome == "handed over" and (incumbent > 0.0) == (limit == 95)
+    assert outcome == "handed over" and (incumbent > 0.0) == (limit == 140)
     assert got.finished and got.upper_bound_global <= got.quality + 1e-9
     assert got.quality == pytest.approx(want.quality, abs=1e-9)
 

@@ -5,8 +5,9 @@ Q is at most ``level`` unless its edges' bit sets of covered directions (``Group
 masks) together cover the whole grid (the cover test of ``bounds``).  ``covering_sets`` lists
 the sets that do (the *band* at ``level``) by a depth-first search that picks an edge for the
 rarest uncovered direction (the edges tried before it at that node are excluded below it, so
-each set is found once): on a random 32-edge part 83 of its 50,840 sets at the optimum's Q,
-in about 200 nodes.  Their bounds (r(H), the level test) leave a handful above the level.
+each set is found once): on a random 32-edge part 126 of its 50,840 sets at the optimum's Q,
+in about 250 nodes (on the grid of ``branch_and_bound.BAND_DIRECTIONS``).  Their bounds
+(r(H), the level test) leave a handful above the level.
 
 ``BandSearch.run`` lists bands from the hull of all segments down, ``BAND_STEP`` apart, until
 one has a set bounded above its level (the compiled kernels list these in one call), and

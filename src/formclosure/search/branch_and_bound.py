@@ -53,6 +53,10 @@ from formclosure.search.constants import COVER_EDGES
 from formclosure.search.level_test import below_level, tightened
 
 DIRECTIONS = 512  # lattice directions of the group bound (plus an equator ring and the poles)
+# ... and of the band search's cover test: half as many.  Its bands hold more sets (on the
+# 32-edge star 126 at the optimum's Q instead of 83), but listing a band and the support
+# table cost half: 9-13 % fewer instructions a solve on parts of 8 to 64 edges (callgrind)
+BAND_DIRECTIONS = 256
 LEAF_SETS = 96  # a node with at most this many sets is expanded into them
 ROUND_NODES = 64  # nodes split per round
 ROUND_SETS = (4, 512)  # sets solved per round: the first round's, doubling up to the last
@@ -65,6 +69,8 @@ DATUM_CHUNK = 1 << 18  # ... the incumbent (bounded in chunks of this many sets)
 PRUNE_TOL = 1e-12  # an entry must beat the incumbent by more than this to be kept
 _DIRECTIONS = sphere_directions(DIRECTIONS)
 _DIRECTIONS.flags.writeable = False
+_BAND_DIRECTIONS = sphere_directions(BAND_DIRECTIONS)
+_BAND_DIRECTIONS.flags.writeable = False
 # memory (issue 28): the group bounds' table (levels x edges x directions doubles) gets a
 # coarser lattice where the full one would not fit in TABLE_BYTES (about 21,000 edges and
 # more), down to COARSEST; the compiled queue stops growing at QUEUE_BYTES and the search
@@ -749,7 +755,9 @@ class BranchAndBound:
     def band_search(self) -> SearchResult | None:
         """The band search's result when it ends the search."""
         t = self.table
-        bounds = Bounds(t.angles, t.tau_min, t.tau_max, self.backend, ranges=False)
+        bounds = Bounds(
+            t.angles, t.tau_min, t.tau_max, self.backend, ranges=False, directions=_BAND_DIRECTIONS
+        )
         outcome = Bands(bounds, self.incumbent, self.clock, self.progress).run(self.stats)
         if outcome is None:
             return None
