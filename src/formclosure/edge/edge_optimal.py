@@ -139,13 +139,8 @@ class EdgeOptimalBatch:
 
     def searched(self, k: int) -> tuple[str, ...]:
         """The stages run for set ``k`` (over its classes, in order)."""
-        sets = self.problem_sets
-        if sets.size <= 64:  # (a search's few sets: a list is quicker than NumPy's steps)
-            problems = [p for p, s in enumerate(sets.tolist()) if s == k]
-        else:
-            problems = np.flatnonzero(sets == k).tolist()
         out: list[str] = []
-        for p in problems:
+        for p in np.flatnonzero(self.problem_sets == k).tolist():
             out += [x for x in self.problem_paths[p] if x not in out]
         return tuple(out)
 

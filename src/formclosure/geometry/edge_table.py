@@ -71,10 +71,9 @@ class EdgeTable:
         edges = labels if edges is None else tuple(map(str, edges))
         if len(edges) != a.size or (spans is not None and len(spans) != a.size):
             raise InvalidEdgeTable(f"give one part edge and one span per row ({a.size} rows)")
-        if not (isinstance(fixed, tuple) and not fixed):  # (the usual table: none)
-            fixed = tuple(sorted(int(k) for k in fixed))
-            if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
-                raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
+        fixed = tuple(sorted(int(k) for k in fixed))
+        if any(not 0 <= k < a.size for k in fixed) or len(set(fixed)) != len(fixed):
+            raise InvalidEdgeTable(f"fixed rows {fixed} are not distinct rows of the table")
         if distances is not None:
             try:
                 distances = np.array(distances, dtype=float).reshape(-1)

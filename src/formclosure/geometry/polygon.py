@@ -520,7 +520,7 @@ class Polygon:
         to ``p1`` ``(U, 2)``: the inward normal angle, tau_min and tau_max (lambda times the
         torques at the two ends) and lambda times the signed distance from the centre to the
         edge's line, each ``(U,)``; torques too large for the solver are an error
-        (``check_torques``).  Compiled (``geometry/kernels/_outline``) unless the backend is
+        (``_check_reach``).  Compiled (``geometry/kernels/_outline``) unless the backend is
         NumPy's, which runs the reference below."""
         f = self._frame
         k = np.ascontiguousarray(k, dtype=np.int64)
@@ -535,7 +535,7 @@ class Polygon:
         a = np.arctan2(f.inward[k, 1], f.inward[k, 0])
         t0 = lam * faces_kernels.contact_torque(p0, self.center, a)
         t1 = lam * faces_kernels.contact_torque(p1, self.center, a)
-        self.check_torques(t0, t1, lam)
+        self._check_reach(float(np.max(np.abs(np.concatenate([t0, t1])), initial=0.0)), lam)
         return f.angle[k], np.minimum(t0, t1), np.maximum(t0, t1), lam * self.line_distances()[k]
 
     def line_distances(self) -> np.ndarray:
@@ -578,12 +578,9 @@ class Polygon:
         """Per edge: its ends, length, unit direction, inward unit normal and normal angle."""
         return self._frame
 
-    def check_torques(self, t0, t1, lam: float) -> None:
-        """Scaled torques this large would overflow the solver's squares: say which scale
-        keeps them in range."""
-        self._check_reach(float(np.max(np.abs(np.concatenate([t0, t1])), initial=0.0)), lam)
-
     def _check_reach(self, reach: float, lam: float) -> None:
+        """Scaled torques reaching this far would overflow the solver's squares: say which
+        scale keeps them in range."""
         if not reach <= MAX_TORQUE:
             raise InvalidPolygon(
                 f"with torque scale {lam:g} the torques reach {reach:.3g} (at most "
