@@ -169,6 +169,13 @@ def paper_section(repeats: int) -> dict:
     }
 
 
+# The numba path's run (benchmarks/results/report.md of commit 8030764, 2026-12-15), where issue
+# 26's "today" comes from: IPOPT per set of the edge-sets table (the same code and seeded sets
+# now: a yardstick of the machine's speed, which swings 2x between runs here), the 32-edge
+# star's and the paper's part's best-first searches, ms
+NUMBA_RUN = {"ipopt_ms": 4.82, "star32_ms": 1.02, "paper_ms": 1.2}
+NUMBA_TARGETS = {"star32_ms": 0.5, "paper_ms": 1.0}  # issue 26: <= 0.5 ms and <= 1 ms
+
 REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
 REPEATS = 11
 PROCESSES = 3  # fresh processes per search where the two searches are compared
@@ -655,6 +662,52 @@ def startup_section(runs: int = 5) -> dict:
     }
 
 
+def yardstick(rep: dict) -> dict:
+    """The small searches against the numba path's run at the same machine speed: IPOPT per
+    set (the edge-sets table, this run) over the search's time, against that ratio in the
+    numba run (``NUMBA_RUN``); ``at_numba_speed_ms`` is the search's time in this run scaled
+    to that run's IPOPT."""
+    ipopt_ms = rep["edge_sets"]["ipopt"]["median_ms"]
+    star = next(
+        (r for r in rep["random_polygons"]["polygons"]
+         if r["edges"] == 32 and r["search"] == "best-first"),
+        None,
+    )  # fmt: skip
+    now = {"paper_ms": rep["paper_object"]["best_first_median_ms"]}
+    if star is not None:
+        now["star32_ms"] = 1e3 * star["seconds"]
+    out = {"ipopt_ms": ipopt_ms}
+    for key, ms in now.items():
+        out[key] = {
+            "ms": ms,
+            "ipopt_over_search": ipopt_ms / ms,
+            "numba_ipopt_over_search": NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key],
+            "speed_up_over_numba": (ipopt_ms / ms) / (NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key]),
+            "at_numba_speed_ms": ms * NUMBA_RUN["ipopt_ms"] / ipopt_ms,
+            "target_ms": NUMBA_TARGETS[key],
+        }
+    return out
+
+
+def _yardstick_lines(rep: dict) -> list[str]:
+    y = yardstick(rep)
+    names = {"star32_ms": "the 32-edge star", "paper_ms": "the paper's part (lambda 1)"}
+    lines = []
+    for key, name in names.items():
+        if key not in y:
+            continue
+        r = y[key]
+        lines.append(
+            f"- {name} at the numba run's machine speed (IPOPT per set as the yardstick: "
+            f"{y['ipopt_ms']:.2f} ms in this run, {NUMBA_RUN['ipopt_ms']} ms in the numba run "
+            f"of 2026-12-15): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
+            f"{r['numba_ipopt_over_search']:.1f} with numba ({NUMBA_RUN[key]} ms), "
+            f"{r['speed_up_over_numba']:.2f}x faster: {r['at_numba_speed_ms']:.2f} ms there "
+            f"(target <= {r['target_ms']} ms)"
+        )
+    return lines
+
+
 def markdown(rep: dict) -> str:
     e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
     bf = e["brute_force_50"]
@@ -741,6 +794,7 @@ def markdown(rep: dict) -> str:
             f"proof alone (the optimum handed in) takes {1e3 * row['proof_seconds']:.1f} ms, "
             f"Algorithm 1 / proof = {g['paper_over_proof'][n]:.1f}"
         )
+    lines += _yardstick_lines(rep)
     lines += [
         "- targets: 64 edges <= 1 s, 256 <= 5 s, 1,000 <= 30 s, peak RSS <= 1 GiB, every result "
         "proven optimal (gap <= 1e-9); the bracket <= 5 s (the D shaft has no target: one flat on "
@@ -918,6 +972,7 @@ def main() -> None:
         "outline": outline_section(),
         "batch": batch_section(args.parts),
     }
+    rep["numba_yardstick"] = yardstick(rep)
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "report.json").write_text(json.dumps(rep, indent=2))
     (OUT / "report.md").write_text(markdown(rep))
