@@ -169,10 +169,10 @@ def paper_section(repeats: int) -> dict:
     }
 
 
-# The numba path's run (benchmarks/results/report.md of commit 8030764, 2026-12-15), where issue
-# 26's "today" comes from: IPOPT per set of the edge-sets table (the same code and seeded sets
-# now: a yardstick of the machine's speed, which swings 2x between runs here), the 32-edge
-# star's and the paper's part's best-first searches, ms
+# The numba path's run (benchmarks/results/report.md of commit 8030764; the README's tables of
+# the numba kernels), where issue 26's "today" comes from: IPOPT per set of the edge-sets table
+# (the same code and seeded sets now: a yardstick of the machine's speed, which swings 2x
+# between runs here), the 32-edge star's and the paper's part's best-first searches, ms
 NUMBA_RUN = {"ipopt_ms": 4.82, "star32_ms": 1.02, "paper_ms": 1.2}
 NUMBA_TARGETS = {"star32_ms": 0.5, "paper_ms": 1.0}  # issue 26: <= 0.5 ms and <= 1 ms
 
@@ -699,8 +699,8 @@ def _yardstick_lines(rep: dict) -> list[str]:
         r = y[key]
         lines.append(
             f"- {name} at the numba run's machine speed (IPOPT per set as the yardstick: "
-            f"{y['ipopt_ms']:.2f} ms in this run, {NUMBA_RUN['ipopt_ms']} ms in the numba run "
-            f"of 2026-12-15): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
+            f"{y['ipopt_ms']:.2f} ms in this run, {NUMBA_RUN['ipopt_ms']} ms in the numba run, "
+            f"commit 8030764): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
             f"{r['numba_ipopt_over_search']:.1f} with numba ({NUMBA_RUN[key]} ms), "
             f"{r['speed_up_over_numba']:.2f}x faster: {r['at_numba_speed_ms']:.2f} ms there "
             f"(target <= {r['target_ms']} ms)"
