@@ -70,6 +70,15 @@ def timed(fn, *args):
     return out, time.perf_counter() - t
 
 
+def ipopt_yardstick_ms() -> float:
+    """IPOPT's median ms per set on the first ``YARDSTICK_SETS`` seeded sets of the edge-sets
+    table, timed here and now (``yardstick``)."""
+    times = []
+    for _, a, lo, hi in random_edge_sets(YARDSTICK_SETS, seed=3):
+        times.append(timed(ipopt_contacts, a, lo, hi)[1])
+    return 1e3 * statistics.median(times)
+
+
 def edge_sets_section(n: int, brute: int, enumerated: int, repeats: int) -> dict:
     """Batched, single-set, enumeration, IPOPT and brute force on the same seeded sets."""
     sets = random_edge_sets(n, seed=3)
@@ -110,6 +119,7 @@ def edge_sets_section(n: int, brute: int, enumerated: int, repeats: int) -> dict
         "single": spread(t_single),
         "enumeration": spread(t_enum) | {"sets": len(t_enum)},
         "ipopt": spread(t_ip),
+        "ipopt_first_median_ms": 1e3 * float(np.median(t_ip[:YARDSTICK_SETS])),
         "brute_force_50": spread(t_bf) | {"sets": len(t_bf)},
         "ipopt_over_batched": float(np.median(t_ip) / t_batch),
         "ipopt_over_single_ratio_of_medians": float(np.median(t_ip) / np.median(t_single)),
@@ -135,6 +145,7 @@ def paper_section(repeats: int) -> dict:
         grasp(search)  # warm
     runs = [timed(grasp)[1] for _ in range(repeats)]
     bf_runs = [timed(grasp, "best-first")[1] for _ in range(repeats)]
+    ipopt_local = ipopt_yardstick_ms()
     bf = grasp("best-first")
     r_ip, t_ip = timed(grasp, "paper", "ipopt")
     r = grasp()
@@ -162,6 +173,7 @@ def paper_section(repeats: int) -> dict:
         "exhaustive_brute_force_samples_per_edge": samples,
         "exhaustive_brute_force_quality": best,
         "best_first_median_ms": statistics.median(bf_runs) * 1e3,
+        "ipopt_local_ms": ipopt_local,
         "best_first_quality": bf.quality,
         "best_first_edges": [c.label for c in bf.contacts],
         "best_first_stats": bf.stats,
@@ -175,6 +187,10 @@ def paper_section(repeats: int) -> dict:
 # between runs here), the 32-edge star's and the paper's part's best-first searches, ms
 NUMBA_RUN = {"ipopt_ms": 4.82, "star32_ms": 1.02, "paper_ms": 1.2}
 NUMBA_TARGETS = {"star32_ms": 0.5, "paper_ms": 1.0}  # issue 26: <= 0.5 ms and <= 1 ms
+# The machine's speed moves within a run too (minutes apart): the yardstick is timed again
+# next to each of those searches, in its process, on the first YARDSTICK_SETS of the seeded
+# sets, and scaled to the whole table's median by the edge-sets section's ratio of the two
+YARDSTICK_SETS = 100
 
 REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
 REPEATS = 11
@@ -214,14 +230,22 @@ def _peak_rss() -> float:
 
 
 def _search_run(
-    vertices, margin, search, budget, torque_scale="radius", proof=False, threads=1
+    vertices,
+    margin,
+    search,
+    budget,
+    torque_scale="radius",
+    proof=False,
+    threads=1,
+    yardstick=False,
 ) -> dict:
     """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS.
 
     A search that takes less than ``REPEAT_BELOW_S`` is timed as the median of ``REPEATS``
     runs (both searches alike); ``proof``: also time the proof alone (``_proof_seconds``).
     ``threads``: the best-first search's (one, unless the threads section says otherwise:
-    the tables compare searches, not cores).
+    the tables compare searches, not cores).  ``yardstick``: IPOPT's time per set next to
+    the search (``ipopt_yardstick_ms``).
     """
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
@@ -240,6 +264,8 @@ def _search_run(
     extra = {}
     if proof:
         extra["proof_seconds"] = _proof_seconds(part, margin, torque_scale, r.quality)
+    if yardstick:
+        extra["ipopt_local_ms"] = ipopt_yardstick_ms()
     peak = _peak_rss()
     return {
         "edges": len(part.edges),
@@ -288,7 +314,7 @@ def polygons_section(sizes, paper_sizes, budget: float) -> dict:
         runs: dict[str, list[dict]] = {"best-first": [], "paper": []}
         for _ in range(PROCESSES):
             runs["best-first"].append(
-                _in_fresh_process(v, 0.005, "best-first", budget, "radius", True)
+                _in_fresh_process(v, 0.005, "best-first", budget, "radius", True, 1, n == 32)
             )
             runs["paper"].append(_in_fresh_process(v, 0.005, "paper", budget))
         rows += [_median_process(runs["best-first"]), _median_process(runs["paper"])]
@@ -664,22 +690,29 @@ def startup_section(runs: int = 5) -> dict:
 
 def yardstick(rep: dict) -> dict:
     """The small searches against the numba path's run at the same machine speed: IPOPT per
-    set (the edge-sets table, this run) over the search's time, against that ratio in the
-    numba run (``NUMBA_RUN``); ``at_numba_speed_ms`` is the search's time in this run scaled
-    to that run's IPOPT."""
-    ipopt_ms = rep["edge_sets"]["ipopt"]["median_ms"]
+    set over the search's time, against that ratio in the numba run (``NUMBA_RUN``);
+    ``at_numba_speed_ms`` is the search's time scaled to that run's IPOPT.  IPOPT per set is
+    the one timed next to the search (``ipopt_local_ms``) scaled to the whole table's median
+    (``ipopt_ms``); without one, the edge-sets table's median, timed minutes before."""
+    e = rep["edge_sets"]
+    whole = e["ipopt"]["median_ms"]
+    scale = whole / e["ipopt_first_median_ms"] if "ipopt_first_median_ms" in e else None
     star = next(
         (r for r in rep["random_polygons"]["polygons"]
          if r["edges"] == 32 and r["search"] == "best-first"),
         None,
     )  # fmt: skip
-    now = {"paper_ms": rep["paper_object"]["best_first_median_ms"]}
+    now = {"paper_ms": (rep["paper_object"]["best_first_median_ms"], rep["paper_object"])}
     if star is not None:
-        now["star32_ms"] = 1e3 * star["seconds"]
-    out = {"ipopt_ms": ipopt_ms}
-    for key, ms in now.items():
+        now["star32_ms"] = (1e3 * star["seconds"], star)
+    out = {"edge_sets_ipopt_ms": whole}
+    for key, (ms, row) in now.items():
+        local = row.get("ipopt_local_ms")
+        ipopt_ms = whole if local is None or scale is None else local * scale
         out[key] = {
             "ms": ms,
+            "ipopt_ms": ipopt_ms,
+            "timed_next_to_it": local is not None and scale is not None,
             "ipopt_over_search": ipopt_ms / ms,
             "numba_ipopt_over_search": NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key],
             "speed_up_over_numba": (ipopt_ms / ms) / (NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key]),
@@ -697,10 +730,11 @@ def _yardstick_lines(rep: dict) -> list[str]:
         if key not in y:
             continue
         r = y[key]
+        where = "timed next to the search" if r["timed_next_to_it"] else "the edge-sets table's"
         lines.append(
-            f"- {name} at the numba run's machine speed (IPOPT per set as the yardstick: "
-            f"{y['ipopt_ms']:.2f} ms in this run, {NUMBA_RUN['ipopt_ms']} ms in the numba run, "
-            f"commit 8030764): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
+            f"- {name} at the numba run's machine speed (IPOPT per set as the yardstick, "
+            f"{where}: {r['ipopt_ms']:.2f} ms, against {NUMBA_RUN['ipopt_ms']} ms in the numba "
+            f"run, commit 8030764): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
             f"{r['numba_ipopt_over_search']:.1f} with numba ({NUMBA_RUN[key]} ms), "
             f"{r['speed_up_over_numba']:.2f}x faster: {r['at_numba_speed_ms']:.2f} ms there "
             f"(target <= {r['target_ms']} ms)"
@@ -894,7 +928,9 @@ def markdown(rep: dict) -> str:
             "start included); shell loop 1.2 parts per second with numba (the run of "
             f"2026-12-17): {b['shell_loop_parts_per_s'] / 1.2:.1f}x that (target 5x); a "
             f"process is {1 / b['shell_loop_parts_per_s'] - 1 / b['numpy_loop_per_s']:.3f} s "
-            "more than an interpreter that imports NumPy",
+            "more than an interpreter that imports NumPy, whose loop alone is "
+            f"{b['numpy_loop_per_s'] / 1.2:.1f}x numba's in this run (no change to formclosure "
+            "can pass that)",
             "",
         ]
     big = rep.get("large")
