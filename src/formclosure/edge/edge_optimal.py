@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -239,8 +240,10 @@ def edge_optimal_contacts_many(
     return _staged_edge_optima(angles, lo, hi, edges, method, backend, cut)
 
 
+@cache
 def compiled_constants() -> tuple:
-    """The constants ``kernels/_edge_optimal.pyx`` reads, in its order."""
+    """The constants ``kernels/_edge_optimal.pyx`` reads, in its order (the module's
+    constants: read once)."""
     fixed_width, mu_start, params, steps, tols = kernel_constants()
     return (float(GAP_LIMIT), POSITIVE_TOL, GAP_TOL, fixed_width, mu_start, steps) + params + tols
 

@@ -454,9 +454,18 @@ class Polygon:
     def _margins(self, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """The margin at the start and at the end of every edge: ``margin`` at a corner, 0 at
         a chord break of a flattened curve (no corner there to keep contacts away from)."""
-        at_start = np.where(self.corners, margin, 0.0)
-        at_end = np.where(np.roll(self.corners, -1), margin, 0.0)
-        return at_start, at_end
+        margins = self._margin_cache.get(margin)
+        if margins is None:  # the outline is read-only: computed once per margin
+            at_start = np.where(self.corners, margin, 0.0)
+            at_end = np.where(np.roll(self.corners, -1), margin, 0.0)
+            for array in (at_start, at_end):
+                array.setflags(write=False)
+            margins = self._margin_cache[margin] = (at_start, at_end)
+        return margins
+
+    @cached_property
+    def _margin_cache(self) -> dict:
+        return {}
 
     def _usable(self, margin: float, stacklevel: int = 3) -> np.ndarray:
         """Indices of the edges longer than their margins (a warning names the others)."""
@@ -609,8 +618,8 @@ class Polygon:
         k = np.array([self._edge_index(label) for label in labels], dtype=np.int64)
         f = self._frame
         if spans is None:
-            at_start = np.where(self.corners[k], float(margin), 0.0)
-            at_end = f.length[k] - np.where(self.corners[(k + 1) % len(self.corners)], margin, 0.0)
+            at_start, at_end = self._margins(_check_margin(margin))
+            at_start, at_end = at_start[k], f.length[k] - at_end[k]
         else:
             at_start, at_end = np.asarray(spans, dtype=float).reshape(-1, 2).T
         if backend_in_use() == "compiled":
