@@ -119,7 +119,7 @@ class GroupBound:
                 )
                 width *= 2
         self.table = table
-        self.lengths = n - (1 << np.arange(levels)) + 1
+        self.lengths = np.array([n - (1 << level) + 1 for level in range(levels)], dtype=np.int64)
         self.directions = directions
         points = np.empty((n, 2, 3))  # (E, 2, 3): both ends of each wrench segment
         points[:, :, 0], points[:, :, 1] = cos_a[:, None], sin_a[:, None]
