@@ -102,6 +102,9 @@ def test_contact_points_have_the_torque_asked_for_within_the_margins():
             assert gap == pytest.approx(0.0, abs=1e-12)
     with pytest.raises(fc.InvalidPolygon, match="no edge 'E9'"):
         part.contact_points(["E1", "E9"], [0.0, 0.0])
+    for margin in (-0.1, float("nan")):  # the margin is checked as edge_table checks it
+        with pytest.raises(fc.InvalidPolygon, match="margin must be"):
+            part.contact_points(["E1"], [0.0], margin)
 
 
 def _geos_touching_pairs(v: np.ndarray) -> int:
