@@ -722,6 +722,84 @@ def yardstick(rep: dict) -> dict:
     return out
 
 
+NUMBA_REPORT = ROOT / "benchmarks" / "data" / "numba_run_8030764.json"
+
+
+def numba_rows(rep: dict) -> list[tuple[str, float, float, float]]:
+    """Every row this run shares with the numba run (``NUMBA_REPORT``): ``(row, numba, now,
+    now at the numba run's machine speed)``, times in seconds, smaller is faster; the scale is
+    the edge-sets table's IPOPT per set of the two runs."""
+    old = json.loads(NUMBA_REPORT.read_text())
+    scale = old["edge_sets"]["ipopt"]["median_ms"] / rep["edge_sets"]["ipopt"]["median_ms"]
+    pairs = []
+    e0, e1 = old["edge_sets"], rep["edge_sets"]
+    pairs.append(
+        ("edge sets, batched, per set", e0["batched_ms_per_set"], e1["batched_ms_per_set"])
+    )
+    for key, name in (("single", "edge sets, single set"), ("enumeration", "enumeration")):
+        pairs.append((f"{name}, median", e0[key]["median_ms"], e1[key]["median_ms"]))
+    pairs.append(("edge sets, single set, worst", e0["single"]["max_ms"], e1["single"]["max_ms"]))
+    pairs = [(name, a / 1e3, b / 1e3) for name, a, b in pairs]
+    p0, p1 = old["paper_object"], rep["paper_object"]
+    for key, name in (
+        ("analytic_median_ms", "Algorithm 1"),
+        ("best_first_median_ms", "best-first"),
+    ):
+        pairs.append((f"the paper's part, {name}", p0[key] / 1e3, p1[key] / 1e3))
+
+    def seconds(report, n, search):
+        rows = report["random_polygons"]["polygons"]
+        return next((r["seconds"] for r in rows if r["edges"] == n and r["search"] == search), None)
+
+    for r in old["random_polygons"]["polygons"]:
+        now = seconds(rep, r["edges"], r["search"])
+        if now is not None:
+            pairs.append((f"{r['edges']} edges, {r['search']}", r["seconds"], now))
+    for key in ("bracket", "d_shaft"):
+        if key in rep and key in old:
+            pairs.append((key, old[key]["seconds"], rep[key]["seconds"]))
+    b0, b1 = old.get("batch", {}), rep.get("batch", {})
+    for key, name in (
+        ("batch_1_workers_parts_per_s", "formclosure batch, 1 worker, per part"),
+        ("batch_2_workers_parts_per_s", "formclosure batch, 2 workers, per part"),
+        ("shell_loop_parts_per_s", "shell loop of formclosure solve --json, per part"),
+    ):
+        if key in b0 and key in b1:
+            pairs.append((name, 1 / b0[key], 1 / b1[key]))
+    return [(name, a, b, b * scale) for name, a, b in pairs]
+
+
+def _numba_table(rep: dict) -> list[str]:
+    if not NUMBA_REPORT.exists():
+        return []
+    old = json.loads(NUMBA_REPORT.read_text())
+    lines = [
+        "## Against the numba path (the run of commit 8030764), at the same machine speed",
+        "",
+        f"IPOPT per set of the edge-sets table (the same code and seeded sets in both runs): "
+        f"{old['edge_sets']['ipopt']['median_ms']:.2f} ms then, "
+        f"{rep['edge_sets']['ipopt']['median_ms']:.2f} ms in this run; this run's times scaled "
+        "by their ratio (the machine's speed swings 2x between runs here, and moves within a "
+        "run: a row's spell can differ from the edge-sets table's).",
+        "",
+        "| row | numba ms | this run ms | this run / numba | at the same speed |",
+        "|---|---|---|---|---|",
+    ]
+    slower = []
+    for name, a, b, scaled in numba_rows(rep):
+        ms = [f"{1e3 * x:.4g}" if x < 10 else f"{1e3 * x:,.0f}" for x in (a, b)]
+        lines.append(f"| {name} | {ms[0]} | {ms[1]} | {b / a:.2f} | {scaled / a:.2f} |")
+        if scaled > a:
+            slower.append(name)
+    lines += [
+        "",
+        "- target: no row slower than the numba path; at the same speed, slower: "
+        + (", ".join(slower) if slower else "none"),
+        "",
+    ]
+    return lines
+
+
 def _yardstick_lines(rep: dict) -> list[str]:
     y = yardstick(rep)
     names = {"star32_ms": "the 32-edge star", "paper_ms": "the paper's part (lambda 1)"}
@@ -835,6 +913,7 @@ def markdown(rep: dict) -> str:
         "an arc, where hull radii are loose)",
         "",
     ]
+    lines += _numba_table(rep)
     c = rep.get("constraints")
     if c:
         lines += [
