@@ -192,7 +192,10 @@ NUMBA_TARGETS = {"star32_ms": 0.5, "paper_ms": 1.0}  # issue 26: <= 0.5 ms and <
 # sets, and scaled to the whole table's median by the edge-sets section's ratio of the two
 YARDSTICK_SETS = 100
 
-REPEAT_BELOW_S = 0.5  # searches faster than this are timed as the median of REPEATS runs
+# a search runs again while its runs so far took less than REPEAT_S, up to REPEATS runs, and
+# the median counts (the first run in a fresh process is the slowest: a search of 0.35 s warm
+# took 0.56 s first, and a rule on the first run alone timed it once)
+REPEAT_S = 5.0
 REPEATS = 11
 PROCESSES = 3  # fresh processes per search where the two searches are compared
 
@@ -241,11 +244,11 @@ def _search_run(
 ) -> dict:
     """One whole-part search in this (fresh) process: time, statistics, proof, peak RSS.
 
-    A search that takes less than ``REPEAT_BELOW_S`` is timed as the median of ``REPEATS``
-    runs (both searches alike); ``proof``: also time the proof alone (``_proof_seconds``).
-    ``threads``: the best-first search's (one, unless the threads section says otherwise:
-    the tables compare searches, not cores).  ``yardstick``: IPOPT's time per set next to
-    the search (``ipopt_yardstick_ms``).
+    A search runs again while its runs took less than ``REPEAT_S`` in all, up to ``REPEATS``
+    runs, and the median counts (both searches alike); ``proof``: also time the proof alone
+    (``_proof_seconds``).  ``threads``: the best-first search's (one, unless the threads
+    section says otherwise: the tables compare searches, not cores).  ``yardstick``: IPOPT's
+    time per set next to the search (``ipopt_yardstick_ms``).
     """
     warnings.simplefilter("ignore")
     part = fc.Polygon(vertices)
@@ -254,7 +257,7 @@ def _search_run(
     warm = random_polygon(np.random.default_rng(1), 12, convex=False, scale=1.0)
     fc.optimal_grasp(fc.Polygon(warm), 0.005, torque_scale, search=search, threads=threads)
     runs = []
-    while not runs or (runs[0] < REPEAT_BELOW_S and len(runs) < REPEATS):
+    while not runs or (sum(runs) < REPEAT_S and len(runs) < REPEATS):
         start = time.perf_counter()
         r = fc.optimal_grasp(
             part, margin, torque_scale, search=search, time_limit=budget, threads=threads
@@ -751,13 +754,19 @@ def numba_rows(rep: dict) -> list[tuple[str, float, float, float]]:
         rows = report["random_polygons"]["polygons"]
         return next((r["seconds"] for r in rows if r["edges"] == n and r["search"] == search), None)
 
+    def runs(report, n, search):
+        rows = report["random_polygons"]["polygons"]
+        return next(r.get("runs", "-") for r in rows if r["edges"] == n and r["search"] == search)
+
     for r in old["random_polygons"]["polygons"]:
         now = seconds(rep, r["edges"], r["search"])
         if now is not None:
-            pairs.append((f"{r['edges']} edges, {r['search']}", r["seconds"], now))
+            counts = f" (runs: {r.get('runs', '-')} / {runs(rep, r['edges'], r['search'])})"
+            pairs.append((f"{r['edges']} edges, {r['search']}{counts}", r["seconds"], now))
     for key in ("bracket", "d_shaft"):
         if key in rep and key in old:
-            pairs.append((key, old[key]["seconds"], rep[key]["seconds"]))
+            counts = f" (runs: {old[key].get('runs', '-')} / {rep[key].get('runs', '-')})"
+            pairs.append((key + counts, old[key]["seconds"], rep[key]["seconds"]))
     b0, b1 = old.get("batch", {}), rep.get("batch", {})
     for key, name in (
         ("batch_1_workers_parts_per_s", "formclosure batch, 1 worker, per part"),
@@ -781,6 +790,10 @@ def _numba_table(rep: dict) -> list[str]:
         f"{rep['edge_sets']['ipopt']['median_ms']:.2f} ms in this run; this run's times scaled "
         "by their ratio (the machine's speed swings 2x between runs here, and moves within a "
         "run: a row's spell can differ from the edge-sets table's).",
+        "",
+        "Runs: how many runs' median each time is, in the numba run and in this one (the first "
+        "run in a fresh process is the slowest). `benchmarks/side_by_side.py` times the two "
+        "versions on one machine state instead.",
         "",
         "| row | numba ms | this run ms | this run / numba | at the same speed |",
         "|---|---|---|---|---|",
@@ -880,13 +893,14 @@ def markdown(rep: dict) -> str:
         "",
         "Seeded random star polygons, margin 0.005, torque scale 'radius'; each size in a fresh "
         f"process (peak RSS is that process's), time limit {g['budget_s']:.0f} s; a search "
-        f"under {REPEAT_BELOW_S} s is the median of {REPEATS} runs; where Algorithm 1 is "
+        f"runs again while its runs took less than {REPEAT_S:g} s in all, up to {REPEATS} runs, "
+        "and the median counts (the runs column); where Algorithm 1 is "
         f"listed, each search ran in {PROCESSES} fresh processes in turn and the process of "
         "median time is shown (a process's speed can differ from the next one's by 2x here).",
         "",
-        "| edges | search | seconds | peak RSS MiB | edge sets | bounded | solved | Q | gap "
-        "| status |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| edges | search | seconds | runs | peak RSS MiB | edge sets | bounded | solved | Q "
+        "| gap | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     by_size = sorted(g["polygons"], key=lambda r: r["edges"])  # 80 is drawn last (seeds)
     files = [rep[k] for k in ("bracket", "d_shaft") if k in rep]
@@ -894,8 +908,8 @@ def markdown(rep: dict) -> str:
         name = Path(r["file"]).name + " " if "file" in r else ""
         lines.append(
             f"| {name}{r['edges']} | {r['search']} | {_seconds(r['seconds'])} | "
-            f"{r['peak_mib']:.0f} | {r['edge_sets']} | {r.get('bounded', '-')} | {r['solved']} | "
-            f"{r['quality']:.6f} "
+            f"{r.get('runs', '-')} | {r['peak_mib']:.0f} | {r['edge_sets']} | "
+            f"{r.get('bounded', '-')} | {r['solved']} | {r['quality']:.6f} "
             f"| {r['gap']:.1e} | {r['status']} |"
         )
     lines += [""]
