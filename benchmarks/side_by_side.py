@@ -1,7 +1,8 @@
 """This version against another one on one machine state: the same parts, warm, the two
 interpreters alternating (``--rounds``), medians.  ``make bench`` compares with the numba
 path's run through a yardstick (IPOPT per set), because the machine's speed swings 2x
-between runs; this times both versions in the same minutes instead.
+between runs; this times both versions in the same minutes instead, and a shell loop of
+``formclosure solve --json`` of each (``--shell`` parts).
 
 The numba path (commit 8030764, the run issue 26's targets came from), for ``--other``::
 
@@ -26,6 +27,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
@@ -86,6 +88,30 @@ def parts() -> dict:
     return out
 
 
+def shell_loops(pythons: dict, count: int, rounds: int) -> dict:
+    """Parts per second of a shell loop of ``formclosure solve --json`` over the bench's first
+    ``count`` batch parts, each version's loop in turn ``rounds`` times (medians)."""
+    from formclosure.geometry.samples import random_polygon
+
+    rng = np.random.default_rng(9)  # (the bench's batch section draws them so)
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    loop = 'for f in "$1"/*.json; do "$2" solve "$f" --json >/dev/null; done'
+    out: dict[str, list[float]] = {name: [] for name in pythons}
+    with tempfile.TemporaryDirectory() as folder:
+        for k in range(count):
+            n = int(rng.integers(6, 40))
+            v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
+            Path(folder, f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
+        for _ in range(rounds):
+            for name, python in pythons.items():
+                exe = str(Path(python).with_name("formclosure"))
+                start = time.perf_counter()
+                subprocess.run(["bash", "-c", loop, "-", folder, exe], env=env, check=True)
+                out[name].append(count / (time.perf_counter() - start))
+    return {name: statistics.median(v) for name, v in out.items()}
+
+
 def run(python: str, path: Path, seconds: float) -> dict:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     env.pop("PYTHONDONTWRITEBYTECODE", None)  # (the other version's cache of compiled kernels)
@@ -105,6 +131,7 @@ def main() -> None:
     parser.add_argument("--other", required=True, help="the other version's Python")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=3.0, help="per part and process")
+    parser.add_argument("--shell", type=int, default=20, help="parts for the shell loops")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "parts.json"
@@ -122,6 +149,13 @@ def main() -> None:
         same = abs(times["other"][0][name][1] - times["this"][0][name][1]) <= 1e-9
         print(
             f"| {name} | {1e3 * a:.3f} | {1e3 * b:.3f} | {b / a:.2f} | {'yes' if same else 'NO'} |"
+        )
+    if args.shell:
+        loops = shell_loops({"other": args.other, "this": sys.executable}, args.shell, args.rounds)
+        print(
+            f"\nshell loop of formclosure solve --json over {args.shell} parts: other "
+            f"{loops['other']:.2f}, this {loops['this']:.2f} parts per second "
+            f"({loops['this'] / loops['other']:.1f}x)"
         )
 
 
