@@ -181,11 +181,11 @@ def paper_section(repeats: int) -> dict:
     }
 
 
-# The numba path's run (benchmarks/results/report.md of commit 8030764; the README's tables of
-# the numba kernels), where issue 26's "today" comes from: IPOPT per set of the edge-sets table
-# (the same code and seeded sets now: a yardstick of the machine's speed, which swings 2x
-# between runs here), the 32-edge star's and the paper's part's best-first searches, ms
-NUMBA_RUN = {"ipopt_ms": 4.82, "star32_ms": 1.02, "paper_ms": 1.2}
+# The numba path's run (its report of commit 8030764, kept; the README's tables of the numba
+# kernels), where issue 26's "today" comes from: IPOPT per set of its edge-sets table (the same
+# code and seeded sets now: a yardstick of the machine's speed, which swings 2x between runs
+# here) against this run's
+NUMBA_REPORT = ROOT / "benchmarks" / "data" / "numba_run_8030764.json"
 NUMBA_TARGETS = {"star32_ms": 0.5, "paper_ms": 1.0}  # issue 26: <= 0.5 ms and <= 1 ms
 # The machine's speed moves within a run too (minutes apart): the yardstick is timed again
 # next to each of those searches, in its process, on the first YARDSTICK_SETS of the seeded
@@ -693,10 +693,11 @@ def startup_section(runs: int = 5) -> dict:
 
 def yardstick(rep: dict) -> dict:
     """The small searches against the numba path's run at the same machine speed: IPOPT per
-    set over the search's time, against that ratio in the numba run (``NUMBA_RUN``);
+    set over the search's time, against that ratio in the numba run (``numba_run``);
     ``at_numba_speed_ms`` is the search's time scaled to that run's IPOPT.  IPOPT per set is
     the one timed next to the search (``ipopt_local_ms``) scaled to the whole table's median
     (``ipopt_ms``); without one, the edge-sets table's median, timed minutes before."""
+    numba = numba_run()
     e = rep["edge_sets"]
     whole = e["ipopt"]["median_ms"]
     scale = whole / e["ipopt_first_median_ms"] if "ipopt_first_median_ms" in e else None
@@ -708,7 +709,7 @@ def yardstick(rep: dict) -> dict:
     now = {"paper_ms": (rep["paper_object"]["best_first_median_ms"], rep["paper_object"])}
     if star is not None:
         now["star32_ms"] = (1e3 * star["seconds"], star)
-    out = {"edge_sets_ipopt_ms": whole}
+    out = {"edge_sets_ipopt_ms": whole, "numba_ipopt_ms": numba["ipopt_ms"]}
     for key, (ms, row) in now.items():
         local = row.get("ipopt_local_ms")
         ipopt_ms = whole if local is None or scale is None else local * scale
@@ -717,15 +718,28 @@ def yardstick(rep: dict) -> dict:
             "ipopt_ms": ipopt_ms,
             "timed_next_to_it": local is not None and scale is not None,
             "ipopt_over_search": ipopt_ms / ms,
-            "numba_ipopt_over_search": NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key],
-            "speed_up_over_numba": (ipopt_ms / ms) / (NUMBA_RUN["ipopt_ms"] / NUMBA_RUN[key]),
-            "at_numba_speed_ms": ms * NUMBA_RUN["ipopt_ms"] / ipopt_ms,
+            "numba_ms": numba[key],
+            "numba_ipopt_over_search": numba["ipopt_ms"] / numba[key],
+            "speed_up_over_numba": (ipopt_ms / ms) / (numba["ipopt_ms"] / numba[key]),
+            "at_numba_speed_ms": ms * numba["ipopt_ms"] / ipopt_ms,
             "target_ms": NUMBA_TARGETS[key],
         }
     return out
 
 
-NUMBA_REPORT = ROOT / "benchmarks" / "data" / "numba_run_8030764.json"
+def numba_run() -> dict:
+    """The numba run's IPOPT per set and its 32-edge star's and paper's part's best-first
+    searches, ms (``NUMBA_REPORT``)."""
+    old = json.loads(NUMBA_REPORT.read_text())
+    star = next(
+        r for r in old["random_polygons"]["polygons"]
+        if r["edges"] == 32 and r["search"] == "best-first"
+    )  # fmt: skip
+    return {
+        "ipopt_ms": old["edge_sets"]["ipopt"]["median_ms"],
+        "star32_ms": 1e3 * star["seconds"],
+        "paper_ms": old["paper_object"]["best_first_median_ms"],
+    }
 
 
 def numba_rows(rep: dict) -> list[tuple[str, float, float, float]]:
@@ -824,9 +838,9 @@ def _yardstick_lines(rep: dict) -> list[str]:
         where = "timed next to the search" if r["timed_next_to_it"] else "the edge-sets table's"
         lines.append(
             f"- {name} at the numba run's machine speed (IPOPT per set as the yardstick, "
-            f"{where}: {r['ipopt_ms']:.2f} ms, against {NUMBA_RUN['ipopt_ms']} ms in the numba "
+            f"{where}: {r['ipopt_ms']:.2f} ms, against {y['numba_ipopt_ms']:.2f} ms in the numba "
             f"run, commit 8030764): IPOPT per set / search = {r['ipopt_over_search']:.1f} against "
-            f"{r['numba_ipopt_over_search']:.1f} with numba ({NUMBA_RUN[key]} ms), "
+            f"{r['numba_ipopt_over_search']:.1f} with numba ({r['numba_ms']:.2f} ms), "
             f"{r['speed_up_over_numba']:.2f}x faster: {r['at_numba_speed_ms']:.2f} ms there "
             f"(target <= {r['target_ms']} ms)"
         )
