@@ -591,6 +591,18 @@ def outline_section(n: int = 1_000_000) -> dict:
     return out
 
 
+def write_batch_parts(folder: Path, parts: int) -> list[int]:
+    """The batch section's seeded parts as ``part000.json``, ... in ``folder``; their edges."""
+    rng = np.random.default_rng(9)
+    edges = []
+    for k in range(parts):
+        n = int(rng.integers(6, 40))
+        edges.append(n)
+        v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
+        (folder / f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
+    return edges
+
+
 def batch_section(parts: int) -> dict:
     """``formclosure batch`` on generated parts with 1 and 2 local workers, against a shell
     loop of ``formclosure solve --json`` over the same files (each pays start and import)."""
@@ -598,14 +610,8 @@ def batch_section(parts: int) -> dict:
     import subprocess
     import tempfile
 
-    rng = np.random.default_rng(9)
     folder = Path(tempfile.mkdtemp(prefix="formclosure-bench-"))
-    edges = []
-    for k in range(parts):
-        n = int(rng.integers(6, 40))
-        edges.append(n)
-        v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
-        (folder / f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
+    edges = write_batch_parts(folder, parts)
     exe = str(Path(sys.executable).with_name("formclosure"))
     # as a user's shell runs it: bytecode caches written (a first run writes them)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
@@ -691,6 +697,12 @@ def startup_section(runs: int = 5) -> dict:
     }
 
 
+def polygon_row(report: dict, edges: int, search: str) -> dict | None:
+    """The whole-part table's row of the star with ``edges`` edges and ``search``."""
+    rows = report["random_polygons"]["polygons"]
+    return next((r for r in rows if r["edges"] == edges and r["search"] == search), None)
+
+
 def yardstick(rep: dict) -> dict:
     """The small searches against the numba path's run at the same machine speed: IPOPT per
     set over the search's time, against that ratio in the numba run (``numba_run``);
@@ -701,11 +713,7 @@ def yardstick(rep: dict) -> dict:
     e = rep["edge_sets"]
     whole = e["ipopt"]["median_ms"]
     scale = whole / e["ipopt_first_median_ms"] if "ipopt_first_median_ms" in e else None
-    star = next(
-        (r for r in rep["random_polygons"]["polygons"]
-         if r["edges"] == 32 and r["search"] == "best-first"),
-        None,
-    )  # fmt: skip
+    star = polygon_row(rep, 32, "best-first")
     now = {"paper_ms": (rep["paper_object"]["best_first_median_ms"], rep["paper_object"])}
     if star is not None:
         now["star32_ms"] = (1e3 * star["seconds"], star)
@@ -731,10 +739,7 @@ def numba_run() -> dict:
     """The numba run's IPOPT per set and its 32-edge star's and paper's part's best-first
     searches, ms (``NUMBA_REPORT``)."""
     old = json.loads(NUMBA_REPORT.read_text())
-    star = next(
-        r for r in old["random_polygons"]["polygons"]
-        if r["edges"] == 32 and r["search"] == "best-first"
-    )  # fmt: skip
+    star = polygon_row(old, 32, "best-first")
     return {
         "ipopt_ms": old["edge_sets"]["ipopt"]["median_ms"],
         "star32_ms": 1e3 * star["seconds"],
@@ -764,19 +769,13 @@ def numba_rows(rep: dict) -> list[tuple[str, float, float, float]]:
     ):
         pairs.append((f"the paper's part, {name}", p0[key] / 1e3, p1[key] / 1e3))
 
-    def seconds(report, n, search):
-        rows = report["random_polygons"]["polygons"]
-        return next((r["seconds"] for r in rows if r["edges"] == n and r["search"] == search), None)
-
-    def runs(report, n, search):
-        rows = report["random_polygons"]["polygons"]
-        return next(r.get("runs", "-") for r in rows if r["edges"] == n and r["search"] == search)
-
     for r in old["random_polygons"]["polygons"]:
-        now = seconds(rep, r["edges"], r["search"])
+        now = polygon_row(rep, r["edges"], r["search"])
         if now is not None:
-            counts = f" (runs: {r.get('runs', '-')} / {runs(rep, r['edges'], r['search'])})"
-            pairs.append((f"{r['edges']} edges, {r['search']}{counts}", r["seconds"], now))
+            counts = f" (runs: {r.get('runs', '-')} / {now.get('runs', '-')})"
+            pairs.append(
+                (f"{r['edges']} edges, {r['search']}{counts}", r["seconds"], now["seconds"])
+            )
     for key in ("bracket", "d_shaft"):
         if key in rep and key in old:
             counts = f" (runs: {old[key].get('runs', '-')} / {rep[key].get('runs', '-')})"

@@ -91,18 +91,14 @@ def parts() -> dict:
 def shell_loops(pythons: dict, count: int, rounds: int) -> dict:
     """Parts per second of a shell loop of ``formclosure solve --json`` over the bench's first
     ``count`` batch parts, each version's loop in turn ``rounds`` times (medians)."""
-    from formclosure.geometry.samples import random_polygon
+    from run import write_batch_parts  # (the bench's batch parts; run.py is beside this file)
 
-    rng = np.random.default_rng(9)  # (the bench's batch section draws them so)
     env = dict(os.environ)
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     loop = 'for f in "$1"/*.json; do "$2" solve "$f" --json >/dev/null; done'
     out: dict[str, list[float]] = {name: [] for name in pythons}
     with tempfile.TemporaryDirectory() as folder:
-        for k in range(count):
-            n = int(rng.integers(6, 40))
-            v = random_polygon(rng, n, convex=bool(k % 2), scale=50.0).tolist()
-            Path(folder, f"part{k:03d}.json").write_text(json.dumps({"vertices": v}))
+        write_batch_parts(Path(folder), count)
         for _ in range(rounds):
             for name, python in pythons.items():
                 exe = str(Path(python).with_name("formclosure"))
