@@ -134,13 +134,26 @@ class RenderedKernel:
     outputs: list[tuple[str, list[str]]]
 
 
+_CSE: dict[int, tuple[Kernel, list, list]] = {}  # id(kernel) -> (kernel, replacements, reduced)
+
+
+def _cse(kernel: Kernel) -> tuple[list, list]:
+    """The common-subexpression elimination of a kernel's outputs, once per kernel (the same
+    for every backend)."""
+    cached = _CSE.get(id(kernel))
+    if cached is None or cached[0] is not kernel:
+        kernel.check_free_symbols()
+        flat = [sp.sympify(e) for _, exprs in kernel.outputs for e in exprs]
+        replacements, reduced = sp.cse(
+            flat, symbols=sp.numbered_symbols("_tmp"), order="canonical", optimizations="basic"
+        )
+        cached = _CSE[id(kernel)] = (kernel, replacements, reduced)
+    return cached[1], cached[2]
+
+
 def lower(kernel: Kernel, backend: str) -> RenderedKernel:
     """CSE the outputs of ``kernel`` and print them with the backend's printer."""
-    kernel.check_free_symbols()
-    flat = [sp.sympify(e) for _, exprs in kernel.outputs for e in exprs]
-    replacements, reduced = sp.cse(
-        flat, symbols=sp.numbered_symbols("_tmp"), order="canonical", optimizations="basic"
-    )
+    replacements, reduced = _cse(kernel)
     printer = PRINTERS[backend]
     intermediates = [(str(s), printer.doprint(e)) for s, e in replacements]
     outputs, pos = [], 0

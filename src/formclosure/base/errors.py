@@ -17,6 +17,10 @@ class InvalidPolygon(FormClosureError):
     """A part outline cannot be used (too few vertices, zero area, self-intersection, ...)."""
 
 
+class InvalidPolyhedron(FormClosureError):
+    """A solid part's mesh cannot be used (not closed, not manifold, no volume, ...)."""
+
+
 class PartFileError(FormClosureError):
     """A part file is missing, unreadable or has no usable outline."""
 
