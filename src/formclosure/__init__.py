@@ -1,4 +1,5 @@
-"""formclosure: exact optimal four-point form-closure grasps of polygonal parts.
+"""formclosure: exact optimal four-point form-closure grasps of polygonal parts, and the
+seven-locator fixtures of solid parts (``Polyhedron``, from STL, OBJ, PLY, OFF, 3MF, GLB, STEP).
 
 Cornellà & Suárez, "Efficient Determination of Four-Point Form-Closure Optimal Constraints of
 Polygonal Objects".  The numeric kernels are generated from SymPy derivations (``derivation/``)
@@ -16,6 +17,7 @@ from formclosure.base.errors import (
     InvalidEdgeTable,
     InvalidFriction,
     InvalidPolygon,
+    InvalidPolyhedron,
     InvalidTolerance,
     LimitExceeded,
     MissingExtra,
@@ -29,6 +31,7 @@ from formclosure.edge.edge_optimal import (
 )
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.search.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
 
 _moved.install(sys.modules[__name__])  # the module paths of version 0.1, for one more version
@@ -42,6 +45,10 @@ LAZY = {
     "WorstCase": "formclosure.tolerance.worst_case",
     "contact_regions": "formclosure.tolerance.worst_case",
     "worst_case_quality": "formclosure.tolerance.worst_case",
+    "read_part": "formclosure.readers",
+    "face_optimal": "formclosure.solids.optimal",
+    "SolidGraspResult": "formclosure.solids.optimal",
+    "SolidContact": "formclosure.solids.optimal",
 }
 
 
@@ -68,6 +75,11 @@ __all__ = [
     "GeometryWarning",
     "ObjectOptimalResult",
     "Polygon",
+    "Polyhedron",
+    "SolidContact",
+    "SolidGraspResult",
+    "face_optimal",
+    "read_part",
     "optimal_grasp",
     "EdgeOptimalBatch",
     "EdgeOptimalResult",
@@ -79,6 +91,7 @@ __all__ = [
     "InvalidEdgeTable",
     "InvalidFriction",
     "InvalidPolygon",
+    "InvalidPolyhedron",
     "InvalidTolerance",
     "LimitExceeded",
     "MissingExtra",

@@ -297,3 +297,121 @@ def ipopt_friction_contacts(
         if value > best[0]:
             best = (value, tau)
     return best
+
+
+# -- solids (MATH.md, "Solids"): IPOPT on seven contacts, each in a piece of its face -------
+
+SOLID_STARTS = 20  # random starts per face set
+SIMPLEX = 7
+
+
+@cache
+def _facet_signs() -> np.ndarray:
+    """``c_l``: the inward distance of facet ``l`` (the six wrenches but ``w_l``, in order) is
+    ``sign(V) c_l N_l . w_j1 / |N_l|`` (``facet_plane``); fixed by the vertex order, found
+    once on a regular simplex about the origin."""
+    from formclosure.generated.numpy import solids as solids_np
+
+    w = np.vstack([np.eye(6), -np.ones((1, 6)) / np.sqrt(6.0)])  # the origin inside
+    w = w - w.mean(axis=0)
+    v = np.linalg.det(np.vstack([np.ones(SIMPLEX), w.T]))
+    out = []
+    for l_ in range(SIMPLEX):
+        rest = np.delete(w, l_, axis=0)
+        _, _, d = solids_np.facet_plane(rest.ravel())
+        out.append(np.sign(v) * np.sign(d))
+    return np.array(out)
+
+
+@cache
+def _solid_solver() -> ca.Function:
+    """IPOPT on ``max t`` s.t. ``sigma c_l N_l . w / |N_l| >= t``, each contact's position
+    the barycentric weights of a triangle ``(alpha, beta >= 0, alpha + beta <= 1)``."""
+    from formclosure.generated.casadi import solids as solids_ca
+
+    z = ca.SX.sym("z", 2 * SIMPLEX + 1)  # (alpha_k, beta_k) ..., t
+    p = ca.SX.sym("p", SIMPLEX * 12 + 1)  # per contact: w at corner 0, its moment's changes
+    sigma = p[-1]
+    w = []
+    for k in range(SIMPLEX):
+        base = p[12 * k : 12 * k + 6]
+        da = p[12 * k + 6 : 12 * k + 9]  # the moment's change along the triangle's two sides
+        db = p[12 * k + 9 : 12 * k + 12]
+        w.append(base + z[2 * k] * ca.vertcat(0, 0, 0, da) + z[2 * k + 1] * ca.vertcat(0, 0, 0, db))
+    signs = _facet_signs()
+    g = []
+    for l_ in range(SIMPLEX):
+        rest = ca.vertcat(*[w[j] for j in range(SIMPLEX) if j != l_])
+        _, _, d = solids_ca.facet_plane(rest)
+        g.append(sigma * float(signs[l_]) * d - z[-1])
+    for k in range(SIMPLEX):
+        g.append(1 - z[2 * k] - z[2 * k + 1])
+    nlp = {"x": z, "p": p, "f": -z[-1], "g": ca.vertcat(*g)}
+    return ca.nlpsol("solid", "ipopt", nlp, IPOPT_OPTIONS)
+
+
+def ipopt_solid(
+    part, faces, lam: float, margin: float = 0.0, starts: int = SOLID_STARTS, seed: int = 0
+) -> tuple[float, list]:
+    """The best Q that IPOPT finds for seven contacts on ``faces`` (0-based, repeats allowed)
+    from ``starts`` random starts: each start puts every contact in a random piece of its
+    face (area-weighted), at a random point, in the orientation class of that point.
+    Returns ``(Q, [(face, (s, t)), ...])`` (Q 0 when no start reaches closure)."""
+    pieces = part.pieces(margin)
+    a_map, b_map = part.wrench_maps(lam)
+    rng = np.random.default_rng(seed)
+    solver = _solid_solver()
+    best_q, best = 0.0, []
+    lbg = np.r_[np.zeros(SIMPLEX), np.zeros(SIMPLEX)]
+    for _ in range(starts):
+        params, tris, x0 = [], [], []
+        for f in faces:
+            rows = np.flatnonzero(pieces.face == f)
+            c = pieces.corners[rows]
+            area = 0.5 * np.abs(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]))
+            tri = c[rng.choice(len(rows), p=area / area.sum())]
+            w0 = a_map[f] + b_map[f] @ tri[0]
+            params += [w0, (b_map[f] @ (tri[1] - tri[0]))[3:], (b_map[f] @ (tri[2] - tri[0]))[3:]]
+            r = rng.random(2)
+            if r.sum() > 1.0:
+                r = 1.0 - r
+            tris.append(tri)
+            x0.append(r)
+        x0 = np.concatenate(x0)
+        wrench = np.array(
+            [
+                a_map[f] + b_map[f] @ (t[0] + x[0] * (t[1] - t[0]) + x[1] * (t[2] - t[0]))
+                for f, t, x in zip(faces, tris, x0.reshape(SIMPLEX, 2), strict=True)
+            ]
+        )
+        v = np.linalg.det(np.vstack([np.ones(SIMPLEX), wrench.T]))
+        p = np.concatenate([np.concatenate(params), [np.sign(v) or 1.0]])
+        sol = solver(
+            x0=np.r_[x0, 0.0],
+            p=p,
+            lbx=np.r_[np.zeros(2 * SIMPLEX), -np.inf],
+            ubx=np.r_[np.ones(2 * SIMPLEX), np.inf],
+            lbg=lbg,
+            ubg=np.inf,
+        )
+        x = np.clip(np.asarray(sol["x"]).ravel()[:-1], 0.0, 1.0).reshape(SIMPLEX, 2)
+        st = [
+            t[0] + xi[0] * (t[1] - t[0]) + xi[1] * (t[2] - t[0])
+            for t, xi in zip(tris, x, strict=True)
+        ]
+        wrench = np.array([a_map[f] + b_map[f] @ s for f, s in zip(faces, st, strict=True)])
+        q = _simplex_q(wrench)
+        if q > best_q:
+            best_q, best = q, [(int(f), s) for f, s in zip(faces, st, strict=True)]
+    return best_q, best
+
+
+def _simplex_q(w: np.ndarray) -> float:
+    """Q of seven wrenches from their convex hull (Qhull), independent of the solver."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(w)
+    except (QhullError, ValueError):
+        return 0.0
+    return max(0.0, float(-hull.equations[:, -1].max()))

@@ -32,6 +32,7 @@ from formclosure.base.status import no_grasp_line
 from formclosure.edge.edge_optimal import edge_optimal
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.search.object_optimal import (
     ObjectOptimalResult,
     default_torque_scale,
@@ -133,23 +134,23 @@ def _count(what: str):
     return parse
 
 
-def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
+def _numbers(text: str, counts: tuple[int, ...], what: str) -> tuple[float, ...]:
     parts = [p.strip() for p in text.split(",")]
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
         values = ()
-    if len(values) != count or not all(np.isfinite(values)):
+    if len(values) not in counts or not all(np.isfinite(values)):
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return values
 
 
 def _box(text: str) -> tuple[float, ...]:
-    return _numbers(text, 4, "four numbers XMIN,YMIN,XMAX,YMAX")
+    return _numbers(text, (4, 6), "XMIN,YMIN,XMAX,YMAX (a solid: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX)")
 
 
 def _point(text: str) -> tuple[float, ...]:
-    return _numbers(text, 2, "a point X,Y")
+    return _numbers(text, (2, 3), "a point X,Y (a solid: X,Y,Z)")
 
 
 def _edge_list(text: str) -> tuple[str | int, ...]:
@@ -276,11 +277,11 @@ def _whole() -> Parser:
     whole.add_argument(
         "--contacts",
         type=int,
-        choices=(2, 3, 4),
+        choices=(2, 3, 4, 7),
         default=None,
         metavar="K",
         help="number of contacts, 2, 3 or 4 (default 4; solve --edges: one per edge listed; "
-        "fewer than four need --friction)",
+        "fewer than four need --friction); a solid's fixture has 7",
     )
     fixture = whole.add_argument_group("fixture constraints")
     fixture.add_argument(
@@ -289,7 +290,8 @@ def _whole() -> Parser:
         action="append",
         default=[],
         metavar="XMIN,YMIN,XMAX,YMAX",
-        help="a zone no contact may lie strictly inside (its boundary is allowed; repeatable)",
+        help="a zone no contact may lie strictly inside (its boundary is allowed; repeatable); "
+        "a solid's zone is a box XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
     )
     fixture.add_argument(
         "--keep-out-layer",
@@ -306,9 +308,11 @@ def _whole() -> Parser:
     )
     fixture.add_argument(
         "--allowed-edges",
+        "--allowed-faces",
         type=_edge_list,
         metavar="E1,E4,...",
-        help="the only edges contacts may use (labels, or 0-based edge numbers)",
+        help="the only edges (a solid: faces, F1,F3,...) contacts may use (labels, or 0-based "
+        "numbers)",
     )
     fixture.add_argument(
         "--fix",
@@ -658,6 +662,8 @@ def _solve_edges(args) -> PartSolution:
                 "whole-part search; drop --edges"
             )
         part, notes = _read(args)
+        if isinstance(part, Polyhedron):
+            return _solid_faces(args, part, notes, caught)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
             table = part.edge_table(args.margin, scale)
@@ -679,12 +685,16 @@ def _solve(args) -> int:
         )
     if args.edges:
         solved = _solve_edges(args)
+        if isinstance(solved.part, Polyhedron):
+            return _solid_output(args, solved)
     else:
         progress = Progress(not args.quiet)
         try:
             solved = solve_file(args.part, _options(args), progress, args.threads)
         finally:
             progress.close()
+    if isinstance(solved.part, Polyhedron):
+        return _solid_output(args, solved)
     part, result, notes = solved.part, solved.result, solved.notes
     regions = None
     if args.regions is not None and result.form_closure:
@@ -747,6 +757,99 @@ def _solve(args) -> int:
 
 def _read(args):
     return read(args.part, _options(args))
+
+
+def _solid_faces(args, part: Polyhedron, notes, caught) -> PartSolution:
+    """``--edges F1,F2,...`` on a solid: the optimum on those seven faces (``face_optimal``)."""
+    from formclosure.solids.optimal import face_optimal
+
+    faces = [s.strip() for s in args.edges.split(",") if s.strip()]
+    if len(faces) != 7:
+        raise UsageError(
+            f"formclosure: --edges lists {len(faces)} faces: a solid's fixture needs seven "
+            "(F1,F2,...; repeat a face for two contacts on it)"
+        )
+    lam = part.torque_scale("radius" if args.torque_scale is None else args.torque_scale)
+    result = face_optimal(part, faces, args.margin, lam, args.time_limit)
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    return PartSolution(part, result, lam, None, notes + list(result.notes))
+
+
+def _solid_output(args, solved: PartSolution) -> int:
+    """Print, draw and write the fixture of a solid (``solve`` on a mesh or STEP file)."""
+    from formclosure.app.document import solid_document
+
+    part, result, notes = solved.part, solved.result, solved.notes
+    if args.regions is not None:
+        raise UsageError("formclosure: --regions applies to planar parts")
+    crosscheck = None
+    if args.crosscheck and result.form_closure:
+        from formclosure.crosscheck import ipopt_solid
+
+        q, _ = ipopt_solid(part, [c.face for c in result.contacts], solved.lam, result.margin)
+        crosscheck = {
+            "quality": q,
+            "status": "20 random starts",
+            "difference": q - result.quality,
+            "agree": q <= result.quality + 1e-9,
+        }
+    doc = solid_document(args.part, result, crosscheck, solved.lam)
+    if not args.quiet:
+        for n in notes:
+            print(f"note: {n}", file=sys.stderr)
+    if args.plot and result.form_closure:
+        from formclosure.app.plot import plot_solid
+
+        plot_solid(result, args.plot)
+    if args.html:
+        from formclosure.app.batch import version
+        from formclosure.app.report import solid_html_report
+
+        text = solid_html_report(doc, result, notes, args.command_line, version())
+        Path(args.html).write_text(text, encoding="utf-8")
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        _print_solid(doc)
+        if args.plot and result.form_closure:
+            print(f"picture: {args.plot}")
+        if args.html:
+            print(f"report: {args.html}")
+    if not result.form_closure:
+        print(f"formclosure: {args.part}: {no_grasp_line(result.status)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _print_solid(doc: dict) -> None:
+    if not doc["form_closure"]:
+        print(no_grasp_line(doc["status"]))
+        return
+    print(f"quality Q        {doc['quality']:.7f}")
+    print(f"status           {doc['status']}")
+    print(f"faces            {', '.join(doc['faces'])}")
+    print(f"torque scale     {doc['torque_scale']:.7g}")
+    c = doc["center"]
+    print(f"centre of mass   ({c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g})")
+    print()
+    print(f"{'face':<8}{'point':>36}  {'normal':>26}")
+    for c in doc["contacts"]:
+        pt = "(" + ", ".join(f"{x:.5f}" for x in c["point"]) + ")"
+        nm = "(" + ", ".join(f"{x:.4f}" for x in c["normal"]) + ")"
+        print(f"{c['label'] + (' *' if c['fixed'] else ''):<8}{pt:>36}  {nm:>26}")
+    if any(c["fixed"] for c in doc["contacts"]):
+        print("* fixed contact (--fix)")
+    s = doc["stats"]
+    print()
+    print(
+        f"faces {s['faces']} ({s['usable_faces']} usable), nodes {s['nodes']}, climbs "
+        f"{s['climbs']}; no placement better than {doc['upper_bound_global']:.7f} "
+        f"(certified gap {doc['gap']:.2e})"
+    )
+    if doc["crosscheck"]:
+        cc = doc["crosscheck"]
+        verdict = "never above Q" if cc["agree"] else "ABOVE Q"
+        print(f"IPOPT cross-check ({cc['status']}): best Q = {cc['quality']:.9f} ({verdict})")
 
 
 def _tolerance(args) -> int:
@@ -878,6 +981,8 @@ def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         part, notes = _read(args)
+        if isinstance(part, Polyhedron):
+            return _solid_faces(args, part, notes, caught)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
             table = part.edge_table(args.margin, scale)

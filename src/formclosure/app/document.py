@@ -15,6 +15,7 @@ from formclosure.base.errors import FormClosureError
 from formclosure.base.status import PROVEN_NONE
 from formclosure.friction.cones import check_contacts, check_friction
 from formclosure.geometry.polygon import GeometryWarning, Polygon
+from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import read_keep_out, read_part
 from formclosure.search.object_optimal import (
     SEARCHES,
@@ -25,6 +26,7 @@ from formclosure.search.object_optimal import (
 from formclosure.tolerance.options import BOXES, check_length
 
 SCHEMA = "formclosure.solve/1"
+SOLID_CONTACTS = 7  # a solid's fixture
 
 
 class StatusLine:
@@ -70,10 +72,10 @@ class SolveOptions:
     keep_out: tuple[tuple[float, float, float, float], ...] = ()  # boxes
     keep_out_layer: str | None = None  # DXF: the closed shapes on this layer are zones
     keep_out_ids: tuple[str, ...] = ()  # SVG: these elements are zones
-    allowed_edges: tuple[str | int, ...] | None = None
-    fixed: tuple[tuple[float, float], ...] = ()
+    allowed_edges: tuple[str | int, ...] | None = None  # a solid's faces: allowed faces
+    fixed: tuple[tuple[float, ...], ...] = ()  # (x, y) on an outline, (x, y, z) on a solid
     friction: float = 0.0  # the coefficient mu of every contact
-    contacts: int = 4  # how many contacts
+    contacts: int = 4  # how many contacts (a solid: 7, whatever this says when it is 4)
 
     def __post_init__(self) -> None:
         def number(name, value, low, strict, optional=True):
@@ -99,7 +101,8 @@ class SolveOptions:
             if value not in allowed:
                 raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
         object.__setattr__(self, "friction", check_friction(self.friction))
-        object.__setattr__(self, "contacts", check_contacts(self.contacts))
+        if self.contacts != SOLID_CONTACTS:
+            object.__setattr__(self, "contacts", check_contacts(self.contacts))
         for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
             object.__setattr__(self, name, _tuples(getattr(self, name)))
         if self.allowed_edges is not None:
@@ -184,6 +187,12 @@ def solve_file(path, options: SolveOptions, progress=None, threads=None) -> Part
         limits, zone_notes = constraints_of(path, options)
         notes += zone_notes
         read_seconds = time.perf_counter() - start
+        if isinstance(part, Polyhedron):
+            result, lam = _solve_solid(part, options, progress)
+            notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+            notes += list(result.notes)
+            solve_seconds = time.perf_counter() - start - read_seconds
+            return PartSolution(part, result, lam, None, notes, read_seconds, solve_seconds)
         scale = default_torque_scale(part, options.torque_scale)
         if isinstance(part, Polygon):
             lam = part.torque_scale(scale)
@@ -222,6 +231,80 @@ def solve_file(path, options: SolveOptions, progress=None, threads=None) -> Part
     return PartSolution(part, result, lam, robust, notes, read_seconds, solve_seconds)
 
 
+def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
+    """A solid part: the options that apply to it, checked, and its seven-locator fixture."""
+    from formclosure.solids.optimal import optimal_grasp as solid_grasp
+
+    if options.frictional and options.contacts not in (4, SOLID_CONTACTS):
+        raise FormClosureError(
+            f"a solid's fixture has {SOLID_CONTACTS} frictionless contacts; "
+            f"--contacts {options.contacts} applies to planar parts"
+        )
+    if options.friction > 0.0:
+        raise FormClosureError(
+            "friction on a solid part is not available yet: its fixture is seven frictionless "
+            "contacts; drop --friction"
+        )
+    if options.tolerance is not None or options.search != "best-first":
+        raise FormClosureError("--tolerance and --search paper apply to planar parts")
+    for box in options.keep_out:
+        if len(box) != 6:
+            raise FormClosureError(
+                f"a solid's keep-out zone is a box XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX, got {box}"
+            )
+    for point in options.fixed:
+        if len(point) != 3:
+            raise FormClosureError(f"a fixed contact on a solid is a point X,Y,Z, got {point}")
+    lam = part.torque_scale("radius" if options.torque_scale is None else options.torque_scale)
+    result = solid_grasp(
+        part,
+        options.margin,
+        lam,
+        options.time_limit,
+        progress,
+        allowed_faces=options.allowed_edges,
+        fixed=options.fixed or None,
+        keep_out=options.keep_out or None,
+    )
+    return result, lam
+
+
+def solid_document(path: str, result, crosscheck: dict | None, lam: float) -> dict:
+    """The JSON document of a solid part: the keys of the plane's, with 3-D points and
+    normals, faces for edges, and the centre of mass."""
+    return {
+        "schema": SCHEMA,
+        "part": path,
+        "kind": "solid",
+        "form_closure": result.form_closure,
+        "status": result.status,
+        "quality": result.quality,
+        "upper_bound": result.upper_bound_global,
+        "upper_bound_global": result.upper_bound_global,
+        "gap": result.gap,
+        "torque_scale": lam,
+        "friction": 0.0,
+        "contact_count": result.contact_count,
+        "center": [float(x) for x in result.part.center],
+        "faces": [c.label for c in result.contacts],
+        "face_numbers": [c.face for c in result.contacts],
+        "contacts": [
+            {
+                "face": c.face,
+                "label": c.label,
+                "point": list(c.point),
+                "normal": list(c.normal),
+                "position": list(c.position),
+                "fixed": c.fixed,
+            }
+            for c in result.contacts
+        ],
+        "stats": dict(result.stats),
+        "constraints": None,
+        "crosscheck": crosscheck,
+    }
+
+
 def file_error(path, message: str) -> str:
     """The one-line error of a part file: the message, naming the file first."""
     path = str(path)
@@ -254,6 +337,8 @@ def solve_document(
     path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float
 ) -> dict:
     """The JSON document of ``formclosure solve --json`` (README, "JSON output")."""
+    if isinstance(result.part, Polyhedron):
+        return solid_document(path, result, crosscheck, lam)
     return {
         "schema": SCHEMA,
         "part": path,

@@ -240,3 +240,64 @@ def plot_tolerance_curve(curves: dict, path: str | Path, label: str = "") -> Pat
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+def plot_solid(result, path: str | Path) -> Path:
+    """Write the picture of a solid's fixture to ``path`` (.png, .svg or .pdf): three
+    orthographic views and an isometric view (``display.solid_picture``: face edges, hidden
+    ones dimmed), the contacts with their inward normals and faces, Q, status and gap."""
+    from formclosure.display.picture import summary
+    from formclosure.display.solid_picture import VIEWS, face_edges, projected
+
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    part = result.part
+    ends, faces = face_edges(part)
+    fig, axes = plt.subplots(1, 4, figsize=(16.0, 4.6), dpi=DPI)
+    size = float(np.ptp(part.vertices, axis=0).max()) or 1.0
+    for ax, (name, frame, view_dir) in zip(axes, VIEWS, strict=True):
+        flat = ends @ frame.T
+        front = projected(part, view_dir, faces)
+        ax.add_collection(
+            LineCollection(flat[~front], colors="0.82", linewidths=0.6, linestyles="dashed")
+        )
+        ax.add_collection(LineCollection(flat[front], colors="0.45", linewidths=1.0))
+        c = part.center @ frame.T
+        ax.plot(*c, "o", color="0.3", ms=3)
+        for contact in result.contacts:
+            p = np.asarray(contact.point) @ frame.T
+            n = np.asarray(contact.normal) @ frame.T
+            ax.plot(*p, "o", color="tab:red", ms=5, zorder=5)
+            ax.annotate(
+                "",
+                p + 0.12 * size * n,
+                p,
+                arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.4},
+            )
+            ax.annotate(
+                contact.label,
+                p - 0.07 * size * n,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="tab:red",
+            )
+        pts = part.vertices @ frame.T
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        pad = 0.12 * float(np.max(hi - lo))
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=10)
+        ax.tick_params(labelsize=7)
+    fig.suptitle(summary(result), fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

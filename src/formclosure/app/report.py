@@ -31,7 +31,7 @@ footer { margin-top: 28px; font-size: 12px; color: #666; }
 
 def _inline(svg: str) -> str:
     """An SVG for inside HTML, where the namespace is implied (no address in the page)."""
-    return svg.replace(" xmlns='http://www.w3.org/2000/svg'", "", 1)
+    return svg.replace(" xmlns='http://www.w3.org/2000/svg'", "")
 
 
 def _values(items: dict) -> str:
@@ -70,11 +70,7 @@ def html_report(
         )
     else:
         summary = f"<span class='bad'>{html.escape(no_grasp_line(doc['status']))}</span>"
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        f"<title>formclosure: {name}</title><style>{STYLE}</style></head><body>",
-        f"<h1>{name}</h1><p class='summary'>{summary}</p>",
-    ]
+    parts = _head(name, summary)
     views = []
     if part is not None:
         views.append(_inline(part_svg(part, result, regions, width=460)))
@@ -124,6 +120,20 @@ def html_report(
             f"is within &plusmn;{r['tolerance']:.6g} of its place.</p>",
             rows_html(rows, ["contact", "torques", "alone"]),
         ]
+    return "\n".join(parts + _tail(doc, notes, command, version))
+
+
+def _head(name: str, summary: str) -> list[str]:
+    return [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>formclosure: {name}</title><style>{STYLE}</style></head><body>",
+        f"<h1>{name}</h1><p class='summary'>{summary}</p>",
+    ]
+
+
+def _tail(doc: dict, notes, command: str, version: str) -> list[str]:
+    """The cross-check, the notes and the footer (the command line and the version)."""
+    parts = []
     if doc.get("crosscheck"):
         parts += ["<h2>IPOPT cross-check</h2>", _values(doc["crosscheck"])]
     if notes:
@@ -134,7 +144,35 @@ def html_report(
         f"<footer><p>made by <code>{html.escape(command)}</code></p><p>formclosure "
         f"{html.escape(version)}, {stamp}</p></footer></body></html>"
     )
-    return "\n".join(parts)
+    return parts
+
+
+def solid_html_report(doc: dict, result, notes=(), command: str = "", version: str = "") -> str:
+    """The report of a solid's fixture: the four views, the contacts, Q, status and gap."""
+    from formclosure.display.solid_picture import solid_contacts_table, solid_svg
+
+    name = html.escape(str(doc.get("part", "part")))
+    if result.form_closure:
+        summary = (
+            f"Q = {doc['quality']:.7f}, {html.escape(doc['status'])}; no placement of seven "
+            f"contacts on the part has Q above {doc['upper_bound_global']:.7f} (certified "
+            f"gap {doc['gap']:.1e})"
+        )
+    else:
+        summary = f"<span class='bad'>{html.escape(no_grasp_line(doc['status']))}</span>"
+    parts = _head(name, summary)
+    parts.append(f"<div class='views'>{_inline(solid_svg(result.part, result, 300))}</div>")
+    if result.contacts:
+        parts += ["<h2>Contacts</h2>", solid_contacts_table(result.contacts)]
+        parts.append("<p>point: on the face; normal: the face's inward unit normal.</p>")
+    facts = {
+        "torque scale (lambda)": doc["torque_scale"],
+        "centre of mass": "(" + ", ".join(f"{x:.6g}" for x in doc["center"]) + ")",
+        "faces (part numbering)": ", ".join(doc["faces"]) or "-",
+    }
+    facts.update({f"search: {k}": v for k, v in doc["stats"].items()})
+    parts += ["<h2>Solution</h2>", _values(facts)]
+    return "\n".join(parts + _tail(doc, notes, command, version))
 
 
 def index_html(rows: list[dict], reports: dict[str, str], command: str, version: str) -> str:

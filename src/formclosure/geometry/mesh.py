@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from formclosure.base.errors import InvalidPolyhedron, LimitExceeded
 
@@ -150,6 +148,9 @@ def _orient(t: np.ndarray, pair_a, pair_b, same_way, v: np.ndarray):
     """Flip triangles so that every shared edge is run both ways; per body (edge-connected
     set of triangles), the labels and how many were flipped.  A body that cannot be oriented
     (a Moebius strip, a Klein bottle) is refused."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     n = len(t)
     # the doubled graph: node k is triangle k as given, node k + n the triangle flipped; two
     # triangles that run their shared edge the same way need opposite states

@@ -52,6 +52,7 @@ class Pieces:
     corners: np.ndarray
     unusable: tuple[int, ...]
     margin: float
+    zones: tuple = ()
 
 
 def _frames(normal: np.ndarray) -> np.ndarray:
@@ -212,18 +213,45 @@ class Polyhedron:
         e1, e2 = self.face_axes[k]
         return self.face_origins[k] + st[..., :1] * e1 + st[..., 1:2] * e2
 
-    def face_polygon(self, k: int, margin: float = 0.0):
+    def face_polygon(self, k: int, margin: float = 0.0, zones=()):
         """Face ``k``'s usable region in its ``(s, t)``: a shapely (Multi)Polygon, empty when
-        the margin leaves nothing."""
+        the margin leaves nothing; keep-out ``zones`` (boxes ``(x0, y0, z0, x1, y1, z1)``)
+        are cut out of it (their boundary stays usable)."""
         margin = _check_margin(margin)
-        outline = self._outline(k)
-        if margin == 0.0:
-            return outline
-        return outline.buffer(-margin / math.cos(math.pi / (4 * QUAD_SEGS)), quad_segs=QUAD_SEGS)
+        region = self._outline(k)
+        if margin > 0.0:
+            erode = margin / math.cos(math.pi / (4 * QUAD_SEGS))
+            region = region.buffer(-erode, quad_segs=QUAD_SEGS)
+        for box in zones:
+            cut = self._zone_section(k, box)
+            if cut is not None:
+                region = region.difference(cut)
+        return region
 
-    def face_polygons(self, margin: float = 0.0) -> list:
+    def face_polygons(self, margin: float = 0.0, zones=()) -> list:
         """Every face's usable region (``face_polygon``), in face order."""
-        return [self.face_polygon(k, margin) for k in range(len(self.labels))]
+        return [self.face_polygon(k, margin, zones) for k in range(len(self.labels))]
+
+    def _zone_section(self, k: int, box):
+        """The section of a box by face ``k``'s plane, in its ``(s, t)`` (None: none)."""
+        import shapely
+
+        lo, hi = np.asarray(box[:3], dtype=float), np.asarray(box[3:], dtype=float)
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
+        height = (corners - self.face_origins[k]) @ self.face_normals[k]
+        points = [corners[height == 0.0]]
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if np.count_nonzero(corners[i] != corners[j]) != 1:
+                    continue  # not an edge of the box
+                if height[i] * height[j] < 0.0:
+                    f = height[i] / (height[i] - height[j])
+                    points.append((corners[i] + f * (corners[j] - corners[i]))[None, :])
+        points = np.concatenate(points)
+        if len(points) < 3:
+            return None
+        section = shapely.MultiPoint(self.face_coordinates(k, points)).convex_hull
+        return section if section.area > 0.0 else None
 
     def _face_corners(self, k: int) -> np.ndarray:
         """``(m, 3, 2)``: the ``(s, t)`` of face ``k``'s triangles, counter-clockwise."""
@@ -249,11 +277,13 @@ class Polyhedron:
     def _outline_cache(self) -> dict:
         return {}
 
-    def pieces(self, margin: float = 0.0) -> Pieces:
-        """The usable regions cut into triangles (constrained Delaunay), once per margin.  A
-        face of one triangle is its own piece, inset about its incentre by the margin."""
+    def pieces(self, margin: float = 0.0, zones=()) -> Pieces:
+        """The usable regions cut into triangles (constrained Delaunay), once per margin and
+        keep-out zones.  A face of one triangle is its own piece, inset about its incentre by
+        the margin, unless a zone cuts it."""
         margin = _check_margin(margin)
-        cached = self._piece_cache.get(margin)
+        zones = tuple(tuple(float(x) for x in box) for box in zones)
+        cached = self._piece_cache.get((margin, zones))
         if cached is not None:
             return cached
         import shapely
@@ -264,10 +294,16 @@ class Polyhedron:
         rows = np.flatnonzero(self.face_of_triangle >= 0)
         rows = rows[counts[self.face_of_triangle[rows]] == 1]
         single = self.face_of_triangle[rows]
+        if zones:  # the faces a zone cuts go the general way
+            cut = np.array([any(self._zone_section(k, z) for z in zones) for k in single.tolist()])
+            cut = cut.astype(bool).reshape(-1)
+            counts = counts.copy()
+            counts[single[cut]] = 2
+            rows, single = rows[~cut], single[~cut]
         corners = [_inset(self._single_corners(single, rows), margin)]
         faces = [single]
         for k in np.flatnonzero(counts > 1).tolist():
-            region = self.face_polygon(k, margin)
+            region = self.face_polygon(k, margin, zones)
             if region.is_empty or region.area <= tiny:
                 continue
             cut = shapely.constrained_delaunay_triangles(region)
@@ -282,10 +318,10 @@ class Polyhedron:
         order = np.argsort(face, kind="stable")
         face, tri = face[order], tri[order]
         unusable = tuple(np.setdiff1d(np.arange(len(self.labels)), face).tolist())
-        out = Pieces(face, tri, unusable, margin)
+        out = Pieces(face, tri, unusable, margin, zones)
         for array in (out.face, out.corners):
             array.setflags(write=False)
-        self._piece_cache[margin] = out
+        self._piece_cache[(margin, zones)] = out
         return out
 
     def _single_corners(self, faces: np.ndarray, rows: np.ndarray) -> np.ndarray:

@@ -1,6 +1,8 @@
-"""Part files: JSON (outline or edge table), CSV, DXF, SVG, WKT and GeoJSON.
+"""Part files: JSON (outline or edge table), CSV, DXF, SVG, WKT and GeoJSON for planar parts;
+STL, OBJ, PLY, OFF, 3MF, GLB and STEP (the ``step`` extra) for solids (``readers.mesh``).
 
-Each reader returns a :class:`Polygon` (or an :class:`EdgeTable`) and a list of notes saying
+Each reader returns a :class:`Polygon` (an :class:`EdgeTable`, or a :class:`Polyhedron` for
+a solid) and a list of notes saying
 what it took; every failure is one :class:`PartFileError` naming the file and the problem,
 also on files crafted to exhaust a reader (deep nesting, huge counts, damaged structure).
 Limits: files up to ``MAX_BYTES``, outlines up to ``MAX_VERTICES`` vertices, ``MAX_ENTITIES``
@@ -24,7 +26,16 @@ FORMATS = {
     ".dxf": "dxf",
     ".svg": "svg",
     ".wkt": "wkt",
+    ".stl": "stl",
+    ".obj": "obj",
+    ".ply": "ply",
+    ".off": "off",
+    ".3mf": "3mf",
+    ".glb": "glb",
+    ".step": "step",
+    ".stp": "step",
 }
+SOLID_FORMATS = ("stl", "obj", "ply", "off", "3mf", "glb", "step")
 
 __all__ = ["FORMATS", "MAX_BYTES", "MAX_ENTITIES", "read_keep_out", "read_part"]
 
@@ -46,12 +57,13 @@ def read_part(
     keep_out_layer: str | None = None,
     keep_out_ids=(),
 ):
-    """Read a part file; returns ``(part, notes)``.
+    """Read a part file; returns ``(part, notes)``: a :class:`Polygon` (or an
+    :class:`EdgeTable`) for a planar part, a :class:`Polyhedron` for a mesh or STEP file.
 
     Args:
         path: the file; its extension selects the format.
         chord_tolerance: largest distance between a curve (DXF arcs, bulges, splines and
-            ellipses, SVG curves) and the chords that replace it.
+            ellipses, SVG curves; STEP surfaces) and the chords that replace it.
         layer: DXF: only entities on this layer.
         path_id: SVG: the element with this id instead of the largest visible outline.
         join_tolerance: DXF: largest gap between curve ends that still joins them (default
@@ -66,6 +78,12 @@ def read_part(
         raise fail(path, "--keep-out-layer applies to DXF files only")
     if keep_out_ids and fmt != "svg":
         raise fail(path, "--keep-out-id applies to SVG files only")
+    if fmt in SOLID_FORMATS:
+        if layer is not None or path_id is not None or keep_out_layer or keep_out_ids:
+            raise fail(path, "--layer, --path and keep-out layers or ids apply to DXF and SVG")
+        from formclosure.readers.mesh import read_mesh
+
+        return read_mesh(path, fmt, chord_tolerance)
     if fmt == "dxf":
         from formclosure.readers.dxf import read_dxf
 

@@ -40,6 +40,7 @@ from formclosure.edge.edge_optimal import EdgeOptimalResult, edge_optimal_contac
 from formclosure.friction import cones
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import Polygon
+from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.model.force_space import GAP_LIMIT, upper_bounds
 from formclosure.search import branch_and_bound as search
 from formclosure.tolerance.options import BOXES, check_length
@@ -359,10 +360,13 @@ def optimal_grasp(
     allowed_edges=None,
     fixed=None,
     friction: float = 0.0,
-    contacts: int = 4,
+    contacts: int | None = None,
     threads: int | None = None,
 ) -> ObjectOptimalResult:
-    """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table.
+    """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table; for a solid
+    (a :class:`Polyhedron`), its seven-locator fixture (``solids.optimal.optimal_grasp``:
+    margin, torque_scale, time_limit, progress, keep_out as 3-D boxes, allowed_edges as
+    faces, fixed as points on the surface).
 
     Args:
         part: the part outline, or its edge table.
@@ -399,7 +403,8 @@ def optimal_grasp(
         friction: the friction coefficient mu of every contact (MATH.md, "Friction"): each
             pushes within the cone of ``n +- mu t``, unit normal force.  0 (the default) with
             four contacts is the paper's problem.
-        contacts: how many contacts, 2, 3 or 4 (fewer than four need friction).  A grasp
+        contacts: how many contacts, 2, 3 or 4 (default 4; fewer than four need friction);
+            a solid (a :class:`Polyhedron`) has seven, its default.  A grasp
             with friction, or with fewer contacts, is found by a best-first branch and bound
             over boxes of placements (``friction.best_first``), proven to ``friction.GAP``.
         threads: the best-first search bounds each round's nodes on this many threads
@@ -409,6 +414,20 @@ def optimal_grasp(
             on one thread, as does a process forked from one that ran threads (GNU OpenMP's
             threads do not survive ``fork``).
     """
+    if isinstance(part, Polyhedron):
+        return _solid_grasp(
+            part,
+            margin,
+            torque_scale,
+            time_limit,
+            progress,
+            contacts,
+            friction,
+            tolerance,
+            keep_out,
+            allowed_edges,
+            fixed,
+        )
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if search not in SEARCHES:
@@ -417,7 +436,7 @@ def optimal_grasp(
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     threads = check_threads(threads)
     mu = cones.check_friction(friction)
-    k = cones.check_contacts(contacts)
+    k = cones.check_contacts(4 if contacts is None else contacts)
     frictional = mu > 0.0 or k != 4
     if frictional:
         cones.check_options(search, method, tolerance)
@@ -488,6 +507,42 @@ def optimal_grasp(
         status = result.status.removesuffix(" on this part")
         result = replace(result, status=f"{status} under {limits.describe()}")
     return replace(result, constraints=limits)
+
+
+def _solid_grasp(
+    part,
+    margin,
+    torque_scale,
+    time_limit,
+    progress,
+    contacts,
+    friction,
+    tolerance,
+    keep_out,
+    allowed,
+    fixed,
+):
+    """A solid part: the seven-locator fixture (``solids.optimal``)."""
+    if friction:
+        raise InvalidConstraint(
+            "friction on a solid part is not available yet: a solid's fixture here is seven "
+            "frictionless contacts; drop friction"
+        )
+    if tolerance is not None:
+        raise InvalidTolerance("a locator tolerance applies to planar parts only")
+    from formclosure.solids.optimal import optimal_grasp as solid_optimal_grasp
+
+    return solid_optimal_grasp(
+        part,
+        margin,
+        torque_scale,
+        time_limit,
+        progress,
+        contacts=7 if contacts is None else contacts,
+        allowed_faces=allowed,
+        fixed=fixed,
+        keep_out=keep_out,
+    )
 
 
 def _nominal_grasp(

@@ -1,0 +1,153 @@
+"""The cells the solid search splits: a tree over the usable surface of the part.
+
+At the top, groups of faces (split by where their wrenches lie, a median cut in R^6); below a
+face, groups of its pieces (``Polyhedron.pieces``); below a piece, its halves by longest-edge
+bisection, made when first needed, without end.  Every cell keeps the wrenches of its corners
+(``points``): every contact in the cell has its wrench in their convex hull, because a face's
+wrenches are affine in the contact's position (MATH.md, "Solids", the moment polygon).  A
+cell's support on the search's fixed directions is kept too (``support``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formclosure.solids.local import Region, convex_region
+
+
+class CellTree:
+    """The cells of a part's usable surface (see the module).  ``fixed`` points become cells
+    of their own that are never split."""
+
+    def __init__(self, part, pieces, lam: float, directions: np.ndarray, allowed=None) -> None:
+        self.part = part
+        self.a, self.b = part.wrench_maps(lam)
+        self.directions = directions
+        self.points: list[np.ndarray] = []
+        self.support: list[np.ndarray] = []
+        self.face: list[int] = []
+        self.corners: list[np.ndarray | None] = []
+        self.rep: list[np.ndarray] = []  # (s, t) of a point of the cell, on face rep_face
+        self.rep_face: list[int] = []
+        self.size: list[float] = []
+        self.children: list[list[int] | None] = []
+        self.region_of: list[Region | None] = []
+        face, corners = pieces.face, pieces.corners
+        if allowed is not None:
+            keep = np.isin(face, allowed)
+            face, corners = face[keep], corners[keep]
+        self.usable_faces = tuple(np.unique(face).tolist())
+        self.regions = self._face_regions(pieces, face, corners)
+        self.face_roots = {}
+        for f in self.usable_faces:
+            rows = np.flatnonzero(face == f)
+            self.face_roots[f] = self._piece_tree(f, corners[rows])
+        self.root = self._group(list(self.face_roots.values())) if self.face_roots else None
+
+    # -- building --------------------------------------------------------------------------
+    def wrench(self, face: int, st: np.ndarray) -> np.ndarray:
+        return self.a[face] + self.b[face] @ st
+
+    def _add(self, points, face, corners, rep_face, rep, children, region) -> int:
+        cid = len(self.points)
+        self.points.append(points)
+        self.support.append((points @ self.directions.T).max(axis=0))
+        self.face.append(face)
+        self.corners.append(corners)
+        self.rep_face.append(rep_face)
+        self.rep.append(rep)
+        centre = points.mean(axis=0)
+        self.size.append(float(np.sqrt(((points - centre) ** 2).sum(axis=1).max())))
+        self.children.append(children)
+        self.region_of.append(region)
+        return cid
+
+    def _face_regions(self, pieces, face, corners) -> dict[int, Region | None]:
+        """Per usable face: its whole usable region when that is convex (the climb may then
+        cross its pieces), else None (the climb stays in one piece)."""
+        import shapely
+
+        out = {}
+        for f in self.usable_faces:
+            tri = corners[face == f]
+            if len(tri) == 1:
+                out[f] = convex_region(f, tri[0])
+                continue
+            region = self.part.face_polygon(f, pieces.margin, pieces.zones)
+            hull = region.convex_hull
+            convex = region.geom_type == "Polygon" and not region.interiors
+            convex = convex and region.area >= (1.0 - 1e-9) * hull.area
+            out[f] = (
+                convex_region(f, np.asarray(shapely.get_coordinates(hull))[:-1]) if convex else None
+            )
+        return out
+
+    def piece(self, face: int, corners: np.ndarray) -> int:
+        w = self.a[face] + corners @ self.b[face].T
+        region = self.regions.get(face) or convex_region(face, corners)
+        return self._add(w, face, corners, face, corners.mean(axis=0), None, region)
+
+    def _piece_tree(self, face: int, corners: np.ndarray) -> int:
+        if len(corners) == 1:
+            return self.piece(face, corners[0])
+        centres = corners.mean(axis=1)
+        spread = centres.max(axis=0) - centres.min(axis=0)
+        order = np.argsort(centres[:, int(np.argmax(spread))], kind="stable")
+        half = len(corners) // 2
+        left = self._piece_tree(face, corners[order[:half]])
+        right = self._piece_tree(face, corners[order[half:]])
+        return self._join(left, right, face)
+
+    def _join(self, left: int, right: int, face: int) -> int:
+        points = np.concatenate([self.points[left], self.points[right]])
+        points = np.unique(points, axis=0)
+        # the representative: the child nearer the points' mean
+        centre = points.mean(axis=0)
+        pick = min(
+            (left, right),
+            key=lambda c: np.linalg.norm(self.wrench(self.rep_face[c], self.rep[c]) - centre),
+        )
+        region = self.region_of[pick] if face >= 0 else None  # the climb's, from the rep
+        return self._add(
+            points, face, None, self.rep_face[pick], self.rep[pick], [left, right], region
+        )
+
+    def _group(self, cells: list[int]) -> int:
+        if len(cells) == 1:
+            return cells[0]
+        centres = np.array([self.points[c].mean(axis=0) for c in cells])
+        spread = centres.max(axis=0) - centres.min(axis=0)
+        order = np.argsort(centres[:, int(np.argmax(spread))], kind="stable")
+        half = len(cells) // 2
+        left = self._group([cells[i] for i in order[:half]])
+        right = self._group([cells[i] for i in order[half:]])
+        return self._join(left, right, -1)
+
+    def point_cell(self, face: int, st: np.ndarray) -> int:
+        """A cell of one point (a fixed contact): never split."""
+        w = self.wrench(face, st)[None, :]
+        region = Region(face, np.zeros((0, 2)), np.zeros(0), np.asarray(st, dtype=float))
+        return self._add(w, face, None, face, np.asarray(st, dtype=float), [], region)
+
+    # -- splitting -------------------------------------------------------------------------
+    def split(self, cid: int) -> list[int]:
+        """The two halves of a cell (made on first need for a piece's triangles)."""
+        children = self.children[cid]
+        if children is None:
+            t = self.corners[cid]
+            lengths = np.linalg.norm(t[[1, 2, 0]] - t, axis=1)
+            i = int(np.argmax(lengths))
+            p, q, r = t[i], t[(i + 1) % 3], t[(i + 2) % 3]
+            mid = 0.5 * (p + q)
+            face = self.face[cid]
+            region = self.region_of[cid]
+            halves = [np.array([p, mid, r]), np.array([mid, q, r])]
+            children = []
+            for h in halves:
+                w = self.a[face] + h @ self.b[face].T
+                children.append(self._add(w, face, h, face, h.mean(axis=0), None, region))
+            self.children[cid] = children
+        return children
+
+    def splittable(self, cid: int) -> bool:
+        return self.children[cid] != []

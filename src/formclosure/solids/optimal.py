@@ -1,0 +1,289 @@
+"""The optimal seven-locator fixture of a solid part (``optimal_grasp`` on a Polyhedron), and
+the optimum on given faces (``face_optimal``, the analogue of the plane's edge-optimal grasp).
+
+Seven frictionless contacts, the least that can hold a solid (MATH.md, "Solids"), placed on
+the part's planar faces by the best-first search of ``search``; the answer is always the best
+placement found with a certified upper bound on every placement (``upper_bound_global``);
+its status is ``"optimal"`` when the two agree to ``search.GAP`` (relative).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from formclosure.base.errors import InvalidConstraint, InvalidPolyhedron
+from formclosure.geometry.polyhedron import Polyhedron
+from formclosure.solids.quality import SIMPLEX, quality
+from formclosure.solids.search import GAP, SolidSearch
+
+DEFAULT_TIME_LIMIT = 10.0  # seconds, when none is given: the proof of a solid is slow
+TINY = 1e-6  # a root bound below this: the part is (nearly) a solid of revolution
+
+
+@dataclass(frozen=True)
+class SolidContact:
+    """One contact of a solid's fixture: its face (0-based; label ``F<face + 1>``), point,
+    inward unit normal and position ``(s, t)`` in the face's frame."""
+
+    face: int
+    label: str
+    point: tuple[float, float, float]
+    normal: tuple[float, float, float]
+    position: tuple[float, float]
+    fixed: bool = False
+
+
+@dataclass(frozen=True)
+class SolidGraspResult:
+    """The optimal fixture of a solid: ``quality`` Q of the seven contacts (0 without
+    closure), ``upper_bound_global`` (no placement on the part does better), ``status``."""
+
+    quality: float
+    contacts: tuple[SolidContact, ...]
+    status: str
+    upper_bound_global: float
+    stats: dict
+    margin: float
+    torque_scale: float
+    part: Polyhedron | None = field(default=None, repr=False)
+    contact_count: int = SIMPLEX
+    notes: tuple[str, ...] = ()
+    friction: float = 0.0
+
+    @property
+    def form_closure(self) -> bool:
+        return self.quality > 0.0
+
+    @property
+    def gap(self) -> float:
+        """Certified distance to the optimum: ``upper_bound_global - quality`` (>= 0)."""
+        return max(self.upper_bound_global - self.quality, 0.0)
+
+    @property
+    def faces(self) -> tuple[int, ...]:
+        return tuple(c.face for c in self.contacts)
+
+    @property
+    def center(self) -> np.ndarray:
+        return self.part.center
+
+    def wrenches(self) -> np.ndarray:
+        """``(7, 6)``: the contacts' wrenches ``(n, lambda (p - c) x n)``."""
+        p = np.array([c.point for c in self.contacts])
+        n = np.array([c.normal for c in self.contacts])
+        return np.hstack([n, self.torque_scale * np.cross(p - self.part.center, n)])
+
+    def _repr_html_(self) -> str:
+        from formclosure.display.solid_picture import solid_result_html
+
+        return solid_result_html(self)
+
+
+def _check(part, margin, time_limit, contacts) -> tuple[float, float]:
+    if not isinstance(part, Polyhedron):
+        raise TypeError(f"part must be a Polyhedron, not {type(part).__name__}")
+    m = float(margin)
+    if not (m >= 0.0 and math.isfinite(m)):
+        raise InvalidPolyhedron(f"the margin must be a non-negative length, got {margin!r}")
+    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
+        raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    if contacts != SIMPLEX:
+        raise InvalidConstraint(
+            f"a solid's fixture has {SIMPLEX} frictionless contacts (the least that can hold "
+            f"a solid); {contacts} asked for"
+        )
+    return m, DEFAULT_TIME_LIMIT if time_limit is None else float(time_limit)
+
+
+def optimal_grasp(
+    part: Polyhedron,
+    margin: float = 0.0,
+    torque_scale: float | str | None = None,
+    time_limit: float | None = None,
+    progress=None,
+    *,
+    contacts: int = SIMPLEX,
+    allowed_faces=None,
+    fixed=None,
+    keep_out=None,
+    gap: float = GAP,
+) -> SolidGraspResult:
+    """The optimal seven-contact fixture of a solid (see the module).
+
+    Args:
+        part: the solid.
+        margin: contacts stay at least this far from every face's boundary.
+        torque_scale: lambda; default ``"radius"`` (1 / the largest distance from the centre
+            of mass to a vertex: Q does not depend on the mesh's unit).
+        time_limit: seconds (default 10); the best placement by then, with its certified
+            upper bound, status ``"time limit"``.
+        progress: optional ``progress(info)`` (``quality``, ``upper_bound``).
+        contacts: 7 (the least number for a solid).
+        allowed_faces: the faces contacts may use (labels ``"F3"`` or 0-based numbers).
+        fixed: contacts already placed: points ``(x, y, z)`` on the surface.
+        keep_out: boxes ``(xmin, ymin, zmin, xmax, ymax, zmax)`` no contact may lie strictly
+            inside.
+        gap: the relative gap below which the result is ``"optimal"``.
+    """
+    margin, limit = _check(part, margin, time_limit, contacts)
+    lam = part.torque_scale("radius" if torque_scale is None else torque_scale)
+    allowed = _faces(part, allowed_faces)
+    points = _fixed(part, fixed)
+    zones = _zones(keep_out)
+    search = SolidSearch(part, lam, margin, allowed, points, gap, progress, zones=zones)
+    out = search.run(limit)
+    return _result(part, out, search, margin, lam, len(points), time_limit is None)
+
+
+def face_optimal(
+    part: Polyhedron,
+    faces,
+    margin: float = 0.0,
+    torque_scale: float | str | None = None,
+    time_limit: float | None = None,
+    gap: float = GAP,
+) -> SolidGraspResult:
+    """The optimal placement of seven contacts on the given faces (labels or 0-based numbers;
+    repeat one for two contacts on it), with its certified bound."""
+    margin, limit = _check(part, margin, time_limit, SIMPLEX)
+    chosen = _face_numbers(part, faces)
+    if len(chosen) != SIMPLEX:
+        raise InvalidConstraint(f"give {SIMPLEX} faces (repeat one for two contacts on it)")
+    lam = part.torque_scale("radius" if torque_scale is None else torque_scale)
+    search = SolidSearch(part, lam, margin, sorted(set(chosen)), (), gap, None)
+    missing = [part.labels[f] for f in set(chosen) if f not in search.tree.face_roots]
+    if missing:
+        raise InvalidConstraint(f"no usable region on {', '.join(sorted(missing))} (margin)")
+    search.start = tuple(sorted(search.tree.face_roots[f] for f in chosen))
+    out = search.run(limit)
+    return _result(part, out, search, margin, lam, 0, time_limit is None)
+
+
+def _result(part, out, search, margin, lam, fixed_count, default_limit) -> SolidGraspResult:
+    stats = {
+        "search": "best-first, solid",
+        "nodes": out.stats.nodes,
+        "split": out.stats.split,
+        "climbs": out.stats.climbs,
+        "samples": out.stats.samples,
+        "level_tests": out.stats.level_tests,
+        "level_proofs": out.stats.level_proofs,
+        "faces": len(part.labels),
+        "usable_faces": len(search.tree.usable_faces),
+    }
+    notes = []
+    if out.upper_bound_global < TINY:
+        notes.append(
+            "no placement of seven frictionless contacts has Q above "
+            f"{out.upper_bound_global:.3g}: the part is (nearly) a solid of revolution, free "
+            "to turn about its axis"
+        )
+    if out.quality <= 0.0:
+        status = (
+            "no form closure with seven frictionless contacts on this part"
+            if out.finished
+            else f"{out.stopped}: no form-closure placement found yet"
+        )
+        return SolidGraspResult(
+            0.0, (), status, out.upper_bound_global, stats, margin, lam, part, notes=tuple(notes)
+        )
+    contacts = []
+    for k, (f, st) in enumerate(zip(out.faces, out.positions, strict=True)):
+        p = part.point(f, st)
+        contacts.append(
+            SolidContact(
+                int(f),
+                part.labels[f],
+                tuple(float(x) for x in p),
+                tuple(float(x) for x in part.face_normals[f]),
+                (float(st[0]), float(st[1])),
+                k < fixed_count,
+            )
+        )
+    order = sorted(range(len(contacts)), key=lambda k: (not contacts[k].fixed, contacts[k].face))
+    contacts = tuple(contacts[k] for k in order)
+    if out.finished:
+        status = "optimal"
+    elif out.stopped == "time limit" and default_limit:
+        status = f"time limit (the solid search's default {DEFAULT_TIME_LIMIT:g} s)"
+    else:
+        status = out.stopped or "stopped"
+    return SolidGraspResult(
+        float(out.quality),
+        contacts,
+        status,
+        float(out.upper_bound_global),
+        stats,
+        margin,
+        lam,
+        part,
+        notes=tuple(notes),
+    )
+
+
+def _face_numbers(part, faces) -> list[int]:
+    index = {label: k for k, label in enumerate(part.labels)}
+    out = []
+    for f in faces:
+        if isinstance(f, str):
+            if f.upper() not in index:
+                raise InvalidConstraint(f"no face {f!r} on the part (faces F1..F{len(index)})")
+            out.append(index[f.upper()])
+        else:
+            k = int(f)
+            if not 0 <= k < len(index):
+                raise InvalidConstraint(f"no face {k} on the part (0..{len(index) - 1})")
+            out.append(k)
+    return out
+
+
+def _faces(part, allowed) -> list[int] | None:
+    if allowed is None:
+        return None
+    out = sorted(set(_face_numbers(part, allowed)))
+    if not out:
+        raise InvalidConstraint("allowed_faces is empty")
+    return out
+
+
+def _fixed(part, fixed) -> list[tuple[int, np.ndarray]]:
+    if not fixed:
+        return []
+    points = list(fixed)
+    if len(points) > SIMPLEX:
+        raise InvalidConstraint(f"{len(points)} fixed contacts; a solid's fixture has seven")
+    out = []
+    for p in points:
+        try:
+            out.append(part.locate(p))
+        except InvalidPolyhedron as exc:
+            raise InvalidConstraint(f"fixed contact: {exc}") from None
+    return out
+
+
+def _zones(boxes) -> tuple:
+    """Keep-out boxes ``(xmin, ymin, zmin, xmax, ymax, zmax)``, checked."""
+    out = []
+    for box in boxes or ():
+        try:
+            b = tuple(float(x) for x in box)
+        except (TypeError, ValueError):
+            raise InvalidConstraint(f"a keep-out box needs six numbers, got {box!r}") from None
+        if len(b) != 6 or not all(math.isfinite(x) for x in b):
+            raise InvalidConstraint(f"a keep-out box needs six finite numbers, got {box!r}")
+        if not all(b[k] < b[k + 3] for k in range(3)):
+            raise InvalidConstraint(
+                f"a keep-out box is (xmin, ymin, zmin, xmax, ymax, zmax) with each min below "
+                f"its max, got {box!r}"
+            )
+        out.append(b)
+    return tuple(out)
+
+
+def recomputed_quality(result: SolidGraspResult) -> float:
+    """Q of the result's contacts from their points and normals alone (Qhull in R^6 for any
+    count, the simplex formula for seven): the independent check of the tests."""
+    return quality(result.wrenches())
