@@ -368,7 +368,8 @@ def ipopt_solid(
         for f in faces:
             rows = np.flatnonzero(pieces.face == f)
             c = pieces.corners[rows]
-            area = 0.5 * np.abs(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]))
+            d1, d2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+            area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
             tri = c[rng.choice(len(rows), p=area / area.sum())]
             w0 = a_map[f] + b_map[f] @ tri[0]
             params += [w0, (b_map[f] @ (tri[1] - tri[0]))[3:], (b_map[f] @ (tri[2] - tri[0]))[3:]]

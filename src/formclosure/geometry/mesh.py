@@ -197,6 +197,11 @@ def clean_mesh(vertices, triangles) -> CleanMesh:
         )
     if size <= 0.0:
         raise InvalidPolyhedron("the mesh has zero volume: all its vertices are one point")
+    spread = np.linalg.svd((used - used.mean(axis=0)) / size, compute_uv=False)
+    if spread[-1] <= 1e-9 * np.sqrt(len(used)):
+        raise InvalidPolyhedron(
+            "the mesh has zero volume: its vertices lie in one plane (a solid part is needed)"
+        )
     v, t = _merge_vertices(v, t, size, notes)
     source = np.arange(len(t))
     t, source = _drop_degenerate(t, source, notes)

@@ -53,6 +53,8 @@ class Pieces:
     unusable: tuple[int, ...]
     margin: float
     zones: tuple = ()
+    part: np.ndarray | None = None  # (P,) each piece's convex part (``convex``)
+    convex: tuple = ()  # the convex parts: corners (m, 2), counter-clockwise
 
 
 def _frames(normal: np.ndarray) -> np.ndarray:
@@ -317,8 +319,10 @@ class Polyhedron:
             raise InvalidPolyhedron(f"margin {margin} leaves no usable region on any face")
         order = np.argsort(face, kind="stable")
         face, tri = face[order], tri[order]
+        tri = _counter_clockwise(tri)
         unusable = tuple(np.setdiff1d(np.arange(len(self.labels)), face).tolist())
-        out = Pieces(face, tri, unusable, margin, zones)
+        part, convex = _convex_parts(face, tri)
+        out = Pieces(face, tri, unusable, margin, zones, part, convex)
         for array in (out.face, out.corners):
             array.setflags(write=False)
         self._piece_cache[(margin, zones)] = out
@@ -394,6 +398,49 @@ class Polyhedron:
         from formclosure.display.solid_picture import solid_svg
 
         return solid_svg(self)
+
+
+def _counter_clockwise(tri: np.ndarray) -> np.ndarray:
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    turned = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] < 0
+    tri = tri.copy()
+    tri[turned] = tri[turned][:, ::-1]
+    return tri
+
+
+def _convex_parts(face: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """Each face's pieces merged into convex parts (Hertel and Mehlhorn: across each shared
+    side, longest first, while the union stays convex): the regions the local climb moves
+    in.  ``part (P,)`` and the parts' corners, counter-clockwise."""
+    import shapely
+
+    part = np.arange(len(tri))
+    polygons: dict[int, np.ndarray] = {k: tri[k] for k in range(len(tri))}
+    sides: dict[tuple, list[int]] = {}
+    for k in range(len(tri)):
+        for i in range(3):
+            a, b = tri[k, i], tri[k, (i + 1) % 3]
+            key = (int(face[k]), *sorted([tuple(np.round(a, 12)), tuple(np.round(b, 12))]))
+            sides.setdefault(key, []).append(k)
+    shared = [(k, v) for k, v in sides.items() if len(v) == 2]
+    shared.sort(key=lambda kv: -float(np.hypot(*np.subtract(kv[0][1], kv[0][2]))))
+    for _, (i, j) in shared:
+        pi, pj = part[i], part[j]
+        if pi == pj:
+            continue
+        union = shapely.Polygon(polygons[pi]).union(shapely.Polygon(polygons[pj]))
+        hull = union.convex_hull
+        if union.geom_type != "Polygon" or union.area < (1.0 - 1e-9) * hull.area:
+            continue
+        corners = np.asarray(shapely.get_coordinates(hull))[:-1]
+        if not shapely.Polygon(corners).exterior.is_ccw:
+            corners = corners[::-1]
+        part[part == pj] = pi
+        polygons[pi] = corners
+        del polygons[pj]
+    keys = sorted(polygons)
+    index = {k: n for n, k in enumerate(keys)}
+    return np.array([index[p] for p in part], dtype=np.int64), tuple(polygons[k] for k in keys)
 
 
 def _areas(tri: np.ndarray) -> np.ndarray:

@@ -48,6 +48,22 @@ def support(points: list[np.ndarray], directions: np.ndarray) -> np.ndarray:
     return np.max([(p @ directions.T).max(axis=0) for p in points], axis=0)
 
 
+def hull_directions(points: np.ndarray, count: int = 4) -> np.ndarray:
+    """``(<= count, 6)``: the unit normals of the facets of the points' convex hull nearest
+    the origin (Qhull); the hull bound evaluates them on the node's corners itself, so an
+    inexact facet of Qhull's only weakens the bound, never makes it wrong.  None when the
+    hull is flat (its points do not span R^6; then no placement has closure)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return np.zeros((0, 6))
+    eq = hull.equations  # n . x + offset <= 0 inside, |n| = 1
+    pick = np.argsort(-eq[:, -1], kind="stable")[:count]
+    return eq[pick, :-1]
+
+
 def level_test(centres: np.ndarray, corners: list[list[np.ndarray]], level: float) -> np.ndarray:
     """``(N,)`` True where no placement of the node reaches ``Q >= level``, proven by the
     second-order test (see the module).  ``centres (N, 7, 6)``: the wrenches at the cells'

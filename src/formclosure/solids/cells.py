@@ -30,18 +30,20 @@ class CellTree:
         self.rep: list[np.ndarray] = []  # (s, t) of a point of the cell, on face rep_face
         self.rep_face: list[int] = []
         self.size: list[float] = []
+        self.span: list[int] = []  # affinely independent wrenches the cell can hold (dim + 1)
         self.children: list[list[int] | None] = []
         self.region_of: list[Region | None] = []
-        face, corners = pieces.face, pieces.corners
+        face, corners, part = pieces.face, pieces.corners, pieces.part
         if allowed is not None:
             keep = np.isin(face, allowed)
-            face, corners = face[keep], corners[keep]
+            face, corners, part = face[keep], corners[keep], part[keep]
         self.usable_faces = tuple(np.unique(face).tolist())
-        self.regions = self._face_regions(pieces, face, corners)
+        # the climb's region of a piece: the convex part of its face that holds it
+        self.convex = [convex_region(0, c) for c in pieces.convex]
         self.face_roots = {}
         for f in self.usable_faces:
             rows = np.flatnonzero(face == f)
-            self.face_roots[f] = self._piece_tree(f, corners[rows])
+            self.face_roots[f] = self._piece_tree(f, corners[rows], part[rows])
         self.root = self._group(list(self.face_roots.values())) if self.face_roots else None
 
     # -- building --------------------------------------------------------------------------
@@ -58,44 +60,33 @@ class CellTree:
         self.rep.append(rep)
         centre = points.mean(axis=0)
         self.size.append(float(np.sqrt(((points - centre) ** 2).sum(axis=1).max())))
+        if face >= 0:  # a face's wrenches lie in a plane of R^6 (its moment polygon)
+            self.span.append(min(3, len(points)))
+        else:
+            sv = np.linalg.svd(points - centre, compute_uv=False)
+            self.span.append(1 + int(np.sum(sv > 1e-9 * max(float(sv[0]), 1e-300))))
         self.children.append(children)
         self.region_of.append(region)
         return cid
 
-    def _face_regions(self, pieces, face, corners) -> dict[int, Region | None]:
-        """Per usable face: its whole usable region when that is convex (the climb may then
-        cross its pieces), else None (the climb stays in one piece)."""
-        import shapely
+    def region(self, face: int, part: int) -> Region:
+        r = self.convex[part]
+        return Region(face, r.a, r.b, r.inside)
 
-        out = {}
-        for f in self.usable_faces:
-            tri = corners[face == f]
-            if len(tri) == 1:
-                out[f] = convex_region(f, tri[0])
-                continue
-            region = self.part.face_polygon(f, pieces.margin, pieces.zones)
-            hull = region.convex_hull
-            convex = region.geom_type == "Polygon" and not region.interiors
-            convex = convex and region.area >= (1.0 - 1e-9) * hull.area
-            out[f] = (
-                convex_region(f, np.asarray(shapely.get_coordinates(hull))[:-1]) if convex else None
-            )
-        return out
-
-    def piece(self, face: int, corners: np.ndarray) -> int:
+    def piece(self, face: int, corners: np.ndarray, part: int) -> int:
         w = self.a[face] + corners @ self.b[face].T
-        region = self.regions.get(face) or convex_region(face, corners)
+        region = self.region(face, part)
         return self._add(w, face, corners, face, corners.mean(axis=0), None, region)
 
-    def _piece_tree(self, face: int, corners: np.ndarray) -> int:
+    def _piece_tree(self, face: int, corners: np.ndarray, part: np.ndarray) -> int:
         if len(corners) == 1:
-            return self.piece(face, corners[0])
+            return self.piece(face, corners[0], int(part[0]))
         centres = corners.mean(axis=1)
         spread = centres.max(axis=0) - centres.min(axis=0)
         order = np.argsort(centres[:, int(np.argmax(spread))], kind="stable")
         half = len(corners) // 2
-        left = self._piece_tree(face, corners[order[:half]])
-        right = self._piece_tree(face, corners[order[half:]])
+        left = self._piece_tree(face, corners[order[:half]], part[order[:half]])
+        right = self._piece_tree(face, corners[order[half:]], part[order[half:]])
         return self._join(left, right, face)
 
     def _join(self, left: int, right: int, face: int) -> int:
@@ -126,7 +117,9 @@ class CellTree:
     def point_cell(self, face: int, st: np.ndarray) -> int:
         """A cell of one point (a fixed contact): never split."""
         w = self.wrench(face, st)[None, :]
-        region = Region(face, np.zeros((0, 2)), np.zeros(0), np.asarray(st, dtype=float))
+        st = np.asarray(st, dtype=float)
+        pin = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        region = Region(face, pin, pin @ st, st, pinned=True)  # the climb may not move it
         return self._add(w, face, None, face, np.asarray(st, dtype=float), [], region)
 
     # -- splitting -------------------------------------------------------------------------

@@ -28,6 +28,7 @@ class Region:
     a: np.ndarray  # (m, 2)
     b: np.ndarray  # (m,)
     inside: np.ndarray  # (2,)
+    pinned: bool = False  # a fixed contact: a point
 
 
 def convex_region(face: int, corners: np.ndarray) -> Region:

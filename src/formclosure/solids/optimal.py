@@ -20,7 +20,7 @@ from formclosure.solids.quality import SIMPLEX, quality
 from formclosure.solids.search import GAP, SolidSearch
 
 DEFAULT_TIME_LIMIT = 10.0  # seconds, when none is given: the proof of a solid is slow
-TINY = 1e-6  # a root bound below this: the part is (nearly) a solid of revolution
+NEAR_REVOLUTION = 0.02  # a turning reach below this: the part is nearly a solid of revolution
 
 
 @dataclass(frozen=True)
@@ -169,17 +169,19 @@ def _result(part, out, search, margin, lam, fixed_count, default_limit) -> Solid
         "split": out.stats.split,
         "climbs": out.stats.climbs,
         "samples": out.stats.samples,
+        "hops": out.stats.hops,
         "level_tests": out.stats.level_tests,
         "level_proofs": out.stats.level_proofs,
         "faces": len(part.labels),
         "usable_faces": len(search.tree.usable_faces),
     }
     notes = []
-    if out.upper_bound_global < TINY:
+    if search.axis_reach < NEAR_REVOLUTION:
+        axis = ", ".join(f"{x:.4f}" for x in search.axis)
         notes.append(
-            "no placement of seven frictionless contacts has Q above "
-            f"{out.upper_bound_global:.3g}: the part is (nearly) a solid of revolution, free "
-            "to turn about its axis"
+            f"the part is nearly a solid of revolution about the axis ({axis}): no "
+            f"frictionless contacts resist turning about it by more than {search.axis_reach:.3g}, "
+            "so Q is at most that"
         )
     if out.quality <= 0.0:
         status = (

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formclosure.solids.bounds import fixed_directions, level_test, support
+from formclosure.solids.bounds import fixed_directions, hull_directions, level_test, support
 from formclosure.solids.cells import CellTree
 from formclosure.solids.local import climb
 from formclosure.solids.quality import SIMPLEX, simplex_facets, simplex_quality
@@ -29,7 +29,12 @@ GAP = 1e-6  # relative: a node whose bound is within this of the incumbent is pr
 BATCH = 32  # nodes split per step
 CACHE = 48  # facet normals of recent bounds tried on every node
 CLIMBS_PER_SET = 3  # local climbs per face set, from different nodes
-SAMPLES = 4096  # random placements drawn at the start (area-weighted, as Dex-Net samples)
+SAMPLES = 32768  # random placements drawn at the start (area-weighted, as Dex-Net samples)
+SAMPLE_CLIMBS = 16  # climbs from the best samples, on distinct face sets
+CLIMB_SHARE = 0.4  # of the search's time: basin hops from the incumbent (``hop``)
+SAMPLE_SHARE = 0.15  # of the search's time: more random placements, SAMPLE_BATCH at a time
+SAMPLE_BATCH = 8192
+HULL_POINTS = 128  # nodes with at most this many corner wrenches get their hull's own facets
 MAX_OPEN = 1_000_000  # open nodes: beyond, the search stops with its gap
 
 
@@ -41,6 +46,7 @@ class SearchStats:
     level_tests: int = 0
     level_proofs: int = 0
     samples: int = 0
+    hops: int = 0
 
 
 @dataclass
@@ -52,6 +58,24 @@ class SolidSearchResult:
     finished: bool
     stopped: str | None
     stats: SearchStats = field(default_factory=SearchStats)
+
+
+def turning_axis(part, pieces, lam: float) -> tuple[np.ndarray, float]:
+    """The axis the part is nearest to turning freely about, and how little it resists: the
+    unit ``a`` least aligned with the contacts' moments (the smallest singular direction of
+    the pieces' corner moments) and ``max |a . lambda m|`` over them.  A solid of revolution
+    has 0 (every moment is orthogonal to its axis): no placement has Q above this reach."""
+    a, b = part.wrench_maps(lam)
+    w = a[pieces.face][:, None, :] + np.einsum("pij,pkj->pki", b[pieces.face], pieces.corners)
+    m = w.reshape(-1, 6)[:, 3:]
+    _, _, vt = np.linalg.svd(m, full_matrices=False)
+    axis = vt[-1] / np.linalg.norm(vt[-1])
+    return axis, float(np.abs(m @ axis).max())
+
+
+def _area(t: np.ndarray) -> float:
+    d1, d2 = t[1] - t[0], t[2] - t[0]
+    return 0.5 * abs(float(d1[0] * d2[1] - d1[1] * d2[0]))
 
 
 class SolidSearch:
@@ -70,36 +94,74 @@ class SolidSearch:
         zones=(),
     ) -> None:
         self.part = part
-        self.directions = fixed_directions()
-        self.tree = CellTree(part, part.pieces(margin, zones), lam, self.directions, allowed)
+        pieces = part.pieces(margin, zones)
+        self.axis, self.axis_reach = turning_axis(part, pieces, lam)
+        turn = np.zeros((2, 6))
+        turn[0, 3:], turn[1, 3:] = self.axis, -self.axis
+        self.directions = np.concatenate([fixed_directions(), turn])
+        self.tree = CellTree(part, pieces, lam, self.directions, allowed)
         self.start = None  # the root node, when not every face (face_optimal)
         self.gap = gap
         self.progress = progress
         self.stats = SearchStats()
         self.cache = np.zeros((0, 6))
         self.best_q, self.best = 0.0, None  # best: (faces (7,), positions (7, 2))
+        self.best_regions = None  # the incumbent's regions (Region each), when known
         self.climbed: dict[tuple[int, ...], int] = {}
         self.heap: list = []
         self.counter = itertools.count()
         self.rng = np.random.default_rng(seed)
         self.fixed = [self.tree.point_cell(f, st) for f, st in fixed]
+        tree = self.tree
+        self.piece_cells = np.array(
+            [c for c in range(len(tree.points)) if tree.corners[c] is not None], dtype=np.int64
+        )
+        area = np.array([_area(tree.corners[c]) for c in self.piece_cells])
+        self.piece_weights = area / area.sum() if len(area) else area
 
     # -- the incumbent ---------------------------------------------------------------------
-    def offer(self, q: float, faces, positions) -> None:
+    def offer(self, q: float, faces, positions, regions=None) -> None:
         if q > self.best_q:
             self.best_q = float(q)
             self.best = (tuple(int(f) for f in faces), np.array(positions, dtype=float))
+            self.best_regions = regions
 
-    def sample(self, count: int = SAMPLES) -> None:
+    def hop(self) -> None:
+        """Basin hopping over face sets: the incumbent with one of its movable contacts put at
+        a random point of the usable surface (area-weighted), then climbed."""
+        if self.best is None or self.best_regions is None or not len(self.piece_cells):
+            return
+        faces, x = list(self.best[0]), self.best[1].copy()
+        regions = list(self.best_regions)
+        movable = [k for k, r in enumerate(regions) if not r.pinned]
+        if not movable:
+            return
+        k = movable[int(self.rng.integers(len(movable)))]
+        cell = self.piece_cells[self.rng.choice(len(self.piece_cells), p=self.piece_weights)]
+        tree = self.tree
+        r = self.rng.random(2)
+        if r.sum() > 1.0:
+            r = 1.0 - r
+        t = tree.corners[cell]
+        faces[k], regions[k] = tree.face[cell], tree.region_of[cell]
+        x[k] = t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
+        self.stats.climbs += 1
+        self.stats.hops += 1
+        q, y = climb(tree.a, tree.b, regions, x)
+        self.offer(q, faces, y, regions)
+
+    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS) -> None:
         """Random placements, area-weighted over the usable pieces (the sampling planner's
-        way): a first incumbent, and the face sets the first climbs start on."""
+        way): a first incumbent, and the climbs from the best of them on distinct face
+        sets."""
         tree = self.tree
         pieces = [c for c in range(len(tree.points)) if tree.corners[c] is not None]
         if not pieces:
             return
         corners = np.array([tree.corners[c] for c in pieces])
         faces = np.array([tree.face[c] for c in pieces])
-        area = 0.5 * np.abs(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+        d1, d2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+        area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
         free = SIMPLEX - len(self.fixed)
         pick = self.rng.choice(len(pieces), size=(count, free), p=area / area.sum())
         r = self.rng.random((count, free, 2))
@@ -109,39 +171,46 @@ class SolidSearch:
         st = c[..., 0, :] + r[..., :1] * (c[..., 1, :] - c[..., 0, :])
         st = st + r[..., 1:] * (c[..., 2, :] - c[..., 0, :])
         f = faces[pick]
+        cells = np.array(pieces)[pick]
         if self.fixed:
-            ff = np.array([tree.face[c] for c in self.fixed])
-            fs = np.array([tree.rep[c] for c in self.fixed])
+            fixed = np.array(self.fixed)
+            ff = np.array([tree.face[x] for x in self.fixed])
+            fs = np.array([tree.rep[x] for x in self.fixed])
             f = np.concatenate([np.broadcast_to(ff, (count, len(ff))), f], axis=1)
             st = np.concatenate([np.broadcast_to(fs, (count,) + fs.shape), st], axis=1)
+            cells = np.concatenate([np.broadcast_to(fixed, (count, len(fixed))), cells], axis=1)
         w = tree.a[f] + np.einsum("nkij,nkj->nki", tree.b[f], st)
         q = simplex_quality(w)
         self.stats.samples += count
-        for n in np.argsort(-q)[:8].tolist():
-            if q[n] <= 0.0:
+        done = 0
+        for n in np.argsort(-q, kind="stable").tolist():
+            if q[n] <= 0.0 or done >= climbs:
                 break
-            self.offer(q[n], f[n], st[n])
-            self._climb(f[n], st[n], [tree.regions.get(x) for x in f[n]], c[n])
+            regions = [tree.region_of[x] for x in cells[n]]
+            self.offer(q[n], f[n], st[n], regions)
+            if self._climb(f[n], st[n], regions):
+                done += 1
+        n = int(np.argmax(q))
+        if q[n] > self.best_q:
+            self.offer(q[n], f[n], st[n], [tree.region_of[x] for x in cells[n]])
 
-    def _climb(self, faces, start, regions, corners=None) -> None:
+    def _climb(self, faces, start, regions) -> bool:
+        """The local climb from ``start`` on these faces (at most ``CLIMBS_PER_SET`` per face
+        set); False when it was not run."""
         key = tuple(sorted(int(f) for f in faces))
         if self.climbed.get(key, 0) >= CLIMBS_PER_SET:
-            return
+            return False
         self.climbed[key] = self.climbed.get(key, 0) + 1
-        if any(r is None for r in regions):
-            from formclosure.solids.local import convex_region
-
-            regions = [
-                r if r is not None else convex_region(int(f), corners[k])
-                for k, (r, f) in enumerate(zip(regions, faces, strict=True))
-            ]
         self.stats.climbs += 1
         q, x = climb(self.tree.a, self.tree.b, regions, np.asarray(start))
-        self.offer(q, faces, x)
+        self.offer(q, faces, x, regions)
+        return True
 
     # -- nodes -----------------------------------------------------------------------------
     def bound(self, node: tuple[int, ...], parent: float) -> float:
         tree = self.tree
+        if not self.spans(node):
+            return 0.0
         h = np.max([tree.support[c] for c in node], axis=0)
         b = min(parent, float(h.min()))
         faces = [tree.rep_face[c] for c in node]
@@ -150,17 +219,34 @@ class SolidSearch:
         d, u, ok, _ = simplex_facets(w)
         if ok:
             q = float(d.min())
-            if q > 0.0:
-                self.offer(q, faces, st)
+            if q > self.best_q:
+                regions = [tree.region_of[c] for c in node]
+                self.offer(q, faces, st, None if None in regions else regions)
         dirs = np.concatenate([u, self.cache]) if ok else self.cache
+        points = [tree.points[c] for c in set(node)]
+        if sum(len(p) for p in points) <= HULL_POINTS:
+            dirs = np.concatenate([hull_directions(np.concatenate(points)), dirs])
         if len(dirs):
-            hd = support([tree.points[c] for c in node], dirs)
+            hd = support(points, dirs)
             j = int(np.argmin(hd))
             if hd[j] < b:
                 b = float(hd[j])
-                if ok and j < SIMPLEX:
-                    self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
+                self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
         return b
+
+    def spans(self, node) -> bool:
+        """Whether the node's contacts can span R^6 at all: the wrenches of a cell lie in an
+        affine space of ``span - 1`` dimensions (a face's in a plane), so ``m`` contacts in
+        it add at most ``min(m, span)`` affinely independent wrenches, and closure needs
+        seven (four contacts on one planar face: never)."""
+        tree = self.tree
+        independent = 0
+        for c in set(node):
+            independent += min(node.count(c), tree.span[c])
+        if independent < SIMPLEX:
+            return False
+        faces = [tree.face[c] for c in node if tree.face[c] >= 0]
+        return all(faces.count(f) <= 3 for f in set(faces))
 
     def push(self, node, bound) -> None:
         heapq.heappush(self.heap, (-bound, next(self.counter), node))
@@ -184,7 +270,17 @@ class SolidSearch:
         self.push(root, self.bound(root, np.inf))
         stopped = None
         top = np.inf
+        climbing = sampling = 0.0  # seconds of hops and of further samples
         while self.heap:
+            elapsed = time.perf_counter() - start
+            if climbing < CLIMB_SHARE * elapsed:
+                t0 = time.perf_counter()
+                self.hop()
+                climbing += time.perf_counter() - t0
+            if sampling < SAMPLE_SHARE * elapsed:
+                t0 = time.perf_counter()
+                self.sample(SAMPLE_BATCH, climbs=1)
+                sampling += time.perf_counter() - t0
             top = -self.heap[0][0]
             if top <= self.level():
                 break
@@ -220,9 +316,11 @@ class SolidSearch:
         return self._result(max(top, self.best_q), False, stopped)
 
     def _maybe_climb(self, node) -> None:
+        """A node whose cells each lie on one face: the climb on its face set, from the
+        cells' representative points."""
         tree = self.tree
         faces = [tree.face[c] for c in node]
-        if min(faces) < 0 or self.best_q <= 0.0 and False:
+        if min(faces) < 0:
             return
         regions = [tree.region_of[c] for c in node]
         starts = np.array([tree.rep[c] for c in node])
