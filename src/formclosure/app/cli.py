@@ -33,6 +33,7 @@ from formclosure.edge.edge_optimal import edge_optimal
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
 from formclosure.geometry.polyhedron import Polyhedron
+from formclosure.readers import FORMATS, SOLID_FORMATS
 from formclosure.search.object_optimal import (
     ObjectOptimalResult,
     default_torque_scale,
@@ -655,6 +656,10 @@ def _solve_edges(args) -> PartSolution:
         warnings.simplefilter("always", GeometryWarning)
         if args.tolerance is not None:
             raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
+        if Path(args.part).suffix.lower() in SOLID_SUFFIXES:
+            part, notes = _read(args)
+            if isinstance(part, Polyhedron):
+                return _solid_faces(args, part, notes, caught)
         names = _edge_names(args)
         if _options(args).constrained:
             raise UsageError(
@@ -662,8 +667,6 @@ def _solve_edges(args) -> PartSolution:
                 "whole-part search; drop --edges"
             )
         part, notes = _read(args)
-        if isinstance(part, Polyhedron):
-            return _solid_faces(args, part, notes, caught)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
             table = part.edge_table(args.margin, scale)
@@ -757,6 +760,9 @@ def _solve(args) -> int:
 
 def _read(args):
     return read(args.part, _options(args))
+
+
+SOLID_SUFFIXES = tuple(k for k, v in FORMATS.items() if v in SOLID_FORMATS)
 
 
 def _solid_faces(args, part: Polyhedron, notes, caught) -> PartSolution:
@@ -981,8 +987,6 @@ def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         part, notes = _read(args)
-        if isinstance(part, Polyhedron):
-            return _solid_faces(args, part, notes, caught)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
             table = part.edge_table(args.margin, scale)

@@ -302,6 +302,9 @@ def solid_document(path: str, result, crosscheck: dict | None, lam: float) -> di
         "stats": dict(result.stats),
         "constraints": None,
         "crosscheck": crosscheck,
+        "tolerance": None,
+        "regions": None,
+        "notes": list(result.notes),
     }
 
 

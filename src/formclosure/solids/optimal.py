@@ -158,6 +158,7 @@ def face_optimal(
     if missing:
         raise InvalidConstraint(f"no usable region on {', '.join(sorted(missing))} (margin)")
     search.start = tuple(sorted(search.tree.face_roots[f] for f in chosen))
+    search.face_set = tuple(sorted(chosen))
     out = search.run(limit)
     return _result(part, out, search, margin, lam, 0, time_limit is None)
 

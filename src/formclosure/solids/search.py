@@ -118,6 +118,8 @@ class SolidSearch:
         )
         area = np.array([_area(tree.corners[c]) for c in self.piece_cells])
         self.piece_weights = area / area.sum() if len(area) else area
+        self.piece_faces = np.array([tree.face[c] for c in self.piece_cells], dtype=np.int64)
+        self.face_set = None  # face_optimal: the faces of the contacts, in order
 
     # -- the incumbent ---------------------------------------------------------------------
     def offer(self, q: float, faces, positions, regions=None) -> None:
@@ -137,7 +139,10 @@ class SolidSearch:
         if not movable:
             return
         k = movable[int(self.rng.integers(len(movable)))]
-        cell = self.piece_cells[self.rng.choice(len(self.piece_cells), p=self.piece_weights)]
+        if self.face_set is None:
+            cell = self.piece_cells[self.rng.choice(len(self.piece_cells), p=self.piece_weights)]
+        else:
+            cell = self.piece_cells[self._on_face(faces[k], 1)[0]]
         tree = self.tree
         r = self.rng.random(2)
         if r.sum() > 1.0:
@@ -155,15 +160,16 @@ class SolidSearch:
         way): a first incumbent, and the climbs from the best of them on distinct face
         sets."""
         tree = self.tree
-        pieces = [c for c in range(len(tree.points)) if tree.corners[c] is not None]
-        if not pieces:
+        pieces = self.piece_cells
+        if not len(pieces):
             return
         corners = np.array([tree.corners[c] for c in pieces])
         faces = np.array([tree.face[c] for c in pieces])
-        d1, d2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-        area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
         free = SIMPLEX - len(self.fixed)
-        pick = self.rng.choice(len(pieces), size=(count, free), p=area / area.sum())
+        if self.face_set is None:
+            pick = self.rng.choice(len(pieces), size=(count, free), p=self.piece_weights)
+        else:  # face_optimal: each contact on its own face
+            pick = np.stack([self._on_face(f, count) for f in self.face_set], axis=1)
         r = self.rng.random((count, free, 2))
         flip = r.sum(axis=2) > 1.0
         r[flip] = 1.0 - r[flip]
@@ -193,6 +199,12 @@ class SolidSearch:
         n = int(np.argmax(q))
         if q[n] > self.best_q:
             self.offer(q[n], f[n], st[n], [tree.region_of[x] for x in cells[n]])
+
+    def _on_face(self, face: int, count: int) -> np.ndarray:
+        """``count`` random pieces of one face (indices into ``piece_cells``), by area."""
+        rows = np.flatnonzero(self.piece_faces == face)
+        w = self.piece_weights[rows]
+        return rows[self.rng.choice(len(rows), size=count, p=w / w.sum())]
 
     def _climb(self, faces, start, regions) -> bool:
         """The local climb from ``start`` on these faces (at most ``CLIMBS_PER_SET`` per face
