@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import run
-from solid_parts import box, l_bracket
 
 import formclosure as fc
+from conftest import run
 from formclosure.base.errors import PartFileError
+from solid_parts import box, l_bracket
 
 DATA = Path(__file__).resolve().parent / "data" / "solids"
 
@@ -65,7 +65,8 @@ def test_files_written_by_other_programs(name, faces, note):
 def test_binary_stl_that_claims_too_many_triangles(tmp_path):
     path = tmp_path / "lie.stl"
     path.write_bytes(b"\0" * 80 + struct.pack("<I", 100_000_000) + b"\0" * 940)
-    with pytest.raises(PartFileError, match="claims 100,000,000 triangles; the file holds room for 18"):
+    claim = "claims 100,000,000 triangles; the file holds room for 18"
+    with pytest.raises(PartFileError, match=claim):
         fc.read_part(path)
     done = run("solve", path)
     assert done.returncode == 2
@@ -104,8 +105,9 @@ def test_solve_a_mesh_end_to_end(tmp_path):
     path = tmp_path / "bracket.stl"
     path.write_bytes(_mesh().export(file_type="stl"))
     picture, report = tmp_path / "b.png", tmp_path / "b.html"
-    done = run("solve", path, "--time-limit", "1", "--json", "--quiet", "--plot", picture,
-               "--html", report)
+    done = run(
+        "solve", path, "--time-limit", "1", "--json", "--quiet", "--plot", picture, "--html", report
+    )
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
     assert doc["kind"] == "solid" and doc["form_closure"]
@@ -141,8 +143,17 @@ def test_faces_given_on_the_command_line(tmp_path):
     path = tmp_path / "box.obj"
     v, t = box()
     path.write_text(trimesh.Trimesh(v, t, process=False).export(file_type="obj"))
-    done = run("solve", path, "--edges", "F1,F2,F3,F4,F4,F5,F6", "--json", "--quiet",
-               "--time-limit", "1", "--crosscheck")
+    done = run(
+        "solve",
+        path,
+        "--edges",
+        "F1,F2,F3,F4,F4,F5,F6",
+        "--json",
+        "--quiet",
+        "--time-limit",
+        "1",
+        "--crosscheck",
+    )
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
     assert sorted(doc["faces"]) == ["F1", "F2", "F3", "F4", "F4", "F5", "F6"]

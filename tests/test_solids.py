@@ -8,7 +8,6 @@ import warnings
 import numpy as np
 import pytest
 import shapely
-from solid_parts import box, l_bracket, plate_with_holes, rotated
 
 from formclosure import GeometryWarning, InvalidPolyhedron, Polyhedron, face_optimal, optimal_grasp
 from formclosure.crosscheck import ipopt_solid
@@ -17,6 +16,7 @@ from formclosure.solids.bounds import level_test
 from formclosure.solids.optimal import recomputed_quality
 from formclosure.solids.quality import facet_gradients, hull_quality, simplex_quality
 from formclosure.solids.search import SolidSearch
+from solid_parts import box, l_bracket, plate_with_holes, rotated
 
 
 def part(mesh, **kw) -> Polyhedron:
