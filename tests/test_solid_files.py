@@ -166,3 +166,11 @@ def test_jupyter_shows_a_solid():
     r = fc.optimal_grasp(part, time_limit=0.5)
     html = r._repr_html_()
     assert "<table" in html and "F1" in html and html.count("<svg") == 4
+
+
+def test_the_face_table_of_a_solid():
+    done = run("table", DATA / "jenga.obj", "--margin", "0.05")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("centre of mass (0, 0, 0), volume 1")
+    assert len(lines) == 2 + 6 and lines[2].startswith("F1")

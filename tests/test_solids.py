@@ -331,3 +331,33 @@ def test_a_tessellated_cylinder_says_it_can_turn():
     r = optimal_grasp(part(extrude(outline, 2.0)), time_limit=2)
     assert r.upper_bound_global < 0.02
     assert any("nearly a solid of revolution" in n for n in r.notes)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_a_mesh_that_crosses_itself(backend):
+    from formclosure.geometry.intersect import first_crossing
+
+    v, t = box()
+    assert first_crossing(v, t, backend) is None
+    dented = v.copy()
+    dented[7] = (0.0, 0.0, 0.0)  # a dent to the centre: still a solid
+    assert first_crossing(dented, t, backend) is None
+    through = v.copy()
+    through[7] = (-2.0, 0.2, 0.1)  # a corner pushed out through the opposite face
+    i, j = first_crossing(through, t, backend)
+    assert 7 in t[i] or 7 in t[j]
+    with pytest.raises(InvalidPolyhedron, match="intersects itself: triangles at"):
+        Polyhedron(through, t)
+
+
+def test_the_compiled_crossing_test_is_its_reference():
+    from formclosure.geometry.intersect import first_crossing
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        v, t = l_bracket()
+        k = int(rng.integers(len(v)))
+        v = v.copy()
+        v[k] += rng.normal(scale=1.5, size=3)
+        a, b = first_crossing(v, t, "compiled"), first_crossing(v, t, "numpy")
+        assert (a is None) == (b is None)

@@ -987,6 +987,9 @@ def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         part, notes = _read(args)
+        if isinstance(part, Polyhedron):
+            notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+            return _face_table(part, notes, args.margin)
         scale = default_torque_scale(part, args.torque_scale)
         if isinstance(part, Polygon):
             table = part.edge_table(args.margin, scale)
@@ -1000,6 +1003,26 @@ def _table(args) -> int:
     print(f"{'edge':<10}{'normal angle':>14}{'tau_min':>12}{'tau_max':>12}")
     for label, a, lo, hi in table.rows():
         print(f"{label:<10}{a:>14.4f}{lo:>12.4f}{hi:>12.4f}")
+    return 0
+
+
+def _face_table(part: Polyhedron, notes, margin: float) -> int:
+    """``formclosure table`` on a solid: every planar face's inward normal, area and usable
+    area (within the margin)."""
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    pieces = part.pieces(margin)
+    d1 = pieces.corners[:, 1] - pieces.corners[:, 0]
+    d2 = pieces.corners[:, 2] - pieces.corners[:, 0]
+    usable = np.bincount(
+        pieces.face, 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]), len(part.labels)
+    )
+    c = part.center
+    print(f"centre of mass ({c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g}), volume {part.volume:.6g}")
+    print(f"{'face':<8}{'inward normal':>30}{'area':>12}{'usable':>12}")
+    for k, label in enumerate(part.labels):
+        n = "(" + ", ".join(f"{x:.4f}" for x in part.face_normals[k]) + ")"
+        print(f"{label:<8}{n:>30}{part.face_areas[k]:>12.6g}{usable[k]:>12.6g}")
     return 0
 
 

@@ -74,20 +74,38 @@ def _checked_arrays(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
     return v, t
 
 
+def _used(t: np.ndarray, count: int) -> np.ndarray:
+    """The vertices the triangles use, in order (a mask: O(n), no sort)."""
+    mask = np.zeros(count, dtype=bool)
+    mask[t.ravel()] = True
+    return np.flatnonzero(mask)
+
+
+def _groups(keys: np.ndarray):
+    """Rows of equal ``keys (n, k)`` (integers): the order that sorts them, where each group
+    starts in that order, and each row's group (faster than ``np.unique(axis=0)``)."""
+    order = np.lexsort(keys.T[::-1])
+    sorted_keys = keys[order]
+    new = np.r_[True, np.any(sorted_keys[1:] != sorted_keys[:-1], axis=1)]
+    group = np.empty(len(keys), dtype=np.int64)
+    group[order] = np.cumsum(new) - 1
+    return order, np.flatnonzero(new), group
+
+
 def _merge_vertices(v: np.ndarray, t: np.ndarray, size: float, notes: list[str]):
     """Vertices closer than ``MERGE_TOLERANCE * size`` become one (a grid of that spacing,
-    rounded: exact repeats, as STL writes them, always merge)."""
-    used = np.unique(t.ravel())
+    rounded: exact repeats, as STL writes them, always merge), numbered by first use."""
+    used = _used(t, len(v))
     step = MERGE_TOLERANCE * size if size > 0 else 1.0
     keys = np.round((v[used] - v[used].min(axis=0)) / step).astype(np.int64)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order, starts, group = _groups(keys)
+    first = np.full(len(starts), len(used), dtype=np.int64)  # each group's first member
+    np.minimum.at(first, group, np.arange(len(used)))
+    rank = np.empty(len(starts), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(starts))
     remap = np.zeros(len(v), dtype=np.int64)
-    # the new index of each used vertex: its group's rank by first appearance (file order)
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    remap[used] = rank[inverse.ravel()]
-    merged = len(used) - len(first)
+    remap[used] = rank[group]
+    merged = len(used) - len(starts)
     if merged:
         notes.append(f"merged {merged:,} repeated vertices")
     return v[used][np.sort(first)], remap[t]
@@ -99,11 +117,10 @@ def _drop_degenerate(t: np.ndarray, source: np.ndarray, notes: list[str]):
     if repeated.any():
         notes.append(f"dropped {int(repeated.sum()):,} degenerate triangles (a repeated vertex)")
         t, source = t[~repeated], source[~repeated]
-    key = np.sort(t, axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    if len(first) < len(t):
-        notes.append(f"dropped {len(t) - len(first):,} repeated triangles")
-        first = np.sort(first)
+    order, starts, _ = _groups(np.sort(t, axis=1))
+    if len(starts) < len(t):
+        notes.append(f"dropped {len(t) - len(starts):,} repeated triangles")
+        first = np.sort(order[starts])  # (lexsort is stable: the first in the file)
         t, source = t[first], source[first]
     return t, source
 
@@ -187,7 +204,7 @@ def clean_mesh(vertices, triangles) -> CleanMesh:
     """The checked, repaired, outward-oriented mesh of the largest body (see the module)."""
     v, t = _checked_arrays(vertices, triangles)
     notes: list[str] = []
-    used = v[np.unique(t.ravel())]
+    used = v[_used(t, len(v))]
     lo, hi = used.min(axis=0), used.max(axis=0)
     with np.errstate(over="ignore", invalid="ignore"):
         size = float(np.max(hi - lo))
@@ -209,6 +226,15 @@ def clean_mesh(vertices, triangles) -> CleanMesh:
         raise InvalidPolyhedron(f"the mesh has {len(t)} distinct triangles; a solid needs four")
     pair_a, pair_b, same_way = _check_closed(v, t)
     t, body, flip = _orient(t, pair_a, pair_b, same_way, v)
+    from formclosure.geometry.intersect import first_crossing
+
+    crossing = first_crossing(v, t)
+    if crossing is not None:
+        i, j = crossing
+        raise InvalidPolyhedron(
+            f"the mesh intersects itself: triangles at {_at(v[t[i]].mean(axis=0))} and "
+            f"{_at(v[t[j]].mean(axis=0))} cross (repair it in the CAD program)"
+        )
     bodies = int(body.max()) + 1
     vol, moment, ref = _volumes(v, t, body, bodies)
     # each body outward: a negative volume turns the whole body over
@@ -234,7 +260,7 @@ def clean_mesh(vertices, triangles) -> CleanMesh:
         )
         inside = body == keep
         t, source = t[inside], source[inside]
-        used_v = np.unique(t.ravel())
+        used_v = _used(t, len(v))
         remap = np.full(len(v), -1, dtype=np.int64)
         remap[used_v] = np.arange(len(used_v))
         v, t = v[used_v], remap[t]
