@@ -34,10 +34,17 @@ MESH_FORMATS = {
 STEP_CHORD = 1e-3  # STEP: the mesh's chord tolerance, relative to the part's size
 
 
-def _binary_stl(path: Path, data: bytes) -> None:
-    """A binary STL's triangle count must fit the file (refused before trimesh allocates)."""
+STL_TRIANGLE = np.dtype(
+    [("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")]
+)  # 50 bytes
+
+
+def _binary_stl(path: Path, data: bytes):
+    """A binary STL's corners ``(3 n, 3)`` and triangles, read with NumPy (the format is a
+    count and fixed 50-byte records; trimesh's import alone costs more than a part's solve);
+    None for an ASCII STL.  Its triangle count must fit the file."""
     if data[:5].lower() == b"solid" and b"facet" in data[:4096]:
-        return  # ASCII
+        return None  # ASCII
     if len(data) < 84:
         raise fail(path, f"the STL file has {len(data)} bytes: too short for a binary STL")
     (count,) = struct.unpack("<I", data[80:84])
@@ -49,6 +56,9 @@ def _binary_stl(path: Path, data: bytes) -> None:
         )
     if count > MAX_TRIANGLES:
         raise fail(path, f"the STL has {count:,} triangles; the limit is {MAX_TRIANGLES:,}")
+    records = np.frombuffer(data, dtype=STL_TRIANGLE, count=count, offset=84)
+    vertices = records["corners"].reshape(-1, 3).astype(np.float64)
+    return vertices, np.arange(3 * count, dtype=np.int64).reshape(-1, 3)
 
 
 def _load(path: Path, fmt: str, data: bytes, chord_tolerance: float):
@@ -85,10 +95,12 @@ def read_mesh(path: Path, fmt: str, chord_tolerance: float):
         data = path.read_bytes()
     except OSError as exc:
         raise fail(path, f"cannot read the file ({exc.strerror or exc})") from None
-    if fmt == "stl":
-        _binary_stl(path, data)
+    binary = _binary_stl(path, data) if fmt == "stl" else None
     try:
-        vertices, triangles, units = _load(path, fmt, data, chord_tolerance)
+        if binary is not None:
+            (vertices, triangles), units = binary, None
+        else:
+            vertices, triangles, units = _load(path, fmt, data, chord_tolerance)
     except FormClosureError:
         raise
     except Exception as exc:  # trimesh's loaders raise many kinds on damaged files

@@ -53,12 +53,22 @@ def climb(a: np.ndarray, b: np.ndarray, regions: list[Region], start: np.ndarray
     def wrenches(x):
         return af + np.einsum("kij,kj->ki", bf, x.reshape(SIMPLEX, 2))
 
+    last: dict = {}
+
+    def evaluated(z):
+        """The facets and their gradients at ``z``, once per point (SLSQP asks for both)."""
+        key = z.tobytes()
+        if last.get("key") != key:
+            d, grad = facet_gradients(wrenches(z[1:]))
+            last.update(key=key, d=d, grad=grad)
+        return last["d"], last["grad"]
+
     def facets(z):
-        d, _ = facet_gradients(wrenches(z[1:]))
+        d, _ = evaluated(z)
         return np.where(np.isfinite(d), d, -1.0) - z[0]
 
     def facets_jacobian(z):
-        _, grad = facet_gradients(wrenches(z[1:]))  # (l, i, 6)
+        _, grad = evaluated(z)  # (l, i, 6)
         jac = np.einsum("lic,icj->lij", grad, bf).reshape(SIMPLEX, 2 * SIMPLEX)
         return np.hstack([-np.ones((SIMPLEX, 1)), jac])
 

@@ -45,12 +45,22 @@ def simplex_quality(w: np.ndarray) -> np.ndarray:
 
 
 def facet_gradients(w: np.ndarray):
-    """``D (7,)`` and ``dD_l / dw_i`` as ``(7 facets, 7 wrenches, 6)`` for one simplex."""
-    d, u, ok, inverse = simplex_facets(w)
-    if not ok:
-        return d, np.zeros((SIMPLEX, SIMPLEX, 6))
+    """``D (7,)`` and ``dD_l / dw_i`` as ``(7 facets, 7 wrenches, 6)`` for one simplex (one
+    7 x 7 inverse; the local climb's inner loop)."""
+    m = np.empty((SIMPLEX, SIMPLEX))
+    m[0] = 1.0
+    m[1:] = w.T
+    scale = np.prod(np.sqrt(np.einsum("ij,ij->j", m, m)))
+    det = np.linalg.det(m)
+    if not abs(det) > SINGULAR * scale:
+        return np.full(SIMPLEX, -np.inf), np.zeros((SIMPLEX, SIMPLEX, 6))
+    inverse = np.linalg.inv(m)
+    g = inverse[:, 1:]
+    norm = np.sqrt(np.einsum("ij,ij->i", g, g))
+    d = inverse[:, 0] / norm
+    u = -g / norm[:, None]
     foot = d[:, None] * u  # (facets, 6)
-    bary = inverse @ np.vstack([np.ones(SIMPLEX), foot.T])  # (wrench i, facet l)
+    bary = inverse[:, :1] + g @ foot.T  # (wrench i, facet l): coordinates of the feet
     np.fill_diagonal(bary, 0.0)
     return d, bary.T[:, :, None] * u[:, None, :]
 

@@ -29,7 +29,7 @@ GAP = 1e-6  # relative: a node whose bound is within this of the incumbent is pr
 BATCH = 32  # nodes split per step
 CACHE = 48  # facet normals of recent bounds tried on every node
 CLIMBS_PER_SET = 3  # local climbs per face set, from different nodes
-SAMPLES = 32768  # random placements drawn at the start (area-weighted, as Dex-Net samples)
+SAMPLES = 8192  # random placements drawn at the start (area-weighted, as Dex-Net samples)
 SAMPLE_CLIMBS = 16  # climbs from the best samples, on distinct face sets
 CLIMB_SHARE = 0.4  # of the search's time: basin hops from the incumbent (``hop``)
 SAMPLE_SHARE = 0.15  # of the search's time: more random placements, SAMPLE_BATCH at a time
@@ -155,7 +155,7 @@ class SolidSearch:
         q, y = climb(tree.a, tree.b, regions, x)
         self.offer(q, faces, y, regions)
 
-    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS) -> None:
+    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
         """Random placements, area-weighted over the usable pieces (the sampling planner's
         way): a first incumbent, and the climbs from the best of them on distinct face
         sets."""
@@ -191,6 +191,8 @@ class SolidSearch:
         done = 0
         for n in np.argsort(-q, kind="stable").tolist():
             if q[n] <= 0.0 or done >= climbs:
+                break
+            if deadline is not None and time.perf_counter() > deadline:
                 break
             regions = [tree.region_of[x] for x in cells[n]]
             self.offer(q[n], f[n], st[n], regions)
@@ -277,7 +279,7 @@ class SolidSearch:
         tree = self.tree
         if tree.root is None:
             return self._result(0.0, True, None)
-        self.sample()
+        self.sample(deadline=None if time_limit is None else start + 0.5 * time_limit)
         root = self.root()
         self.push(root, self.bound(root, np.inf))
         stopped = None
