@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))  # the test parts (box, extrusions)
 OUT = ROOT / "benchmarks" / "results"
 DATA = ROOT / "tests" / "data" / "solids"
+CAD = ROOT / "benchmarks" / "data" / "cad"
 
 import formclosure as fc  # noqa: E402
 from formclosure.crosscheck import ipopt_solid  # noqa: E402
@@ -47,7 +48,14 @@ def parts() -> dict:
         }
         for name in ("jenga.obj", "random_009.obj", "finger_tip_left.stl", "shape_sorter.obj"):
             out[f"{name} (pybullet)"] = fc.read_part(DATA / name)[0]
+        for name in ("fixture_block.stl", "l_bracket.stl", "flange.stl", "fixture_block.step"):
+            out[f"{name} (CadQuery)"] = fc.read_part(CAD / name)[0]
     return out
+
+
+def margin_of(name: str) -> float:
+    """The CAD parts (millimetres) are solved with a 1 mm margin, the others with none."""
+    return 1.0 if "CadQuery" in name else 0.0
 
 
 def face_set_section(part, name: str, sets: int = 6, starts: int = 20) -> dict:
@@ -105,12 +113,13 @@ def whole_part(part, name: str, limits=(1.0, 10.0, 60.0)) -> list[dict]:
     out = []
     for limit in limits:
         t0 = time.perf_counter()
-        r = fc.optimal_grasp(part, time_limit=limit)
+        r = fc.optimal_grasp(part, margin=margin_of(name), time_limit=limit)
         seconds = time.perf_counter() - t0
         out.append(
             {
                 "part": name,
                 "faces": len(part.labels),
+                "margin": margin_of(name),
                 "limit_s": limit,
                 "seconds": seconds,
                 "quality": r.quality,
@@ -130,7 +139,7 @@ def sampling(part, name: str, counts=(10_000, 100_000), seed: int = 99) -> dict:
     lam = part.torque_scale()
     out = {"part": name}
     for n in counts:
-        search = SolidSearch(part, lam, 0.0, seed=seed)
+        search = SolidSearch(part, lam, margin_of(name), seed=seed)
         t0 = time.perf_counter()
         search.sample(n, climbs=0)
         out[f"best_of_{n}"] = search.best_q

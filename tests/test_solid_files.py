@@ -174,3 +174,35 @@ def test_the_face_table_of_a_solid():
     lines = done.stdout.splitlines()
     assert lines[0].startswith("centre of mass (0, 0, 0), volume 1")
     assert len(lines) == 2 + 6 and lines[2].startswith("F1")
+
+
+CAD = Path(__file__).resolve().parent.parent / "benchmarks" / "data" / "cad"
+
+
+def test_step_through_the_extra():
+    pytest.importorskip("cascadio", reason="the 'step' extra (make install installs it)")
+    part, notes = fc.read_part(CAD / "fixture_block.step")
+    assert "units: millimetres (from the file)" in notes
+    stl, _ = fc.read_part(CAD / "fixture_block.stl")
+    # the same solid, meshed twice: volume and centre agree to the meshes' chords
+    assert part.volume == pytest.approx(stl.volume, rel=2e-3)
+    assert np.allclose(part.center, stl.center, atol=0.05)
+    assert np.ptp(part.vertices, axis=0) == pytest.approx([80.0, 50.0, 30.0])
+
+
+def test_cad_exports_solve_with_a_margin():
+    part, _ = fc.read_part(CAD / "l_bracket.stl")
+    r = fc.optimal_grasp(part, margin=1.0, time_limit=2.0)
+    assert r.form_closure and r.quality <= r.upper_bound_global
+    pieces = part.pieces(1.0)
+    for c in r.contacts:  # every contact at least the margin inside its face
+        outline = part.face_polygon(c.face)
+        gap = outline.boundary.distance(shapely_point(c.position))
+        assert gap >= 1.0 - 1e-9
+    assert len(pieces.unusable) > 0  # the fillets' narrow strips
+
+
+def shapely_point(st):
+    import shapely
+
+    return shapely.Point(st)

@@ -9,6 +9,7 @@ including a binary STL whose header claims more triangles than the file holds.
 from __future__ import annotations
 
 import io
+import re
 import struct
 import warnings
 from pathlib import Path
@@ -31,7 +32,23 @@ MESH_FORMATS = {
     ".step": "step",
     ".stp": "step",
 }
-STEP_CHORD = 1e-3  # STEP: the mesh's chord tolerance, relative to the part's size
+STEP_UNITS = (  # a STEP file's length unit: its name and metres per unit
+    (re.compile(rb"SI_UNIT\s*\(\s*\.MILLI\.\s*,\s*\.METRE\.\s*\)"), "millimetres", 1e-3),
+    (re.compile(rb"SI_UNIT\s*\(\s*\.CENTI\.\s*,\s*\.METRE\.\s*\)"), "centimetres", 1e-2),
+    (re.compile(rb"CONVERSION_BASED_UNIT\s*\(\s*'INCH'"), "inches", 0.0254),
+    (re.compile(rb"CONVERSION_BASED_UNIT\s*\(\s*'FOOT'"), "feet", 0.3048),
+    (re.compile(rb"SI_UNIT\s*\(\s*\$\s*,\s*\.METRE\.\s*\)"), "metres", 1.0),
+)
+
+
+def step_unit(data: bytes) -> tuple[str, float]:
+    """The length unit a STEP file declares (its first), and metres per unit; millimetres
+    when it declares none (what CAD programs write)."""
+    found = [(m.start(), name, scale) for rx, name, scale in STEP_UNITS if (m := rx.search(data))]
+    if not found:
+        return "millimetres (none declared)", 1e-3
+    _, name, scale = min(found)
+    return name, scale
 
 
 STL_TRIANGLE = np.dtype(
@@ -71,9 +88,14 @@ def _load(path: Path, fmt: str, data: bytes, chord_tolerance: float):
             raise MissingExtra(
                 "reading STEP files needs the 'step' extra: pip install 'formclosure[step]'"
             ) from None
+        unit, metres = step_unit(data)
         loaded = trimesh.load(
             io.BytesIO(data), file_type="step", tol_linear=chord_tolerance, tol_angular=0.5
         )
+        # trimesh's STEP path (a glTF) is in metres: back to the file's own unit
+        if getattr(loaded, "units", None) in ("meters", "m"):
+            loaded.apply_scale(1.0 / metres)
+            loaded.units = unit
     else:
         loaded = trimesh.load(io.BytesIO(data), file_type=fmt, process=False)
     units = getattr(loaded, "units", None)
