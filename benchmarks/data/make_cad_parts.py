@@ -42,16 +42,9 @@ def l_bracket():
         .close()
         .extrude(20)
     )
-    part = profile.edges("|Z").edges(cq.selectors.NearestToPointSelector((15, 15, 10))).fillet(5)
-    part = (
-        part.faces("<Z").workplane(centerOption="CenterOfMass").pushPoints([(-15, 12), (10, -20)])
-    )
-    return (
-        profile.edges("|Z")
-        .edges(cq.selectors.NearestToPointSelector((15, 15, 10)))
-        .fillet(5)
-        .cut(cq.Workplane("XY").pushPoints([(40, 7.5), (7.5, 32)]).circle(4).extrude(20))
-    )
+    inner = cq.selectors.NearestToPointSelector((15, 15, 10))
+    holes = cq.Workplane("XY").pushPoints([(40, 7.5), (7.5, 32)]).circle(4).extrude(20)
+    return profile.edges("|Z").edges(inner).fillet(5).cut(holes)
 
 
 def flange():
