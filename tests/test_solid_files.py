@@ -206,3 +206,35 @@ def shapely_point(st):
     import shapely
 
     return shapely.Point(st)
+
+
+def test_a_batch_of_solids_and_outlines(tmp_path):
+    pytest.importorskip("dask")
+    folder = tmp_path / "parts"
+    folder.mkdir()
+    (folder / "jenga.obj").write_bytes((DATA / "jenga.obj").read_bytes())
+    (folder / "bracket.stl").write_bytes((CAD / "l_bracket.stl").read_bytes())
+    (folder / "square.json").write_text('{"vertices": [[0, 0], [2, 0], [2, 1], [0, 1.5]]}')
+    out = tmp_path / "rows.csv"
+    done = run(
+        "batch",
+        folder,
+        "--out",
+        out,
+        "--time-limit",
+        "1",
+        "--workers",
+        "1",
+        "--html",
+        tmp_path / "reports",
+        "--quiet",
+    )
+    assert done.returncode == 0, done.stderr
+    import csv
+
+    rows = {Path(r["file"]).name: r for r in csv.DictReader(out.open())}
+    assert rows["jenga.obj"]["stats_search"] == "best-first, solid"
+    assert rows["jenga.obj"]["c7_edge"].startswith("F") and rows["jenga.obj"]["c7_z"]
+    assert rows["square.json"]["c5_edge"] == "" and rows["square.json"]["c1_z"] == ""
+    assert (tmp_path / "reports" / "index.html").exists()
+    assert len(list((tmp_path / "reports").glob("*.html"))) == 4

@@ -39,16 +39,21 @@ from formclosure.base.extras import require
 from formclosure.geometry.polygon import Polygon
 
 PART_SUFFIXES = (".json", ".csv", ".dxf", ".svg", ".wkt", ".geojson")
+SOLID_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".3mf", ".glb", ".step", ".stp")
+PART_SUFFIXES += SOLID_SUFFIXES
+CONTACTS = 7  # contact columns: four for a planar part, seven for a solid's fixture
 OUT_SUFFIXES = (".parquet", ".csv", ".jsonl")
 
 CONTACT_COLUMNS = (
-    ("edge", "string"),  # the edge label
-    ("number", "int64"),  # the part's 0-based edge number
+    ("edge", "string"),  # the edge label (a solid: the face's, F1 ...)
+    ("number", "int64"),  # the part's 0-based edge (face) number
     ("x", "float64"),
     ("y", "float64"),
+    ("z", "float64"),  # a solid's contacts only
     ("nx", "float64"),  # inward unit normal
     ("ny", "float64"),
-    ("torque", "float64"),
+    ("nz", "float64"),
+    ("torque", "float64"),  # planar contacts only
     ("source", "string"),
     ("fixed", "bool"),  # placed by the designer (--fix)
 )
@@ -65,7 +70,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("worst_case_quality", "float64"),  # with a tolerance
     ("nominal_optimum", "float64"),  # with a tolerance
     ("torque_scale", "float64"),  # the lambda used
-    *[(f"c{k}_{name}", kind) for k in range(1, 5) for name, kind in CONTACT_COLUMNS],
+    *[(f"c{k}_{name}", kind) for k in range(1, CONTACTS + 1) for name, kind in CONTACT_COLUMNS],
     ("stats_search", "string"),
     ("stats_edge_sets", "int64"),
     ("stats_solved", "int64"),
@@ -181,18 +186,23 @@ def solve_row(
     else:
         _fill(row, path, solved, options)
         if report is not None:
-            from formclosure.app.report import html_report
+            from formclosure.app.report import html_report, solid_html_report
 
             doc = solve_document(path, solved.result, None, solved.lam)
             doc["tolerance"] = solved.robust
-            row["_report"] = html_report(
-                doc,
-                solved.result,
-                solved.part if isinstance(solved.part, Polygon) else None,
-                notes=solved.notes,
-                command=report,
-                version=version(),
-            )
+            if doc.get("kind") == "solid":
+                row["_report"] = solid_html_report(
+                    doc, solved.result, solved.notes, report, version()
+                )
+            else:
+                row["_report"] = html_report(
+                    doc,
+                    solved.result,
+                    solved.part if isinstance(solved.part, Polygon) else None,
+                    notes=solved.notes,
+                    command=report,
+                    version=version(),
+                )
     row["total_s"] = time.perf_counter() - start
     row["solved_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     return row
@@ -215,18 +225,22 @@ def _fill(row: dict, path: str, solved, options: SolveOptions) -> None:
     if solved.robust is not None:
         row["worst_case_quality"] = solved.robust["worst_case_quality"]
         row["nominal_optimum"] = solved.robust["nominal_optimum"]
+    solid = doc.get("kind") == "solid"
     for k, c in enumerate(doc["contacts"], start=1):
         point = c["point"] or (None, None)
+        normal = c["normal"]
         row.update(
             {
-                f"c{k}_edge": c["edge"],
-                f"c{k}_number": doc["edge_numbers"][k - 1],
+                f"c{k}_edge": c["label"] if solid else c["edge"],
+                f"c{k}_number": c["face"] if solid else doc["edge_numbers"][k - 1],
                 f"c{k}_x": point[0],
                 f"c{k}_y": point[1],
-                f"c{k}_nx": c["normal"][0],
-                f"c{k}_ny": c["normal"][1],
-                f"c{k}_torque": c["torque"],
-                f"c{k}_source": c["source"],
+                f"c{k}_z": point[2] if solid else None,
+                f"c{k}_nx": normal[0],
+                f"c{k}_ny": normal[1],
+                f"c{k}_nz": normal[2] if solid else None,
+                f"c{k}_torque": None if solid else c["torque"],
+                f"c{k}_source": None if solid else c["source"],
                 f"c{k}_fixed": c["fixed"],
             }
         )
