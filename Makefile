@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench lint browser fuzz wheel
+.PHONY: install generate test demo bench bench-solids lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -39,9 +39,16 @@ demo: $(STAMP)
 	mkdir -p out
 	@echo "The paper's example part with the paper's torque scale (lambda = 1) and margin 0.05:"
 	$(VENV)/bin/formclosure solve examples/paper_object.json --margin 0.05 --torque-scale 1 --plot out/paper_object.png
+	@echo "A solid part (an L-bracket with two holes, STL) with a 1 mm margin, 10 s:"
+	$(VENV)/bin/formclosure solve examples/bracket_3d.stl --margin 1 --time-limit 10 --plot out/bracket_3d.png
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+	$(PY) benchmarks/solids.py
+
+# the solid bench alone (benchmarks/results/solids.md)
+bench-solids: $(STAMP)
+	$(PY) benchmarks/solids.py
 
 # the wheel users install, in dist/: built afresh (setuptools reuses build/, whose stale
 # extension modules would otherwise ship beside the current ones)

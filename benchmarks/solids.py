@@ -115,11 +115,13 @@ def whole_part(part, name: str, limits=(1.0, 10.0, 60.0)) -> list[dict]:
         t0 = time.perf_counter()
         r = fc.optimal_grasp(part, margin=margin_of(name), time_limit=limit)
         seconds = time.perf_counter() - t0
+        ipopt_q, _ = ipopt_solid(part, list(r.faces), r.torque_scale, margin_of(name))
         out.append(
             {
                 "part": name,
                 "faces": len(part.labels),
                 "margin": margin_of(name),
+                "ipopt_on_faces": ipopt_q,
                 "limit_s": limit,
                 "seconds": seconds,
                 "quality": r.quality,
@@ -206,7 +208,7 @@ def markdown(rep: dict) -> str:
         gap = "-" if r["relative_gap"] is None else f"{r['relative_gap']:.3g}"
         lines.append(
             f"| {r['part']} | {r['faces']} | {r['limit_s']:g} s | {r['quality']:.6f} | "
-            f"{r['upper_bound']:.6f} | {gap} | {r['status']} |"
+            f"{r['upper_bound']:.6f} | {gap} | {r['status']} | {r['ipopt_on_faces']:.6f} |"
         )
     lines += [
         "",

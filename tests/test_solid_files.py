@@ -238,3 +238,39 @@ def test_a_batch_of_solids_and_outlines(tmp_path):
     assert rows["square.json"]["c5_edge"] == "" and rows["square.json"]["c1_z"] == ""
     assert (tmp_path / "reports" / "index.html").exists()
     assert len(list((tmp_path / "reports").glob("*.html"))) == 4
+
+
+def test_a_mesh_crossing_itself_on_the_command_line(tmp_path):
+    v, t = box()
+    v = v.copy()
+    v[7] = (-2.0, 0.2, 0.1)
+    path = tmp_path / "crossed.stl"
+    path.write_bytes(trimesh.Trimesh(v, t, process=False).export(file_type="stl"))
+    done = run("solve", path)
+    assert done.returncode == 2
+    assert "intersects itself" in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_fixed_contacts_and_zones_on_the_command_line():
+    bracket = Path(__file__).resolve().parent.parent / "examples" / "bracket_3d.stl"
+    done = run(
+        "solve",
+        bracket,
+        "--margin",
+        "1",
+        "--time-limit",
+        "1",
+        "--fix",
+        "0,20,10",
+        "--keep-out",
+        "30,-1,-1,61,16,21",
+        "--json",
+        "--quiet",
+    )
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    fixed = [c for c in doc["contacts"] if c["fixed"]]
+    assert len(fixed) == 1 and np.allclose(fixed[0]["point"], (0, 20, 10))
+    for c in doc["contacts"]:
+        x, y, z = c["point"]
+        assert not (30 < x < 61 and -1 < y < 16 and -1 < z < 21)

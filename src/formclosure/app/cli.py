@@ -419,7 +419,8 @@ def build_parser(command: str | None = None) -> Parser:
         prog="formclosure",
         description="Optimal four-point form-closure grasps and fixtures of polygonal parts "
         "(Cornella & Suarez): the four frictionless contacts that resist the largest wrench in "
-        "every direction (the maximum-ball quality Q).",
+        "every direction (the maximum-ball quality Q); for a solid part (a mesh), its "
+        "seven-locator fixture with a certified bound.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     reading = _reading()
@@ -427,7 +428,7 @@ def build_parser(command: str | None = None) -> Parser:
     common.add_argument(
         "part",
         help="part file: .json (vertices or edge table), .csv (x,y per line), .dxf, .svg, "
-        ".wkt or .geojson",
+        ".wkt or .geojson; a solid: .stl, .obj, .ply, .off, .3mf, .glb, .step (the step extra)",
     )
     whole = _whole() if wanted("solve") or wanted("batch") else None
     solve = sub.add_parser(
