@@ -201,8 +201,8 @@ def markdown(rep: dict) -> str:
     lines += [
         "## Whole parts",
         "",
-        "| part | faces | limit | Q | upper bound | relative gap | status |",
-        "|---|---|---|---|---|---|---|",
+        "| part | faces | limit | Q | upper bound | relative gap | status | IPOPT on its faces |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rep["whole"]:
         gap = "-" if r["relative_gap"] is None else f"{r['relative_gap']:.3g}"

@@ -129,8 +129,8 @@ class SolidSearch:
             self.best_regions = regions
 
     def hop(self) -> None:
-        """Basin hopping over face sets: the incumbent with one of its movable contacts put at
-        a random point of the usable surface (area-weighted), then climbed."""
+        """Basin hopping: the incumbent with one of its movable contacts put at a random point
+        of the usable surface (area-weighted; half the time of its own face), then climbed."""
         if self.best is None or self.best_regions is None or not len(self.piece_cells):
             return
         faces, x = list(self.best[0]), self.best[1].copy()
@@ -139,9 +139,9 @@ class SolidSearch:
         if not movable:
             return
         k = movable[int(self.rng.integers(len(movable)))]
-        if self.face_set is None:
+        if self.face_set is None and self.rng.random() < 0.5:
             cell = self.piece_cells[self.rng.choice(len(self.piece_cells), p=self.piece_weights)]
-        else:
+        else:  # (half the hops, and face_optimal's: to another point of the same face)
             cell = self.piece_cells[self._on_face(faces[k], 1)[0]]
         tree = self.tree
         r = self.rng.random(2)
