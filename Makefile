@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench bench-solids lint browser fuzz wheel
+.PHONY: install generate test demo bench bench-solids bench-threads lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -45,6 +45,10 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
 	$(PY) benchmarks/solids.py
+
+# the threads rows alone, quiet and under load (benchmarks/results/threads.md)
+bench-threads: $(STAMP)
+	$(PY) benchmarks/run.py --threads-only
 
 # the solid bench alone (benchmarks/results/solids.md)
 bench-solids: $(STAMP)

@@ -13,6 +13,7 @@ import os
 import platform
 import resource
 import statistics
+import subprocess
 import sys
 import time
 import warnings
@@ -433,6 +434,65 @@ def real_world_section(names=("brooklyn.geojson",), limit: float = 60.0) -> list
     return out
 
 
+LOAD_PARTS = (
+    ("Brooklyn (14,957 vertices)", ROOT / "benchmarks" / "data" / "brooklyn.geojson"),
+    ("examples/bracket.dxf", ROOT / "examples" / "bracket.dxf"),
+)
+
+
+def _solve_process(path: Path, threads: int | None, limit: float) -> tuple[float, dict]:
+    """``formclosure solve`` in a fresh process: its whole time and its document."""
+    cmd = [sys.executable, "-m", "formclosure", "solve", str(path), "--json", "--quiet"]
+    cmd += ["--time-limit", str(limit)] + ([] if threads is None else ["--threads", str(threads)])
+    start = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return time.perf_counter() - start, json.loads(done.stdout)
+
+
+def load_section(repeats: int = 3, limit: float = 180.0) -> dict:
+    """Threads under load (issue 48): whole ``formclosure solve`` processes with the default
+    threads and with ``--threads 1``, alternating, on a quiet machine and with a busy process
+    on every core but one (bounded in time), the median of ``repeats`` each."""
+    from formclosure.base.backend import cores
+
+    busy = max(cores() - 1, 1)
+    rows = []
+    for loaded in (False, True):
+        procs = []
+        if loaded:
+            code = "import time\nend = time.time() + 3600\nwhile time.time() < end: pass"
+            procs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(busy)]
+            time.sleep(1.0)
+        try:
+            for name, path in LOAD_PARTS:
+                runs: dict = {None: [], 1: []}
+                docs = {}
+                for _ in range(repeats):
+                    for threads in (None, 1):
+                        seconds, doc = _solve_process(path, threads, limit)
+                        runs[threads].append(seconds)
+                        docs[threads] = doc
+                default, one = statistics.median(runs[None]), statistics.median(runs[1])
+                rows.append(
+                    {
+                        "part": name,
+                        "loaded": loaded,
+                        "busy_processes": busy if loaded else 0,
+                        "default_s": default,
+                        "one_thread_s": one,
+                        "ratio": default / one,
+                        "same_q": docs[None]["quality"] == docs[1]["quality"],
+                        "status": docs[None]["status"],
+                        "runs": repeats,
+                    }
+                )
+        finally:
+            for proc in procs:
+                proc.kill()
+                proc.wait()
+    return {"cores": cores(), "rows": rows}
+
+
 def file_section(name: str, budget: float) -> dict:
     """The best-first search on an example part file (default reader options, margin 0)."""
     from formclosure.readers import read_part
@@ -846,6 +906,42 @@ def _yardstick_lines(rep: dict) -> list[str]:
     return lines
 
 
+def threads_markdown(rep: dict) -> list[str]:
+    """The threads and the threads-under-load tables (``markdown`` and ``--threads-only``)."""
+    lines: list[str] = []
+    t = rep.get("threads")
+    if t:
+        lines += [
+            "## Threads (the best-first search, random stars as above, fresh processes)",
+            "",
+            "| edges | 1 thread s | 2 threads s | speed-up | same steps |",
+            "|---|---|---|---|---|",
+        ]
+        for n, r in t.items():
+            lines.append(
+                f"| {n} | {_seconds(r['one_thread_s'])} | {_seconds(r['two_threads_s'])} | "
+                f"{r['speedup']:.2f}x | {'yes' if r['same_steps'] else 'NO'} |"
+            )
+        lines += ["", "- target: the 1,000-edge star >= 1.6x on 2 threads", ""]
+    load = rep.get("load")
+    if load:
+        lines += [
+            f"## Threads under load (whole processes; {load['cores']} cores; busy processes on "
+            "every core but one)",
+            "",
+            "| part | machine | default threads s | --threads 1 s | default / one | same Q |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in load["rows"]:
+            machine = f"{r['busy_processes']} busy" if r["loaded"] else "quiet"
+            lines.append(
+                f"| {r['part']} | {machine} | {r['default_s']:.2f} | {r['one_thread_s']:.2f} | "
+                f"{r['ratio']:.2f} | {'yes' if r['same_q'] else 'NO'} |"
+            )
+        lines += ["", "- target (issue 48): under load, default <= 1.15x --threads 1", ""]
+    return lines
+
+
 def markdown(rep: dict) -> str:
     e, p, g = rep["edge_sets"], rep["paper_object"], rep["random_polygons"]
     bf = e["brute_force_50"]
@@ -1069,20 +1165,7 @@ def markdown(rep: dict) -> str:
                 f"{r['peak_mib']:.0f} |"
             )
         lines += ["", "- target: a 10,000-edge real-world outline proven optimal in <= 60 s", ""]
-    t = rep.get("threads")
-    if t:
-        lines += [
-            "## Threads (the best-first search, random stars as above, fresh processes)",
-            "",
-            "| edges | 1 thread s | 2 threads s | speed-up | same steps |",
-            "|---|---|---|---|---|",
-        ]
-        for n, r in t.items():
-            lines.append(
-                f"| {n} | {_seconds(r['one_thread_s'])} | {_seconds(r['two_threads_s'])} | "
-                f"{r['speedup']:.2f}x | {'yes' if r['same_steps'] else 'NO'} |"
-            )
-        lines += ["", "- target: the 1,000-edge star >= 1.6x on 2 threads", ""]
+    lines += threads_markdown(rep)
     return "\n".join(lines)
 
 
@@ -1096,8 +1179,29 @@ def main() -> None:
     parser.add_argument("--paper-sizes", type=int, nargs="*", default=[8, 16, 32, 64, 80])
     parser.add_argument("--budget", type=float, default=120.0, help="seconds per search")
     parser.add_argument("--parts", type=int, default=200, help="parts for the batch section")
+    parser.add_argument(
+        "--threads-only",
+        action="store_true",
+        help="only the threads and threads-under-load sections, into results/threads.md",
+    )
     args = parser.parse_args()
     warnings.simplefilter("ignore", RuntimeWarning)
+    if args.threads_only:
+        rep = {"machine": machine(), "threads": threads_section(), "load": load_section()}
+        text = "\n".join(
+            [
+                "# formclosure threads benchmark",
+                "",
+                "Machine: " + ", ".join(f"{k} {v}" for k, v in rep["machine"].items()),
+                "",
+            ]
+            + threads_markdown(rep)
+        )
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / "threads.json").write_text(json.dumps(rep, indent=2))
+        (OUT / "threads.md").write_text(text)
+        print(text)
+        return
     rep = {
         "machine": machine(),
         "edge_sets": edge_sets_section(args.sets, args.brute, args.enumerated, 3),
@@ -1105,6 +1209,7 @@ def main() -> None:
         "startup": startup_section(),
         "random_polygons": polygons_section(args.sizes, args.paper_sizes, args.budget),
         "threads": threads_section(),
+        "load": load_section(),
         "large": large_section(),
         "real_world": real_world_section(),
         "bracket": file_section("bracket.dxf", args.budget),

@@ -157,3 +157,27 @@ def test_a_forked_child_solves_after_its_parent_ran_threads():
     here, threaded, *children = done.stdout.split()
     assert threaded == "True"  # the parent ran threads
     assert int(here) > 100 and children == [here, "False", here, "False"]
+
+
+def test_the_pacer_takes_the_faster_thread_count():
+    from formclosure.search.branch_and_bound import Pacer
+
+    def run(pacer, seconds_per_node, rounds=2000):
+        counts = []
+        for _ in range(rounds):
+            t = pacer.choose(64)
+            counts.append(t)
+            pacer.record(t, 64, 64 * seconds_per_node[t])
+        return counts
+
+    busy = run(Pacer(2), {1: 1e-4, 2: 1e-3})  # a loaded machine: the threads wait
+    assert busy.count(2) <= 12  # the first try, then probes ever less often
+    assert busy[-500:].count(2) <= 1
+    quiet = run(Pacer(2), {1: 1e-4, 2: 0.6e-4})
+    assert quiet.count(1) <= 12 and quiet[-500:].count(1) <= 1
+    # the load comes and goes: the pacer follows within a probe interval
+    pacer = Pacer(2)
+    run(pacer, {1: 1e-4, 2: 1e-3}, 100)
+    later = run(pacer, {1: 1e-4, 2: 0.5e-4}, 400)
+    assert later[-100:].count(2) >= 99
+    assert Pacer(1).choose(64) == 1 and Pacer(4).choose(1) == 1

@@ -45,11 +45,48 @@ def backend_in_use(backend: str | None = None) -> str:
 
 
 def cores() -> int:
-    """The cores this process may run on (its CPU affinity where the system says)."""
+    """The cores this process may use: its CPU affinity where the system says, and no more
+    than its control group's CPU quota (a container's ``--cpus``), rounded up."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        count = max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # (not on every system)
-        return max(1, os.cpu_count() or 1)
+        count = max(1, os.cpu_count() or 1)
+    quota = _cgroup_quota()
+    return count if quota is None else max(1, min(count, quota))
+
+
+@cache
+def _cgroup_quota() -> int | None:
+    """The CPU quota of this process's control group in whole cores (cgroup v2 ``cpu.max``,
+    or v1 ``cpu.cfs_quota_us`` over ``cpu.cfs_period_us``), None when there is none."""
+    import math
+
+    for path, read in (
+        ("/sys/fs/cgroup/cpu.max", lambda text: text.split()),
+        (
+            "/sys/fs/cgroup/cpu/cpu.cfs_quota_us",
+            lambda text: [text.strip(), _read("/sys/fs/cgroup/cpu/cpu.cfs_period_us")],
+        ),
+    ):
+        text = _read(path)
+        if text is None:
+            continue
+        try:
+            quota, period = read(text)[:2]
+            if quota in ("max", "-1") or period is None:
+                return None
+            return max(1, math.ceil(int(quota) / int(period)))
+        except (ValueError, TypeError, ZeroDivisionError):
+            return None
+    return None
+
+
+def _read(path: str) -> str | None:
+    try:
+        with open(path, encoding="ascii") as f:
+            return f.read()
+    except OSError:
+        return None
 
 
 def check_threads(threads: int | None) -> int:

@@ -449,6 +449,59 @@ class _HeapQueue:
         return sets[now].reshape(-1, 4), ub[now]
 
 
+class Pacer:
+    """How many threads a round runs on: the faster of one thread and ``threads``, as measured
+    on the search's own rounds (seconds per node split: a moving average of the one in use),
+    the slower tried again now and then, less often each time it loses (every 8 rounds, then
+    16, ... up to every 1,024; a try replaces its stale average).  On a busy machine (another
+    program keeping a core) the threads wait for each other at every round's end, and one
+    thread is then the faster; on rounds too small to share, too.  Every thread count takes
+    the same steps to the same answer: the choice changes only the time."""
+
+    WEIGHT = 0.3  # of the newest round in each moving average
+    FIRST_PROBE, LAST_PROBE = 8, 1024  # rounds between tries of the slower count
+
+    def __init__(self, threads: int) -> None:
+        self.threads = threads
+        self.rate: dict[int, float | None] = {1: None, threads: None}
+        self.rounds = 0
+        self.interval = self.FIRST_PROBE
+        self.next_probe = self.FIRST_PROBE
+        self.best = threads
+
+    def choose(self, pending: int) -> int:
+        """The thread count of the next round of ``pending`` nodes."""
+        if self.threads == 1 or pending < 2:
+            return 1
+        self.rounds += 1
+        for count in (self.threads, 1):  # each measured once first
+            if self.rate[count] is None:
+                return count
+        if self.rounds >= self.next_probe:
+            return self.threads if self.best == 1 else 1
+        return self.best
+
+    def record(self, threads: int, pending: int, seconds: float) -> None:
+        """A round of ``pending`` nodes on ``threads`` threads took ``seconds``."""
+        if self.threads == 1 or pending < 2:
+            return
+        rate, old = seconds / pending, self.rate[threads]
+        if old is None or threads != self.best:  # a probe: its old average is stale
+            self.rate[threads] = rate
+        else:
+            self.rate[threads] = (1 - self.WEIGHT) * old + self.WEIGHT * rate
+        one, many = self.rate[1], self.rate[self.threads]
+        if one is None or many is None:
+            return
+        best = 1 if one < many else self.threads
+        if threads != self.best:  # a probe: the slower lost again, or it takes over
+            self.interval = (
+                self.FIRST_PROBE if best != self.best else min(2 * self.interval, self.LAST_PROBE)
+            )
+            self.next_probe = self.rounds + self.interval
+        self.best = best
+
+
 class _ArrayQueue:
     """The same queue compiled (``search_compiled``): the heap in arrays that grow by
     doubling, the bounds of ``Bounds``' compiled kernels."""
@@ -468,8 +521,10 @@ class _ArrayQueue:
             bounds.full,
         )
         self.work = search_compiled.Work(arrays, LEAF_SETS, self.threads)
-        # a round's nodes bounded side by side on ``threads`` threads, queued in order
+        # a round's nodes bounded side by side on ``threads`` threads, queued in order; the
+        # pacer picks one thread for the rounds where that is faster
         self.split = search_compiled.Split(ROUND_NODES, LEAF_SETS) if self.threads > 1 else None
+        self.pacer = Pacer(self.threads)
         self.counters = np.zeros(7, dtype=np.int64)
         self.counters[search_compiled.NODES] = stats.nodes  # (the band search's, if any)
         self.counters[search_compiled.BOUNDED] = stats.bounded
@@ -543,9 +598,13 @@ class _ArrayQueue:
         return self.out_sets[:k].copy(), self.out_bounds[:k].copy()
 
     def split_pending(self, prune: float) -> None:
+        pending = int(self.counters[self.kernels.PENDING])
+        threads = self.pacer.choose(pending)
+        start = time.perf_counter()
         self.kernels.split_pending(
-            self.heap, self.counters, self.work, prune, LEAF_SETS, self.threads, self.split
+            self.heap, self.counters, self.work, prune, LEAF_SETS, threads, self.split
         )
+        self.pacer.record(threads, pending, time.perf_counter() - start)
         self._sync()
 
     def dive(self, prune: float, dive_sets: int):
