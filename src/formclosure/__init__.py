@@ -16,6 +16,7 @@ from formclosure.base.errors import (
     InvalidEdgeSet,
     InvalidEdgeTable,
     InvalidFriction,
+    InvalidKit,
     InvalidPolygon,
     InvalidPolyhedron,
     InvalidTolerance,
@@ -49,6 +50,9 @@ LAZY = {
     "face_optimal": "formclosure.solids.optimal",
     "SolidGraspResult": "formclosure.solids.optimal",
     "SolidContact": "formclosure.solids.optimal",
+    "modular_fixtures": "formclosure.modular.fixtures",
+    "ModularFixture": "formclosure.modular.fixtures",
+    "ModularResult": "formclosure.modular.fixtures",
 }
 
 
@@ -79,6 +83,9 @@ __all__ = [
     "SolidContact",
     "SolidGraspResult",
     "face_optimal",
+    "ModularFixture",
+    "ModularResult",
+    "modular_fixtures",
     "read_part",
     "optimal_grasp",
     "EdgeOptimalBatch",
@@ -90,6 +97,7 @@ __all__ = [
     "InvalidEdgeSet",
     "InvalidEdgeTable",
     "InvalidFriction",
+    "InvalidKit",
     "InvalidPolygon",
     "InvalidPolyhedron",
     "InvalidTolerance",

@@ -404,7 +404,45 @@ def _batch_options(batch: Parser) -> None:
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-COMMANDS = ("solve", "tolerance", "batch", "table")
+def _plate(text: str) -> tuple[float, float]:
+    """``--plate W,H``: the plate's width and height."""
+    parts = [t.strip() for t in text.split(",")]
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(
+            f"expected the plate's width and height as W,H, got {text!r}"
+        )
+    return _positive(parts[0]), _positive(parts[1])
+
+
+def _modular_options(modular: Parser) -> None:
+    modular.add_argument(
+        "--pitch", type=_positive, required=True, metavar="D",
+        help="the lattice's pitch: holes at (i D, j D), in part units",
+    )  # fmt: skip
+    modular.add_argument(
+        "--pin-radius", type=_positive, required=True, metavar="R",
+        help="the round pins' radius, in part units",
+    )  # fmt: skip
+    modular.add_argument(
+        "--top", type=_count("fixtures"), default=10, metavar="K",
+        help="list the best K fixtures (default 10), proven",
+    )  # fmt: skip
+    modular.add_argument(
+        "--plate", type=_plate, default=None, metavar="W,H",
+        help="every pin's hole within [0, W] x [0, H] (default: an unbounded plate)",
+    )  # fmt: skip
+    modular.add_argument(
+        "--time-limit", type=_seconds, default=None, metavar="S",
+        help="seconds for placing clamps; then the status says 'time limit' with a bound",
+    )  # fmt: skip
+    modular.add_argument("--json", action="store_true", help="print the fixtures as JSON")
+    modular.add_argument(
+        "--plot", metavar="FILE",
+        help="draw the best fixture on the plate and the next ones small (.png, .svg or .pdf)",
+    )  # fmt: skip
+
+
+COMMANDS = ("solve", "tolerance", "batch", "table", "modular")
 
 
 def build_parser(command: str | None = None) -> Parser:
@@ -463,6 +501,18 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("batch"):
         _batch_options(batch)
+    modular = sub.add_parser(
+        "modular",
+        parents=[common] if wanted("modular") else [],
+        help="every fixture a modular kit (three pins on a lattice of holes and a clamp) "
+        "builds for a part, best Q first",
+        description="Modular fixtures (Brost & Goldberg): three round pins on a square lattice "
+        "of holes touch the part's edges and one clamp pushes anywhere on its usable outline. "
+        "Every valid fixture is enumerated (the part at any pose on the plate), its clamp "
+        "placed optimally, and the best K listed by Q, proven.",
+    )
+    if wanted("modular"):
+        _modular_options(modular)
     sub.add_parser(
         "table",
         parents=[common] if wanted("table") else [],
@@ -841,8 +891,8 @@ def _print_solid(doc: dict) -> None:
     print()
     print(f"{'face':<8}{'point':>36}  {'normal':>26}")
     for c in doc["contacts"]:
-        pt = "(" + ", ".join(f"{x:.5f}" for x in c["point"]) + ")"
-        nm = "(" + ", ".join(f"{x:.4f}" for x in c["normal"]) + ")"
+        pt = "(" + ", ".join(f"{round(x, 5) + 0.0:.5f}" for x in c["point"]) + ")"
+        nm = "(" + ", ".join(f"{round(x, 4) + 0.0:.4f}" for x in c["normal"]) + ")"
         print(f"{c['label'] + (' *' if c['fixed'] else ''):<8}{pt:>36}  {nm:>26}")
     if any(c["fixed"] for c in doc["contacts"]):
         print("* fixed contact (--fix)")
@@ -984,6 +1034,74 @@ def _batch(args) -> int:
     return 1 if failed else 0
 
 
+def _modular(args) -> int:
+    """``formclosure modular``: the best fixtures of a modular kit for a planar part."""
+    from formclosure.app.document import modular_document
+    from formclosure.modular.fixtures import modular_fixtures
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        part, notes = _read(args)
+        if not isinstance(part, Polygon):
+            kind = "a solid" if isinstance(part, Polyhedron) else "an edge table, not an outline"
+            raise FormClosureError(
+                f"{args.part} is {kind}: modular fixtures need a planar part's outline"
+            )
+        lam = part.torque_scale(default_torque_scale(part, args.torque_scale))
+        result = modular_fixtures(
+            part, args.pitch, args.pin_radius, args.margin, args.top, args.plate,
+            args.time_limit, lam,
+        )  # fmt: skip
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    if not result.fixtures:
+        notes.append(_no_fixture_line(result))
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(modular_document(args.part, result, lam, notes)))
+    else:
+        _print_modular(args.part, result)
+    if args.plot and result.fixtures:
+        from formclosure.app.plot import plot_modular
+
+        print(f"picture: {plot_modular(result, args.plot)}", file=sys.stderr)
+    return 0
+
+
+def _no_fixture_line(result) -> str:
+    """Why a kit builds no fixture: the poses found and what ruled each out."""
+    reasons = ", ".join(f"{n} {why}" for why, n in result.rejected.items() if n)
+    poses = result.stats.get("poses", 0)
+    return (
+        f"no valid fixture with closure: {poses} poses of three pins touching three edges"
+        + (f" ({reasons})" if reasons else "")
+        + "; try another pitch or pin radius, or a smaller margin"
+    )
+
+
+def _print_modular(path: str, result) -> None:
+    print(
+        f"{path}: {result.count} valid fixtures with closure (pitch {result.pitch:g}, pin "
+        f"radius {result.pin_radius:g}); status {result.status}"
+        + (
+            f", the rest at most Q {result.upper_bound_rest:.7f}"
+            if result.status != "optimal"
+            else ""
+        )
+    )
+    if not result.fixtures:
+        return
+    print()
+    print(f"{'#':>3}  {'Q':>10}  {'turn':>8}  locators: hole edge (point)  |  clamp: edge (point)")
+    for n, f in enumerate(result.fixtures, 1):
+        pins = "; ".join(
+            f"({p.hole[0]},{p.hole[1]}) {p.label} ({p.point[0]:.5g}, {p.point[1]:.5g})"
+            for p in f.locators
+        )
+        clamp = f"{f.clamp.label} ({f.clamp.point[0]:.5g}, {f.clamp.point[1]:.5g})"
+        print(f"{n:>3}  {f.quality:>10.7f}  {np.degrees(f.angle):>7.2f}°  {pins}  |  {clamp}")
+
+
 def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
@@ -1062,6 +1180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _batch(args)
         if args.command == "solve":
             return _solve(args)
+        if args.command == "modular":
+            return _modular(args)
         return _table(args)
     except UsageError as exc:
         print(str(exc), file=sys.stderr)

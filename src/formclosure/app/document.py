@@ -308,6 +308,52 @@ def solid_document(path: str, result, crosscheck: dict | None, lam: float) -> di
     }
 
 
+MODULAR_SCHEMA = "formclosure.modular/1"
+
+
+def modular_document(path: str, result, lam: float, notes: list[str]) -> dict:
+    """The JSON document of ``formclosure modular``: the best fixtures of a kit, best first
+    (pose: plate point = R(angle) part point + translation; points in the part's
+    coordinates; edges 0-based), the count of valid fixtures with closure and the status."""
+    return {
+        "schema": MODULAR_SCHEMA,
+        "part": path,
+        "status": result.status,
+        "count": result.count,
+        "pitch": result.pitch,
+        "pin_radius": result.pin_radius,
+        "margin": result.margin,
+        "plate": None if result.plate is None else list(result.plate),
+        "torque_scale": lam,
+        "upper_bound_rest": result.upper_bound_rest,
+        "fixtures": [
+            {
+                "quality": f.quality,
+                "pose": {"angle": f.angle, "translation": list(f.translation)},
+                "locators": [
+                    {
+                        "hole": list(pin.hole),
+                        "edge": pin.edge,
+                        "label": pin.label,
+                        "point": list(pin.point),
+                        "centre": list(pin.centre),
+                    }
+                    for pin in f.locators
+                ],
+                "clamp": {
+                    "edge": f.clamp.edge,
+                    "label": f.clamp.label,
+                    "point": list(f.clamp.point),
+                },
+            }
+            for f in result.fixtures
+        ],
+        "rejected": dict(result.rejected),
+        "stats": dict(result.stats),
+        "notes": list(notes),
+    }
+
+
 def file_error(path, message: str) -> str:
     """The one-line error of a part file: the message, naming the file first."""
     path = str(path)

@@ -301,3 +301,73 @@ def plot_solid(result, path: str | Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+SMALL_MULTIPLES = 5  # the next fixtures drawn beside the best
+
+
+def plot_modular(result, path: str | Path) -> Path:
+    """Write the picture of a modular kit's fixtures to ``path`` (.png, .svg or .pdf): the
+    best fixture large — the plate's holes, the part at its pose, the three pins and the
+    clamp's push — and the next ones small beside it, each with its Q."""
+    matplotlib = require("matplotlib", "plot", "a picture (--plot)")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise ValueError(f"picture format must be one of {', '.join(FORMATS)}, got {path.suffix!r}")
+    part, shown = result.part, result.fixtures[: 1 + SMALL_MULTIPLES]
+    rest = len(shown) - 1
+    cols = max(1, (rest + 1) // 2)
+    fig = plt.figure(figsize=(6.0 + 3.0 * cols if rest else 6.5, 6.0), dpi=DPI)
+    grid = fig.add_gridspec(2, 2 + cols) if rest else fig.add_gridspec(1, 1)
+    axes = [fig.add_subplot(grid[:, :2])] + [
+        fig.add_subplot(grid[n // cols, 2 + n % cols]) for n in range(rest)
+    ]
+    d, r = result.pitch, result.pin_radius
+    frame = part.frame
+    for rank, (ax, f) in enumerate(zip(axes, shown, strict=False), 1):
+        outline = f.to_plate(np.vstack([part.vertices, part.vertices[:1]]))
+        pins = f.to_plate([p.centre for p in f.locators])
+        lo = np.minimum(outline.min(axis=0), pins.min(axis=0)) - 2 * r - 0.5 * d
+        hi = np.maximum(outline.max(axis=0), pins.max(axis=0)) + 2 * r + 0.5 * d
+        if result.plate is not None:
+            lo, hi = np.minimum(lo, (0.0, 0.0)), np.maximum(hi, result.plate)
+            ax.add_patch(plt.Rectangle((0, 0), *result.plate, fill=False, ec="0.6", lw=0.8))
+        i = np.arange(np.ceil(lo[0] / d), np.floor(hi[0] / d) + 1)
+        j = np.arange(np.ceil(lo[1] / d), np.floor(hi[1] / d) + 1)
+        hx, hy = np.meshgrid(i * d, j * d)
+        if result.plate is not None:
+            inside = (hx >= 0) & (hx <= result.plate[0]) & (hy >= 0) & (hy <= result.plate[1])
+            hx, hy = hx[inside], hy[inside]
+        ax.plot(np.ravel(hx), np.ravel(hy), "o", ms=2.0 if rank == 1 else 1.2, color="0.7")
+        ax.fill(outline[:, 0], outline[:, 1], color="0.93", zorder=1)
+        ax.plot(outline[:, 0], outline[:, 1], color="0.45", lw=1.0, zorder=2)
+        for pin, centre in zip(f.locators, pins, strict=True):
+            ax.add_patch(Circle(centre, r, color="tab:blue", zorder=3))
+            if rank == 1:
+                ax.annotate(pin.label, centre + (r, r), xytext=(3, 3), textcoords="offset points",
+                            color="tab:blue", fontsize=8)  # fmt: skip
+        k = part.labels.index(f.clamp.label)
+        p = f.to_plate([f.clamp.point])[0]
+        c, s = np.cos(f.angle), np.sin(f.angle)
+        n = np.array([[c, -s], [s, c]]) @ frame.inward[k]
+        size = float(np.ptp(outline, axis=0).max())
+        ax.annotate("", xy=p, xytext=p - 0.15 * size * n, zorder=4,
+                    arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.5})  # fmt: skip
+        if rank == 1:
+            ax.annotate(f"clamp {f.clamp.label}", p - 0.15 * size * n, color="tab:red",
+                        fontsize=8, xytext=(4, -10), textcoords="offset points")  # fmt: skip
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7 if rank > 1 else 8)
+        title = f"#{rank}  Q {f.quality:.5f}"
+        ax.set_title(title if rank > 1 else f"best of {result.count} fixtures: Q {f.quality:.6f}",
+                     fontsize=9 if rank > 1 else 11)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

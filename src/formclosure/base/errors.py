@@ -48,3 +48,8 @@ class InvalidConstraint(FormClosureError):
 class InvalidFriction(FormClosureError):
     """A friction coefficient or contact count cannot be used (or the option does not apply
     to frictional grasps)."""
+
+
+class InvalidKit(FormClosureError):
+    """A modular fixture kit cannot be used (a pitch, pin radius or plate that is not a
+    positive number, a part that is not a polygon)."""

@@ -1,0 +1,292 @@
+"""Modular fixtures (three pins on a lattice of holes and a clamp): every fixture found, against
+an independent brute force over finely sampled lattice angles; every clamp against the
+certified fixed-contact search; the geometry of every pin checked by GEOS."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+import formclosure as fc
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
+# a rectangle with a notch: parallel and opposite edges, a concave corner
+NOTCHED = [(0, 0), (4, 0), (4, 1.2), (2.6, 1.2), (2.6, 2.0), (0, 2.0)]
+
+
+def _keys(fixtures, size: float) -> set:
+    """Each fixture as its three locators' edges and touching points, rounded."""
+    out = set()
+    for locators in fixtures:
+        rows = sorted((e, round(x / size, 6), round(y / size, 6)) for e, (x, y) in locators)
+        out.add(tuple(rows))
+    return out
+
+
+def brute_force(part: fc.Polygon, pitch: float, r: float, margin: float, samples: int = 720):
+    """Every valid pose of three pins, found without the enumeration's algebra: for two pins on
+    two edges' grown lines at holes 0 and b, the translation at each sampled lattice angle
+    solves two equations; the third pin's signed distance to its grown line changes sign
+    between samples where a pose is, and bisection finds it.  Validity is checked on the
+    pose found: touching points within the usable edges, pins 2r apart, discs clear of the
+    part (shapely)."""
+    k, s0, s1, p0, p1 = part.usable_spans(margin)
+    m = -part.frame.inward[k]
+    g = np.einsum("ij,ij->i", m, p0) + r
+    d = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1)[:, None]
+    length = np.linalg.norm(p1 - p0, axis=1)
+    size = float(np.ptp(part.vertices, axis=0).max())
+    reach = float(np.max(np.linalg.norm(part.vertices[:, None] - part.vertices[None], axis=-1)))
+    reach += 2 * r
+    n = int(reach / pitch) + 1
+    grid = np.array(
+        [(i, j) for i in range(-n, n + 1) for j in range(-n, n + 1) if (i, j) != (0, 0)]
+    )
+    grid = grid[pitch * np.hypot(*grid.T) <= reach]
+    phi = np.linspace(0.0, 2 * np.pi, samples + 1)
+    poly = shapely.Polygon(part.vertices)
+    found = []
+
+    def turned(v, ang):  # d R(ang) v: ``ang`` broadcast against ``v[..., 0]``
+        cos, sin = np.cos(ang), np.sin(ang)
+        return pitch * np.stack(
+            [cos * v[..., 0] - sin * v[..., 1], sin * v[..., 0] + cos * v[..., 1]], axis=-1
+        )
+
+    def translation(e1, e2, b, ang):  # m1 . T = g1, m2 . (T + d R b) = g2: (S, 2)
+        a = np.array([m[e1], m[e2]])
+        rb = turned(b, ang)
+        rhs = np.stack([np.full_like(ang, g[e1]), g[e2] - rb @ m[e2]], axis=-1)
+        return np.linalg.solve(a, rhs.T).T
+
+    ends = np.stack([p0, p1], axis=1) + r * m[:, None, :]
+    far = np.linalg.norm(ends[:, None, :, None] - ends[None, :, None, :], axis=-1).max(axis=(2, 3))
+    tol = 1e-9 * size
+    for e1 in range(len(k)):
+        for e2 in range(len(k)):
+            if abs(m[e1, 0] * m[e2, 1] - m[e1, 1] * m[e2, 0]) < 1e-9:
+                continue  # (parallel: another pair of the same fixture is not)
+            for b in grid[pitch * np.hypot(*grid.T) <= far[e1, e2] + tol]:
+                # the third pin's holes c and edges e3 it can reach from the first two
+                near = pitch * np.hypot(*grid.T)[:, None] <= far[e1][None, :] + tol
+                near &= pitch * np.hypot(*(grid - b).T)[:, None] <= far[e2][None, :] + tol
+                near &= (grid != b).any(axis=1)[:, None]
+                ci, e3 = np.nonzero(near)
+                t = translation(e1, e2, b, phi)  # (S, 2)
+                third = t[:, None, :] + turned(grid[ci][None], phi[:, None])  # (S, P, 2)
+                res = np.einsum("spj,pj->sp", third, m[e3]) - g[e3]
+                h, pair = np.nonzero(np.sign(res[:-1]) * np.sign(res[1:]) <= 0)
+                if not len(h):
+                    continue
+                lo, hi = phi[h], phi[h + 1]
+                c, e3 = grid[ci[pair]], e3[pair]
+
+                def f(ang, e1=e1, e2=e2, b=b, c=c, e3=e3):  # pin 3's distance to its line
+                    third = translation(e1, e2, b, ang) + turned(c, ang)
+                    return np.einsum("sj,sj->s", third, m[e3]) - g[e3]
+
+                flo = f(lo)
+                for _ in range(50):  # bisection, every hit at once
+                    mid = 0.5 * (lo + hi)
+                    fm = f(mid)
+                    same = np.sign(fm) == np.sign(flo)
+                    lo, flo, hi = (
+                        np.where(same, mid, lo),
+                        np.where(same, fm, flo),
+                        np.where(same, hi, mid),
+                    )
+                ang = 0.5 * (lo + hi)
+                t0 = translation(e1, e2, b, ang)
+                centres = np.stack([t0, t0 + turned(b, ang), t0 + turned(c, ang)], axis=1)
+                edges = np.column_stack([np.full(len(h), e1), np.full(len(h), e2), e3])
+                touch = centres - r * m[edges]
+                s = np.einsum("hij,hij->hi", touch - p0[edges], d[edges])
+                ok = np.all((s >= -tol) & (s <= length[edges] + tol), axis=1)
+                holes = np.stack([np.zeros_like(c), np.broadcast_to(b, c.shape), c], axis=1)
+                apart = np.min(
+                    [np.hypot(*(holes[:, i] - holes[:, j]).T) for i, j in ((0, 1), (0, 2), (1, 2))],
+                    axis=0,
+                )
+                ok &= apart * pitch >= 2 * r - tol
+                clear = shapely.distance(poly, shapely.points(centres.reshape(-1, 2))).reshape(
+                    -1, 3
+                )
+                ok &= clear.min(axis=1) >= r - tol
+                for row in np.flatnonzero(ok):
+                    found.append(
+                        [
+                            (part.numbers[k[e]], tuple(p))
+                            for e, p in zip(edges[row], touch[row], strict=True)
+                        ]
+                    )
+    return _keys(found, size)
+
+
+def _api_keys(result, size):
+    return _keys([[(p.edge, p.point) for p in f.locators] for f in result.fixtures], size)
+
+
+@pytest.mark.parametrize(
+    "vertices, pitch, r, margin",
+    [(PAPER, 1.0, 0.2, 0.05), (NOTCHED, 1.0, 0.15, 0.0)],
+    ids=["paper", "notched"],
+)
+def test_every_fixture_the_brute_force_finds(vertices, pitch, r, margin):
+    part = fc.Polygon(vertices)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = fc.modular_fixtures(part, pitch, r, margin=margin, top=None)
+    size = float(np.ptp(part.vertices, axis=0).max())
+    brute = brute_force(part, pitch, r, margin)
+    listed = _api_keys(result, size)
+    assert result.count == len(listed) > 10
+    assert listed <= brute  # every listed fixture is a valid pose
+    # the brute force's others have no closure: no clamp on a dense sampling closes them
+    for key in sorted(brute - listed)[:40]:
+        points = [(x * size, y * size) for _, x, y in key]
+        assert _sampled_best_clamp(part, points, margin) <= 1e-12  # (Q of rounding: none)
+    assert result.stats["distinct"] == len(brute)
+
+
+def _sampled_best_clamp(part, points, margin, per_edge: int = 200) -> float:
+    """Q of the three contacts at ``points`` with a clamp at the best of ``per_edge`` points
+    on every usable edge (fc.quality: no enumeration code involved)."""
+    lam = part.torque_scale()
+    k, s0, s1, p0, p1 = part.usable_spans(margin)
+    frame = part.frame
+    fixed = []
+    for x, y in points:
+        e = int(
+            np.argmin(
+                [
+                    shapely.distance(shapely.LineString([a, b]), shapely.Point(x, y))
+                    for a, b in zip(p0, p1, strict=True)
+                ]
+            )
+        )
+        fixed.append((frame.angle[k[e]], lam * part.torque(np.array([x, y]), frame.inward[k[e]])))
+    u = np.linspace(0, 1, per_edge)
+    best = 0.0
+    for e in range(len(k)):
+        pts = p0[e] + u[:, None] * (p1[e] - p0[e])
+        tau = [lam * part.torque(p, frame.inward[k[e]]) for p in pts]
+        angles = np.array([[a for a, _ in fixed] + [frame.angle[k[e]]]] * per_edge)
+        torques = np.array([[t for _, t in fixed] + [t4] for t4 in tau])
+        best = max(best, float(np.max(fc.quality(angles, torques))))
+    return best
+
+
+def test_the_best_clamps_equal_the_certified_fixed_contact_search():
+    part = fc.Polygon(PAPER)
+    result = fc.modular_fixtures(part, 0.5, 0.1, margin=0.05, top=10)
+    assert result.status == "optimal" and result.count > 1000 and len(result.fixtures) == 10
+    qs = [f.quality for f in result.fixtures]
+    assert qs == sorted(qs, reverse=True)
+    poly = shapely.Polygon(part.vertices)
+    for f in result.fixtures:
+        grasp = fc.optimal_grasp(part, margin=0.05, fixed=[p.point for p in f.locators])
+        assert grasp.status == "optimal"
+        assert f.quality == pytest.approx(grasp.quality, rel=1e-9, abs=1e-12)
+        sampled = _sampled_best_clamp(part, [p.point for p in f.locators], 0.05)
+        assert sampled <= f.quality + 1e-12
+        centres = np.array([p.centre for p in f.locators])
+        holes = np.array([p.hole for p in f.locators])
+        assert np.allclose(f.to_plate(centres), 0.5 * holes, atol=1e-12)  # pins on holes
+        assert np.allclose(shapely.distance(poly, shapely.points(centres)), 0.1, atol=1e-12)
+        assert holes.min(axis=0).tolist() == [0, 0]
+
+
+def test_the_best_fixture_does_not_depend_on_where_the_part_is_drawn():
+    part = fc.Polygon(PAPER)
+    moved = fc.Polygon(np.asarray(PAPER) + (10.25, -3.5))
+    a = fc.modular_fixtures(part, 0.5, 0.1, margin=0.05, top=3)
+    b = fc.modular_fixtures(moved, 0.5, 0.1, margin=0.05, top=3)
+    assert a.count == b.count
+    assert [f.quality for f in a.fixtures] == pytest.approx(
+        [f.quality for f in b.fixtures], rel=1e-9
+    )
+
+
+def test_a_plate_keeps_the_holes_on_it_and_lowers_the_count():
+    part = fc.Polygon(NOTCHED)
+    free = fc.modular_fixtures(part, 1.0, 0.15, top=5)
+    small = fc.modular_fixtures(part, 1.0, 0.15, top=5, plate=(3.0, 2.0))
+    assert 0 < small.count < free.count
+    assert small.rejected["off the plate"] > 0
+    assert small.fixtures[0].quality <= free.fixtures[0].quality + 1e-12
+    for f in small.fixtures:
+        holes = np.array([p.hole for p in f.locators])
+        assert holes.min() >= 0 and holes[:, 0].max() <= 3 and holes[:, 1].max() <= 2
+
+
+def test_no_fixture_says_why_and_bad_kits_are_refused():
+    part = fc.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)])
+    none = fc.modular_fixtures(part, 10.0, 0.1)  # every other hole too far: no three pins
+    assert none.count == 0 and none.fixtures == [] and none.best is None
+    # pins of radius 5 round a unit square: two of three are always on one side or on two
+    # sides that meet, and then they overlap
+    crowded = fc.modular_fixtures(part, 1.0, 5.0)
+    assert crowded.count == 0 and crowded.rejected["pins overlap each other"] > 0
+    for kwargs, words in [
+        ({"pitch": 0.0, "pin_radius": 0.1}, "pitch must be a positive number"),
+        ({"pitch": 1.0, "pin_radius": -1}, "pin_radius must be a positive number"),
+        ({"pitch": 1.0, "pin_radius": 0.1, "top": 0}, "top must be"),
+        ({"pitch": 1.0, "pin_radius": 0.1, "plate": (1.0,)}, "plate must be"),
+    ]:
+        with pytest.raises(fc.InvalidKit, match=words):
+            fc.modular_fixtures(part, **kwargs)
+    with pytest.raises(fc.InvalidKit, match="planar part"):
+        fc.modular_fixtures(fc.EdgeTable([0, 2, 4], [0, 0, 0], [1, 1, 1]), 1.0, 0.1)
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "formclosure", *args], capture_output=True, text=True, cwd=ROOT
+    )
+
+
+def test_the_command_line(tmp_path):
+    done = _cli(
+        "modular",
+        "examples/paper_object.json",
+        "--pitch",
+        "0.5",
+        "--pin-radius",
+        "0.1",
+        "--margin",
+        "0.05",
+        "--top",
+        "3",
+        "--json",
+        "--plot",
+        str(tmp_path / "m.png"),
+    )
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["status"] == "optimal" and doc["count"] > 1000 and len(doc["fixtures"]) == 3
+    best = doc["fixtures"][0]
+    assert set(best) == {"quality", "pose", "locators", "clamp"}
+    assert set(best["pose"]) == {"angle", "translation"}
+    assert [set(p) >= {"hole", "edge", "point"} for p in best["locators"]] == [True] * 3
+    assert (tmp_path / "m.png").stat().st_size > 10_000
+    text = _cli("modular", "examples/paper_object.json", "--pitch", "0.5", "--pin-radius", "0.1")
+    assert text.returncode == 0 and "valid fixtures with closure" in text.stdout
+    for bad, words in [
+        (["--pitch", "0", "--pin-radius", "0.1"], "expected a positive number"),
+        (["--pitch", "1", "--pin-radius", "0.1", "--plate", "3"], "W,H"),
+        (["--pin-radius", "0.1"], "--pitch"),
+    ]:
+        done = _cli("modular", "examples/paper_object.json", *bad)
+        assert done.returncode == 2 and words in done.stderr
+        assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) <= 3
+    solid = _cli("modular", "examples/bracket_3d.stl", "--pitch", "10", "--pin-radius", "3")
+    assert solid.returncode == 2 and "planar part" in solid.stderr
+    assert len(solid.stderr.strip().splitlines()) == 1
