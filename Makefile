@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench bench-solids bench-threads lint browser fuzz wheel
+.PHONY: install generate test demo bench bench-solids bench-threads bench-modular lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -45,6 +45,11 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
 	$(PY) benchmarks/solids.py
+	$(PY) benchmarks/modular.py
+
+# the modular fixture bench alone (benchmarks/results/modular.md)
+bench-modular: $(STAMP)
+	$(PY) benchmarks/modular.py
 
 # the threads rows alone, quiet and under load (benchmarks/results/threads.md)
 bench-threads: $(STAMP)

@@ -290,3 +290,23 @@ def test_the_command_line(tmp_path):
     solid = _cli("modular", "examples/bracket_3d.stl", "--pitch", "10", "--pin-radius", "3")
     assert solid.returncode == 2 and "planar part" in solid.stderr
     assert len(solid.stderr.strip().splitlines()) == 1
+
+
+def test_jupyter_and_the_report_show_the_fixtures(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    result = fc.modular_fixtures(fc.Polygon(PAPER), 0.5, 0.1, margin=0.05, top=4)
+    svg = ET.fromstring(result._repr_svg_())
+    pins = [c for c in svg.iter("{http://www.w3.org/2000/svg}circle") if c.get("fill") == "#1f77b4"]
+    assert len(pins) == 3  # the best fixture's three pins, on the plate's holes
+    assert f"{result.fixtures[0].quality:.7f}" in result._repr_html_()
+    assert result._repr_html_().count("<tr>") == 1 + 4  # the table of the best four
+    none = fc.modular_fixtures(fc.Polygon(PAPER), 10.0, 0.1)
+    assert "no valid fixture" in none._repr_svg_()
+    report = tmp_path / "kit.html"
+    done = _cli("modular", "examples/paper_object.json", "--pitch", "0.5", "--pin-radius", "0.1",
+                "--margin", "0.05", "--top", "4", "--html", str(report))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    text = report.read_text()
+    assert f"{result.count} valid fixtures with closure" in text
+    assert text.count("<svg") == 4 and "ruled out: a pin overlaps the part" in text

@@ -437,6 +437,9 @@ def _modular_options(modular: Parser) -> None:
     )  # fmt: skip
     modular.add_argument("--json", action="store_true", help="print the fixtures as JSON")
     modular.add_argument(
+        "--html", metavar="FILE", help="write a self-contained HTML report of the fixtures"
+    )
+    modular.add_argument(
         "--plot", metavar="FILE",
         help="draw the best fixture on the plate and the next ones small (.png, .svg or .pdf)",
     )  # fmt: skip
@@ -1057,8 +1060,16 @@ def _modular(args) -> int:
         notes.append(_no_fixture_line(result))
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
+    doc = modular_document(args.part, result, lam, notes)
+    if args.html:
+        from formclosure.app.batch import version
+        from formclosure.app.report import modular_html_report
+
+        text = modular_html_report(doc, result, notes, args.command_line, version())
+        Path(args.html).write_text(text, encoding="utf-8")
+        print(f"report: {args.html}", file=sys.stderr)
     if args.json:
-        print(json.dumps(modular_document(args.part, result, lam, notes)))
+        print(json.dumps(doc))
     else:
         _print_modular(args.part, result)
     if args.plot and result.fixtures:

@@ -175,6 +175,47 @@ def solid_html_report(doc: dict, result, notes=(), command: str = "", version: s
     return "\n".join(parts + _tail(doc, notes, command, version))
 
 
+def modular_html_report(doc: dict, result, notes=(), command: str = "", version: str = "") -> str:
+    """The report of a modular kit's fixtures: the best on the plate, the next ones small, the
+    table of the best, what was ruled out and why."""
+    from formclosure.display.modular_picture import fixture_svg, fixtures_table, kit_svg
+
+    name = html.escape(str(doc.get("part", "part")))
+    if result.fixtures:
+        summary = (
+            f"{doc['count']} valid fixtures with closure; the best Q = "
+            f"{result.fixtures[0].quality:.7f} ({html.escape(doc['status'])}: no valid fixture "
+            f"outside the list below has a higher Q than its last)"
+        )
+    else:
+        summary = "<span class='bad'>no valid fixture with closure</span>"
+    parts = _head(name, summary)
+    parts.append(f"<div class='views'>{_inline(kit_svg(result, 460))}</div>")
+    if len(result.fixtures) > 1:
+        small = "".join(_inline(fixture_svg(result, f, 230, f"#{n}  Q {f.quality:.6f}"))
+                        for n, f in enumerate(result.fixtures[1:6], 2))  # fmt: skip
+        parts.append(f"<div class='views'>{small}</div>")
+    if result.fixtures:
+        parts += ["<h2>Fixtures</h2>", fixtures_table(result, len(result.fixtures))]
+        parts.append(
+            "<p>turn: of the part on the plate (plate point = R(turn) part point + "
+            "translation); hole (i, j): at (i d, j d); points in the part's coordinates.</p>"
+        )
+    facts = {
+        "pitch": doc["pitch"],
+        "pin radius": doc["pin_radius"],
+        "margin": doc["margin"],
+        "plate": "unbounded"
+        if doc["plate"] is None
+        else " x ".join(f"{x:g}" for x in doc["plate"]),
+        "torque scale (lambda)": doc["torque_scale"],
+    }
+    facts.update({f"ruled out: {k}": v for k, v in doc["rejected"].items()})
+    facts.update({f"enumeration: {k}": v for k, v in doc["stats"].items()})
+    parts += ["<h2>Kit and enumeration</h2>", _values(facts)]
+    return "\n".join(parts + _tail(doc, notes, command, version))
+
+
 def index_html(rows: list[dict], reports: dict[str, str], command: str, version: str) -> str:
     """The index of a batch's reports: one line per part, linked to its report."""
     head = "<tr><th>part</th><th>status</th><th>Q</th><th>gap</th><th>edges</th></tr>"

@@ -108,6 +108,18 @@ class ModularResult:
     def best(self) -> ModularFixture | None:
         return self.fixtures[0] if self.fixtures else None
 
+    def _repr_svg_(self) -> str:
+        """The best fixture on the plate, in Jupyter."""
+        from formclosure.display.modular_picture import kit_svg
+
+        return kit_svg(self)
+
+    def _repr_html_(self) -> str:
+        """The best fixture on the plate and the table of the best, in Jupyter."""
+        from formclosure.display.modular_picture import fixtures_table, kit_svg
+
+        return f"<div>{kit_svg(self)}</div>" + (fixtures_table(self) if self.fixtures else "")
+
 
 def _positive(name: str, value) -> float:
     try:
