@@ -310,3 +310,46 @@ def test_jupyter_and_the_report_show_the_fixtures(tmp_path):
     text = report.read_text()
     assert f"{result.count} valid fixtures with closure" in text
     assert text.count("<svg") == 4 and "ruled out: a pin overlaps the part" in text
+
+
+def test_a_batch_of_parts_with_one_kit(tmp_path):
+    from formclosure.app.batch import solve_many
+
+    out = tmp_path / "kit.csv"
+    parts = [str(ROOT / "examples" / n) for n in ("bracket.dxf", "bracket_3d.stl")]
+    rows = solve_many(parts, out=out, pitch=25, pin_radius=6, reports=tmp_path / "html")
+    bracket, solid = rows
+    alone = fc.modular_fixtures(fc.read_part(parts[0])[0], 25, 6, top=1)
+    assert bracket["status"] == "optimal" and not bracket["error"]
+    assert bracket["kit_count"] == alone.count
+    assert bracket["quality"] == pytest.approx(alone.best.quality, rel=1e-12)
+    holes = [(bracket[f"c{k}_hole_i"], bracket[f"c{k}_hole_j"]) for k in (1, 2, 3)]
+    assert holes == [p.hole for p in alone.best.locators]
+    assert bracket["c4_edge"] == alone.best.clamp.label and bracket["c4_hole_i"] is None
+    assert bracket["kit_angle"] == pytest.approx(alone.best.angle)
+    assert "modular fixtures need a planar outline" in solid["error"]
+    assert any(p.name.startswith("bracket.dxf") for p in (tmp_path / "html").iterdir())
+    again = solve_many(parts, out=out, pitch=25, pin_radius=6)  # resumed: nothing solved again
+    assert [r["solved_at"] for r in again] == [r["solved_at"] for r in rows]
+    other = solve_many(parts[:1], out=out, pitch=20, pin_radius=6)  # another kit: solved
+    assert other[0]["opt_pitch"] == "20.0" and other[0]["kit_count"] != bracket["kit_count"]
+    for args, words in [
+        (["--modular", "--pitch", "25"], "--modular needs --pitch D and --pin-radius R"),
+        (["--pitch", "25", "--pin-radius", "6"], "go with --modular"),
+    ]:
+        done = _cli("batch", parts[0], "--out", str(tmp_path / "x.csv"), *args)
+        assert done.returncode == 2 and words in done.stderr
+
+
+def test_a_kit_too_fine_is_refused_or_stopped_in_time():
+    part = fc.read_part(ROOT / "examples" / "bracket.dxf")[0]
+    with pytest.raises(fc.LimitExceeded, match="use a coarser pitch"):
+        fc.modular_fixtures(part, 2.0, 0.5)
+    late = fc.modular_fixtures(part, 2.0, 0.5, time_limit=1.0, top=1)
+    assert late.status == "time limit" and late.upper_bound_rest == float("inf")
+    assert late.stats["edges_done"] < late.stats["usable_edges"]
+    small = fc.Polygon([(0, 0), (0.4, 0), (0.4, 0.3), (0, 0.3)])  # smaller than the pitch
+    tiny = fc.modular_fixtures(small, 1.0, 0.4)
+    assert tiny.status == "optimal" and tiny.count == len(
+        fc.modular_fixtures(small, 1.0, 0.4, top=None).fixtures
+    )

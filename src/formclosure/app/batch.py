@@ -25,6 +25,8 @@ from functools import cache
 from glob import glob
 from pathlib import Path
 
+import numpy as np
+
 from formclosure.app.document import (
     SolveOptions,
     StatusLine,
@@ -32,6 +34,7 @@ from formclosure.app.document import (
     no_grasp_message,
     solve_document,
     solve_file,
+    solve_kit,
 )
 from formclosure.base.backend import check_threads, cores
 from formclosure.base.errors import BatchError, FormClosureError
@@ -56,6 +59,8 @@ CONTACT_COLUMNS = (
     ("torque", "float64"),  # planar contacts only
     ("source", "string"),
     ("fixed", "bool"),  # placed by the designer (--fix)
+    ("hole_i", "int64"),  # a modular fixture's locator: its hole (i, j) on the plate
+    ("hole_j", "int64"),
 )
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("file", "string"),
@@ -70,6 +75,10 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("worst_case_quality", "float64"),  # with a tolerance
     ("nominal_optimum", "float64"),  # with a tolerance
     ("torque_scale", "float64"),  # the lambda used
+    ("kit_count", "int64"),  # batch --modular: the valid fixtures with closure,
+    ("kit_angle", "float64"),  # and the best's pose: plate = R(angle) part + (tx, ty)
+    ("kit_tx", "float64"),
+    ("kit_ty", "float64"),
     *[(f"c{k}_{name}", kind) for k in range(1, CONTACTS + 1) for name, kind in CONTACT_COLUMNS],
     ("stats_search", "string"),
     ("stats_edge_sets", "int64"),
@@ -171,6 +180,11 @@ def solve_row(
     start = time.perf_counter()
     row = _base_row(path, digest, options)
     try:
+        if options.modular:
+            _fill_kit(row, path, solve_kit(path, options), report)
+            row["total_s"] = time.perf_counter() - start
+            row["solved_at"] = datetime.now(UTC).isoformat(timespec="seconds")
+            return row
         solved = solve_file(path, options, threads=threads)
     except FormClosureError as exc:
         row.update(status="error", error=file_error(path, str(exc)))
@@ -206,6 +220,58 @@ def solve_row(
     row["total_s"] = time.perf_counter() - start
     row["solved_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     return row
+
+
+def _fill_kit(row: dict, path: str, solved, report: str | None) -> None:
+    """A modular kit's row: the count, the best fixture's Q and pose, its three locators
+    (``c1``-``c3``, with their holes) and its clamp (``c4``); ``c5``-``c7`` empty."""
+    from formclosure.app.document import modular_document
+
+    result = solved.result
+    doc = modular_document(path, result, solved.lam, solved.notes)
+    best = result.best
+    row.update(
+        status=result.status,
+        form_closure=best is not None,
+        quality=best.quality if best is not None else 0.0,
+        upper_bound_global=result.upper_bound_rest if result.status != "optimal" else None,
+        torque_scale=solved.lam,
+        kit_count=result.count,
+        read_s=solved.read_seconds,
+        solve_s=solved.solve_seconds,
+        notes="; ".join(solved.notes) or None,
+        stats_search="modular",
+    )
+    if best is not None:
+        part, frame = result.part, result.part.frame
+        row.update(kit_angle=best.angle, kit_tx=best.translation[0], kit_ty=best.translation[1])
+        contacts = [(p.label, p.edge, p.point, p.hole) for p in best.locators]
+        contacts.append((best.clamp.label, best.clamp.edge, best.clamp.point, None))
+        for k, (label, number, point, hole) in enumerate(contacts, start=1):
+            normal = frame.inward[part.labels.index(label)]
+            row.update(
+                {
+                    f"c{k}_edge": label,
+                    f"c{k}_number": number,
+                    f"c{k}_x": point[0],
+                    f"c{k}_y": point[1],
+                    f"c{k}_nx": float(normal[0]),
+                    f"c{k}_ny": float(normal[1]),
+                    f"c{k}_torque": solved.lam * part.torque(np.asarray(point), normal),
+                    f"c{k}_fixed": hole is not None,  # the pins are the fixed locators
+                    f"c{k}_hole_i": None if hole is None else hole[0],
+                    f"c{k}_hole_j": None if hole is None else hole[1],
+                }
+            )
+    else:
+        reasons = ", ".join(f"{n} {why}" for why, n in result.rejected.items() if n)
+        row["error"] = f"{path}: no valid fixture with closure" + (
+            f" ({reasons})" if reasons else ""
+        )
+    if report is not None:
+        from formclosure.app.report import modular_html_report
+
+        row["_report"] = modular_html_report(doc, result, solved.notes, report, version())
 
 
 def _fill(row: dict, path: str, solved, options: SolveOptions) -> None:
@@ -463,7 +529,8 @@ def solve_many(
             workers are the parallelism).
         options: as ``formclosure solve``: ``margin``, ``torque_scale``, ``chord_tolerance``,
             ``join_tolerance``, ``layer``, ``path_id``, ``search``, ``time_limit``,
-            ``tolerance``, ``boxes``.
+            ``tolerance``, ``boxes``; ``pitch``, ``pin_radius`` and ``plate`` for a modular
+            kit's fixtures instead (``formclosure batch --modular``).
 
     Returns:
         One row per part file, in the order of ``paths`` (skipped parts included).

@@ -402,6 +402,22 @@ def _batch_options(batch: Parser) -> None:
         help="write an HTML report per part solved in this run into DIR, and DIR/index.html",
     )
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.add_argument(
+        "--modular",
+        action="store_true",
+        help="each part's modular fixtures (formclosure modular) instead of its optimal grasp: "
+        "the row holds the count and the best fixture (c1-c3 the pins with their holes, c4 "
+        "the clamp); needs --pitch and --pin-radius",
+    )
+    batch.add_argument(
+        "--pitch", type=_positive, metavar="D", help="--modular: the lattice's pitch"
+    )
+    batch.add_argument(
+        "--pin-radius", type=_positive, metavar="R", help="--modular: the pins' radius"
+    )
+    batch.add_argument(
+        "--plate", type=_plate, metavar="W,H", help="--modular: the holes within [0, W] x [0, H]"
+    )
 
 
 def _plate(text: str) -> tuple[float, float]:
@@ -700,6 +716,9 @@ def _options(args) -> SolveOptions:
         fixed=tuple(getattr(args, "fixed", ())),
         friction=getattr(args, "friction", 0.0),
         contacts=getattr(args, "contacts", None) or 4,
+        pitch=getattr(args, "pitch", None),
+        pin_radius=getattr(args, "pin_radius", None),
+        plate=getattr(args, "plate", None),
     )
 
 
@@ -977,6 +996,11 @@ def _batch(args) -> int:
 
     if args.scheduler and args.workers:
         raise UsageError("formclosure batch: give --workers or --scheduler, not both")
+    kit = (args.pitch, args.pin_radius, args.plate)
+    if args.modular and (args.pitch is None or args.pin_radius is None):
+        raise UsageError("formclosure batch: --modular needs --pitch D and --pin-radius R")
+    if not args.modular and any(x is not None for x in kit):
+        raise UsageError("formclosure batch: --pitch, --pin-radius and --plate go with --modular")
     ResultsFile(args.out)  # the output format, before any cluster starts
     client = connect(args.scheduler) if args.scheduler else None
     workers = None if client else (args.workers or os.cpu_count() or 1)
@@ -1091,14 +1115,17 @@ def _no_fixture_line(result) -> str:
 
 
 def _print_modular(path: str, result) -> None:
+    rest = ""
+    if result.status != "optimal":
+        rest = (
+            f", the rest at most Q {result.upper_bound_rest:.7f}"
+            if np.isfinite(result.upper_bound_rest)
+            else f", the enumeration stopped after {result.stats['edges_done']} of "
+            f"{result.stats['usable_edges']} edges"
+        )
     print(
         f"{path}: {result.count} valid fixtures with closure (pitch {result.pitch:g}, pin "
-        f"radius {result.pin_radius:g}); status {result.status}"
-        + (
-            f", the rest at most Q {result.upper_bound_rest:.7f}"
-            if result.status != "optimal"
-            else ""
-        )
+        f"radius {result.pin_radius:g}); status {result.status}{rest}"
     )
     if not result.fixtures:
         return

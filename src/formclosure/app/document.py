@@ -76,6 +76,9 @@ class SolveOptions:
     fixed: tuple[tuple[float, ...], ...] = ()  # (x, y) on an outline, (x, y, z) on a solid
     friction: float = 0.0  # the coefficient mu of every contact
     contacts: int = 4  # how many contacts (a solid: 7, whatever this says when it is 4)
+    pitch: float | None = None  # a modular kit (batch --modular): the lattice's pitch,
+    pin_radius: float | None = None  # the pins' radius
+    plate: tuple[float, float] | None = None  # and the plate, (W, H)
 
     def __post_init__(self) -> None:
         def number(name, value, low, strict, optional=True):
@@ -90,6 +93,19 @@ class SolveOptions:
         number("chord_tolerance", self.chord_tolerance, 0.0, True, optional=False)
         number("join_tolerance", self.join_tolerance, 0.0, True)
         number("time_limit", self.time_limit, 0.0, True)
+        number("pitch", self.pitch, 0.0, True)
+        number("pin_radius", self.pin_radius, 0.0, True)
+        if (self.pitch is None) != (self.pin_radius is None):
+            raise FormClosureError("a modular kit needs both its pitch and its pin radius")
+        if self.plate is not None:
+            if self.pitch is None:
+                raise FormClosureError("option plate: a plate needs a modular kit (its pitch)")
+            plate = tuple(self.plate)
+            if len(plate) != 2:
+                raise FormClosureError(f"option plate: (width, height), got {self.plate!r}")
+            for value in plate:
+                number("plate", value, 0.0, True)
+            object.__setattr__(self, "plate", plate)
         if self.tolerance is not None:
             check_length(self.tolerance)
         if self.torque_scale != "radius":
@@ -107,6 +123,11 @@ class SolveOptions:
             object.__setattr__(self, name, _tuples(getattr(self, name)))
         if self.allowed_edges is not None:
             object.__setattr__(self, "allowed_edges", tuple(self.allowed_edges))
+
+    @property
+    def modular(self) -> bool:
+        """A modular kit's fixtures (``modular_fixtures``) instead of the optimal grasp."""
+        return self.pitch is not None
 
     @property
     def frictional(self) -> bool:
@@ -231,6 +252,44 @@ def solve_file(path, options: SolveOptions, progress=None, threads=None) -> Part
     return PartSolution(part, result, lam, robust, notes, read_seconds, solve_seconds)
 
 
+KIT_TOP = 10  # the fixtures a batch's report lists (its row holds the best)
+
+
+@dataclass(frozen=True)
+class KitSolution:
+    """A part read and its modular kit's fixtures enumerated (``formclosure batch
+    --modular``): the part, the ``ModularResult``, the lambda used and the notes."""
+
+    part: Polygon
+    result: object
+    lam: float
+    notes: list[str]
+    read_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+
+def solve_kit(path, options: SolveOptions) -> KitSolution:
+    """Read a part file and enumerate its modular kit's fixtures, the best ``KIT_TOP``."""
+    from formclosure.modular.fixtures import modular_fixtures
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        start = time.perf_counter()
+        part, notes = read(path, options)
+        read_seconds = time.perf_counter() - start
+        if not isinstance(part, Polygon):
+            kind = "a solid" if isinstance(part, Polyhedron) else "an edge table, not an outline"
+            raise FormClosureError(f"{path} is {kind}: modular fixtures need a planar outline")
+        lam = part.torque_scale(default_torque_scale(part, options.torque_scale))
+        result = modular_fixtures(
+            part, options.pitch, options.pin_radius, options.margin, KIT_TOP, options.plate,
+            options.time_limit, lam,
+        )  # fmt: skip
+    notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
+    solve_seconds = time.perf_counter() - start - read_seconds
+    return KitSolution(part, result, lam, notes, read_seconds, solve_seconds)
+
+
 def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
     """A solid part: the options that apply to it, checked, and its seven-locator fixture."""
     from formclosure.solids.optimal import optimal_grasp as solid_grasp
@@ -325,7 +384,9 @@ def modular_document(path: str, result, lam: float, notes: list[str]) -> dict:
         "margin": result.margin,
         "plate": None if result.plate is None else list(result.plate),
         "torque_scale": lam,
-        "upper_bound_rest": result.upper_bound_rest,
+        "upper_bound_rest": (
+            result.upper_bound_rest if math.isfinite(result.upper_bound_rest) else None
+        ),  # (None: the enumeration did not finish)
         "fixtures": [
             {
                 "quality": f.quality,

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formclosure.base.errors import InvalidKit
+from formclosure.base.errors import InvalidKit, LimitExceeded
 from formclosure.generated.numpy import faces as faces_kernels
 from formclosure.geometry.polygon import Polygon
 from formclosure.modular.clamp import (
@@ -38,6 +38,8 @@ from formclosure.modular.clamp import (
 )
 from formclosure.modular.poses import first_quadrant, lattice_vectors, poses, segment_gaps
 
+MAX_REACH = 200  # pitches two pins may be apart: ~126,000 lattice vectors
+MAX_PAIRS = 2e9  # places of the second and third pins to join (a few minutes)
 SIZE_TOL = 1e-9  # of the part's size: a touching point this far past a usable end still counts
 KEY_DIGITS = 7  # the same fixture: touching points equal to 1e-7 of the part's size
 CHUNK = 200_000  # candidate poses solved at once
@@ -89,7 +91,9 @@ class ModularResult:
 
     ``count``: distinct valid fixtures with closure (Q > 0); ``status``: "optimal" (no valid
     fixture outside ``fixtures`` has a higher Q than the last listed) or "time limit" (then
-    ``upper_bound_rest`` bounds the Q of those not solved); ``rejected``: the poses of three
+    ``upper_bound_rest`` bounds the Q of those not solved, ``inf`` when the enumeration itself
+    did not finish: ``stats["edges_done"]`` of the usable edges were taken as the first
+    locator's); ``rejected``: the poses of three
     pins touching three edges that were not valid, by reason."""
 
     fixtures: list[ModularFixture]
@@ -175,8 +179,10 @@ def modular_fixtures(
         top: how many fixtures to list (the best ``top``, proven); None: every fixture with
             closure (every clamp solved).
         plate: ``(W, H)``: every pin's hole within ``[0, W] x [0, H]``; unbounded if None.
-        time_limit: seconds for solving clamps; past it the status is "time limit" and
-            ``upper_bound_rest`` bounds what was not solved.
+        time_limit: seconds for the whole enumeration; past it the status is "time limit"
+            and ``upper_bound_rest`` bounds what was not solved (``inf`` if poses were left
+            unenumerated).  Without one, a kit too fine for the part (more than ``MAX_PAIRS``
+            places of pins to join) is refused (``LimitExceeded``).
         torque_scale: lambda of Q, as in ``optimal_grasp`` (the radius by default).
 
     Returns:
@@ -194,9 +200,18 @@ def modular_fixtures(
     g0, g1 = p0 + r * m, p1 + r * m  # where the pins' centres can be
     least, greatest = segment_gaps(g0, g1)
     reach = float(greatest.max()) + tol if len(k) else 0.0
+    if reach > MAX_REACH * pitch:
+        raise LimitExceeded(
+            f"pitch {pitch:g} is too fine for this part: its pins can be {reach:.4g} apart, "
+            f"{reach / pitch:.0f} pitches (at most {MAX_REACH}); use a pitch of at least "
+            f"{reach / MAX_REACH:.3g}"
+        )
     vectors = lattice_vectors(reach, pitch)
     stats = {"usable_edges": int(len(k)), "lattice_vectors": int(len(vectors))}
-    found = _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats)
+    deadline = None if time_limit is None else start + time_limit
+    found = _enumerate(
+        part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats, deadline
+    )
     rejected = found.pop("rejected")
     keys, touch, edges, holes, phi, centres = (
         found[x] for x in ("keys", "touch", "edges", "holes", "phi", "centres")
@@ -238,7 +253,7 @@ def modular_fixtures(
             kth = np.partition(got_q[order[:solved]], solved - top)[solved - top]
             if kth >= bound[order[solved]]:  # no clamp left can beat the K-th best
                 break
-        if time_limit is not None and time.perf_counter() - start > time_limit:
+        if solved and time_limit is not None and time.perf_counter() - start > time_limit:
             status, rest = "time limit", float(bound[order[solved]])
             break
         rows = order[solved : solved + BATCH]
@@ -252,6 +267,8 @@ def modular_fixtures(
         for q, i, j, u in (best if top is None else best[:top])
         if q > NIL
     ]
+    if stats["edges_done"] < len(k):  # the enumeration stopped at the time limit
+        status, rest = "time limit", math.inf
     stats.update(clamps_solved=solved, seconds=time.perf_counter() - start)
     return ModularResult(
         fixtures, int(closed.sum()), status, pitch, r, float(margin), plate, rest,
@@ -259,17 +276,21 @@ def modular_fixtures(
     )  # fmt: skip
 
 
-def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats):
-    """Steps 1-4: the distinct valid fixtures' locators (closure not yet checked)."""
+def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats, deadline):
+    """Steps 1-4: the distinct valid fixtures' locators (closure not yet checked); past the
+    ``deadline`` the edges not yet taken as the first locator's are left (``stats``
+    says how many were done)."""
     import shapely
 
     u = len(k)
     lengths = pitch * np.hypot(vectors[:, 0], vectors[:, 1])
     quad = np.flatnonzero(first_quadrant(vectors))
-    # 1: pins on edges i and j can be pitch |v| apart
-    fits = (lengths[None, None, :] >= least[..., None] - tol) & (
-        lengths[None, None, :] <= greatest[..., None] + tol
-    )  # (U, U, V)
+
+    def fits(e: int) -> np.ndarray:  # 1: pins on edges e and j can be pitch |v| apart (U, V)
+        return (lengths[None, :] >= least[e][:, None] - tol) & (
+            lengths[None, :] <= greatest[e][:, None] + tol
+        )
+
     d = p1 - p0
     span = np.linalg.norm(d, axis=1)
     direction = d / np.where(span > 0, span, 1.0)[:, None]
@@ -279,16 +300,31 @@ def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plat
     rejected = {"pins overlap each other": 0, "a pin overlaps the part": 0, "off the plate": 0}
     out = {x: [] for x in ("touch", "edges", "holes", "phi", "centres")}
     candidates = poses_found = 0
+    work = [
+        np.count_nonzero(fits(e)[e:][:, quad]) * np.count_nonzero(fits(e)[e:]) for e in range(u)
+    ]  # (pairs of the second and third pins' places to join, per first edge)
+    if deadline is None and sum(work) > MAX_PAIRS:
+        raise LimitExceeded(
+            f"pitch {pitch:g} with pins of radius {r:g} leaves {sum(work):.3g} pairs of pin "
+            f"places to try on this part (at most {MAX_PAIRS:.0e} without a time limit): use a "
+            "coarser pitch, or give a time limit for what it finds in that time"
+        )
+    stats["edges_done"] = 0
+    late = False
     for e1 in range(u):
+        if late:
+            break
         # pin 2 on e2 >= e1 at b (first quadrant), pin 3 on e3 >= e2 at c
-        e2, bi = np.nonzero(fits[e1][:, quad])
+        reach = fits(e1)
+        e2, bi = np.nonzero(reach[:, quad])
         keep = e2 >= e1
         e2, b = e2[keep], vectors[quad[bi[keep]]]
-        e3, c = np.nonzero(fits[e1])
+        e3, c = np.nonzero(reach)
         c = vectors[c]
-        if not len(e2) or not len(e3):
-            continue
-        for lo in range(0, len(e2), max(1, CHUNK // max(len(e3), 1))):
+        for lo in range(0, len(e2) if len(e3) else 0, max(1, CHUNK // max(len(e3), 1))):
+            if deadline is not None and time.perf_counter() > deadline:
+                late = True
+                break
             sl = slice(lo, lo + max(1, CHUNK // max(len(e3), 1)))
             a2, b2 = e2[sl, None], b[sl, None, :]
             gap = pitch * np.hypot(*(c[None, :, :] - b2).transpose(2, 0, 1))
@@ -332,6 +368,7 @@ def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plat
             out["holes"].append(holes[good])
             out["phi"].append(phi[good])
             out["centres"].append(centres[good])
+        stats["edges_done"] = e1 if late else e1 + 1
     cat = {
         x: np.concatenate(v) if v else np.zeros((0,) + shape)
         for (x, v), shape in zip(out.items(), [(3, 2), (3,), (3, 2), (), (3, 2)], strict=True)
