@@ -156,22 +156,26 @@ def test_every_fixture_the_brute_force_finds(vertices, pitch, r, margin):
     assert result.stats["distinct"] == len(brute)
 
 
-def _sampled_best_clamp(part, points, margin, per_edge: int = 200) -> float:
-    """Q of the three contacts at ``points`` with a clamp at the best of ``per_edge`` points
-    on every usable edge (fc.quality: no enumeration code involved)."""
+def _sampled_best_clamp(part, points, margin, per_edge: int = 200, edges=None) -> float:
+    """Q of the three contacts at ``points`` (on ``edges``, 0-based numbers; else the nearest
+    usable edge's) with a clamp at the best of ``per_edge`` points on every usable edge
+    (fc.quality: no enumeration code involved)."""
     lam = part.torque_scale()
     k, s0, s1, p0, p1 = part.usable_spans(margin)
     frame = part.frame
     fixed = []
-    for x, y in points:
-        e = int(
-            np.argmin(
-                [
-                    shapely.distance(shapely.LineString([a, b]), shapely.Point(x, y))
-                    for a, b in zip(p0, p1, strict=True)
-                ]
+    for n, (x, y) in enumerate(points):
+        if edges is not None:
+            e = [part.numbers[j] for j in k].index(edges[n])
+        else:
+            e = int(
+                np.argmin(
+                    [
+                        shapely.distance(shapely.LineString([a, b]), shapely.Point(x, y))
+                        for a, b in zip(p0, p1, strict=True)
+                    ]
+                )
             )
-        )
         fixed.append((frame.angle[k[e]], lam * part.torque(np.array([x, y]), frame.inward[k[e]])))
     u = np.linspace(0, 1, per_edge)
     best = 0.0
@@ -353,3 +357,16 @@ def test_a_kit_too_fine_is_refused_or_stopped_in_time():
     assert tiny.status == "optimal" and tiny.count == len(
         fc.modular_fixtures(small, 1.0, 0.4, top=None).fixtures
     )
+
+
+def test_a_pin_touching_at_a_corner_is_a_locator():
+    square = fc.Polygon([(0, 0), (2, 0), (2, 2), (0, 2)])
+    kit = fc.modular_fixtures(square, 1.0, 1.0, top=None)  # pins of radius 1 on a unit lattice
+    corners = {tuple(v) for v in square.vertices.tolist()}
+    at_corner = [f for f in kit.fixtures if any(p.point in corners for p in f.locators)]
+    assert at_corner and kit.count > len(at_corner)
+    for f in at_corner[:5]:  # the clamp as good as the best of a dense sampling, and no better
+        sampled = _sampled_best_clamp(
+            square, [p.point for p in f.locators], 0.0, edges=[p.edge for p in f.locators]
+        )
+        assert sampled <= f.quality + 1e-12 and sampled >= f.quality - 1e-3

@@ -344,7 +344,8 @@ def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plat
             touch = centres - r * m[trip]
             s = np.einsum("kij,kij->ki", touch - p0[trip], direction[trip])
             on = np.all((s >= -tol) & (s <= span[trip] + tol), axis=1)
-            s = np.clip(s, 0.0, span[trip])
+            s = np.clip(s, 0.0, span[trip])  # (a touch within tol of an end: at the end)
+            s = np.where(s <= tol, 0.0, np.where(s >= span[trip] - tol, span[trip], s))
             touch = p0[trip] + s[..., None] * direction[trip]
             # 3: valid
             apart = (
