@@ -221,3 +221,44 @@ def test_class_upper_bound_is_never_below_the_class_optimum():
         assert at_start[k] >= q_true - 1e-12, k
     # at converged optima the bound is tight
     assert np.median(at_optimum[ipm.converged] - q_ipm[ipm.converged]) < 1e-10
+
+
+def test_a_first_solve_loads_no_scipy_linalg():
+    """The compiled interior point finds LAPACK in the OpenBLAS NumPy links (no import of
+    scipy.linalg, a fresh process's 0.15-0.4 s): the bracket's search needs it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if backend_in_use() != "compiled":
+        pytest.skip("the compiled core is not built")
+    code = (
+        "import sys, warnings, formclosure as fc\n"
+        "warnings.simplefilter('ignore')\n"
+        "from formclosure.edge.kernels import _interior_point as ip\n"
+        "part, _ = fc.read_part('examples/bracket.dxf')\n"
+        "g = fc.optimal_grasp(part)\n"
+        "print(g.status, ip.lapack_in_use(), 'scipy.linalg' in sys.modules,"
+        " 'scipy.optimize' in sys.modules)"
+    )
+    code += "\nprint(repr(g.quality), g.edges, g.stats['solved'], g.stats['bounded'])"
+    root = Path(__file__).resolve().parent.parent
+
+    def run(**env):
+        import os
+
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              cwd=root, env={**os.environ, **env})  # fmt: skip
+        return done.stdout.splitlines(), done.stderr
+
+    (first, answer), err = run()
+    status, lapack, linalg, optimize = first.split()
+    assert status == "optimal" and optimize == "False", err
+    if lapack == "numpy":  # (NumPy's wheels; another NumPy build falls back on SciPy's)
+        assert linalg == "False"
+    else:
+        assert lapack == "scipy"
+    # SciPy's LAPACK (another OpenBLAS build, 32-bit integers): the same steps, the same Q
+    (first, other), err = run(FORMCLOSURE_LAPACK="scipy")
+    assert first.split()[1:3] == ["scipy", "True"], err
+    assert other == answer

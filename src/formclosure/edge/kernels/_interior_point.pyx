@@ -5,9 +5,11 @@
 
 The same algorithm, constants and order of operations as the NumPy reference, which
 ``tests/test_compiled.py`` compares with it.  The eigen-decomposition of the damped Newton system and the pseudo-inverse of Newton's
-Jacobian are LAPACK's (``dsyevd``, ``dgesdd``, as NumPy's), through SciPy's ``cython_lapack``,
-loaded the first time a problem needs one (rarely: importing ``scipy.linalg`` costs a fresh
-process a few hundred milliseconds).
+Jacobian are LAPACK's (``dsyevd``, ``dgesdd``), found the first time a problem needs one: the
+LAPACK NumPy itself links (the OpenBLAS of NumPy's wheels, 64-bit integers: the routines
+NumPy's ``eigh`` and ``svd`` call), which is loaded with NumPy already, so finding them costs
+a fraction of a millisecond; SciPy's ``cython_lapack`` where NumPy's is not found, or with
+``FORMCLOSURE_LAPACK=scipy`` (importing ``scipy.linalg`` costs a fresh process 0.15-0.4 s).
 """
 
 from libc.math cimport INFINITY, fabs, isfinite, log, pow, sqrt
@@ -149,16 +151,67 @@ ctypedef void (*dgesdd_t)(
     char *jobz, int *m, int *n, double *a, int *lda, double *s, double *u, int *ldu, double *vt,
     int *ldvt, double *work, int *lwork, int *iwork, int *info,
 ) noexcept nogil
+ctypedef void (*dsyevd64_t)(
+    char *jobz, char *uplo, int64_t *n, double *a, int64_t *lda, double *w, double *work,
+    int64_t *lwork, int64_t *iwork, int64_t *liwork, int64_t *info,
+) noexcept nogil
+ctypedef void (*dgesdd64_t)(
+    char *jobz, int64_t *m, int64_t *n, double *a, int64_t *lda, double *s, double *u,
+    int64_t *ldu, double *vt, int64_t *ldvt, double *work, int64_t *lwork, int64_t *iwork,
+    int64_t *info,
+) noexcept nogil
 cdef dsyevd_t dsyevd = NULL
 cdef dgesdd_t dgesdd = NULL
+cdef dsyevd64_t dsyevd64 = NULL  # NumPy's (ILP64): used when found
+cdef dgesdd64_t dgesdd64 = NULL
+cdef bint _tried = False
+
+
+def _numpy_lapack():
+    """The addresses of ``dsyevd`` and ``dgesdd`` in the OpenBLAS NumPy's wheels link
+    (``numpy.libs/libscipy_openblas64_*``, symbols ``scipy_d..._64_``), or None."""
+    import ctypes
+    import glob
+    import os
+
+    folder = os.path.dirname(np.__file__) + ".libs"
+    for path in sorted(glob.glob(os.path.join(folder, "libscipy_openblas64_*.so*"))):
+        try:
+            lib = ctypes.CDLL(path)  # (loaded with NumPy already: only looked up)
+            return tuple(
+                ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+                for name in ("scipy_dsyevd_64_", "scipy_dgesdd_64_")
+            )
+        except (OSError, AttributeError):
+            continue
+    return None
+
+
+def lapack_in_use() -> str:
+    """Which LAPACK the compiled interior point calls: "numpy", "scipy" or "none"."""
+    _lapack()
+    if dsyevd64 != NULL:
+        return "numpy"
+    return "scipy" if dsyevd != NULL else "none"
 
 
 cdef bint _lapack() noexcept nogil:
-    """SciPy's LAPACK routines, loaded once (with the GIL); False if they cannot be."""
-    global dsyevd, dgesdd
-    if dsyevd != NULL and dgesdd != NULL:
+    """The LAPACK routines, found once (with the GIL): NumPy's, else SciPy's; False if
+    neither can be."""
+    global dsyevd, dgesdd, dsyevd64, dgesdd64, _tried
+    if (dsyevd64 != NULL and dgesdd64 != NULL) or (dsyevd != NULL and dgesdd != NULL):
         return True
+    if _tried:
+        return False
     with gil:
+        import os
+
+        _tried = True  # (FORMCLOSURE_LAPACK=scipy: SciPy's, for the tests to compare)
+        found = None if os.environ.get("FORMCLOSURE_LAPACK") == "scipy" else _numpy_lapack()
+        if found is not None and found[0] and found[1]:
+            dsyevd64 = <dsyevd64_t><size_t>found[0]
+            dgesdd64 = <dgesdd64_t><size_t>found[1]
+            return True
         try:
             from scipy.linalg import cython_lapack
 
@@ -179,13 +232,18 @@ cdef bint _eigh5(const double *ms, double *lam, double *vec) noexcept nogil:
     """Eigenvalues (ascending) and eigenvectors of the symmetric 5 x 5 ``ms`` (its lower
     triangle, as NumPy's ``eigh``): ``vec[i + 5 j]`` is component i of vector j."""
     cdef int n = 5, lwork = 200, liwork = 64, info = 0, i, j
+    cdef int64_t n64 = 5, lwork64 = 200, liwork64 = 64, info64 = 0
     cdef double work[200]
     cdef int iwork[64]
+    cdef int64_t iwork64[64]
     if not _lapack():
         return False
     for i in range(5):
         for j in range(5):
             vec[i + 5 * j] = ms[5 * i + j]  # column-major
+    if dsyevd64 != NULL:
+        dsyevd64(b"V", b"L", &n64, vec, &n64, lam, work, &lwork64, iwork64, &liwork64, &info64)
+        return info64 == 0
     dsyevd(b"V", b"L", &n, vec, &n, lam, work, &lwork, iwork, &liwork, &info)
     return info == 0
 
@@ -193,6 +251,8 @@ cdef bint _eigh5(const double *ms, double *lam, double *vec) noexcept nogil:
 cdef bint _pinv_times9(const double *jac, const double *res, double rcond, double *out) noexcept nogil:
     """``pinv(jac, rcond) @ res`` for the 9 x 9 row-major ``jac`` (SVD, as NumPy's)."""
     cdef int n = 9, lwork = 1000, info = 0, i, j, k
+    cdef int64_t n64 = 9, lwork64 = 1000, info64 = 0
+    cdef int64_t iwork64[72]
     cdef double a[81]
     cdef double s[9]
     cdef double u[81]
@@ -206,7 +266,11 @@ cdef bint _pinv_times9(const double *jac, const double *res, double rcond, doubl
     for i in range(9):
         for j in range(9):
             a[i + 9 * j] = jac[9 * i + j]
-    dgesdd(b"A", &n, &n, a, &n, s, u, &n, vt, &n, work, &lwork, iwork, &info)
+    if dgesdd64 != NULL:
+        dgesdd64(b"A", &n64, &n64, a, &n64, s, u, &n64, vt, &n64, work, &lwork64, iwork64, &info64)
+        info = <int>info64
+    else:
+        dgesdd(b"A", &n, &n, a, &n, s, u, &n, vt, &n, work, &lwork, iwork, &info)
     if info != 0:
         return False
     cut = rcond * s[0]
