@@ -15,6 +15,7 @@ import pytest
 import shapely
 
 import formclosure as fc
+from formclosure.modular.clamp import NIL
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = json.loads((ROOT / "examples" / "paper_object.json").read_text())["vertices"]
@@ -152,7 +153,7 @@ def test_every_fixture_the_brute_force_finds(vertices, pitch, r, margin):
     # the brute force's others have no closure: no clamp on a dense sampling closes them
     for key in sorted(brute - listed)[:40]:
         points = [(x * size, y * size) for _, x, y in key]
-        assert _sampled_best_clamp(part, points, margin) <= 1e-12  # (Q of rounding: none)
+        assert _sampled_best_clamp(part, points, margin) <= NIL  # (Q of rounding: none)
     assert result.stats["distinct"] == len(brute)
 
 
@@ -210,13 +211,20 @@ def test_the_best_clamps_equal_the_certified_fixed_contact_search():
 
 def test_the_best_fixture_does_not_depend_on_where_the_part_is_drawn():
     part = fc.Polygon(PAPER)
-    moved = fc.Polygon(np.asarray(PAPER) + (10.25, -3.5))
     a = fc.modular_fixtures(part, 0.5, 0.1, margin=0.05, top=3)
-    b = fc.modular_fixtures(moved, 0.5, 0.1, margin=0.05, top=3)
-    assert a.count == b.count
-    assert [f.quality for f in a.fixtures] == pytest.approx(
-        [f.quality for f in b.fixtures], rel=1e-9
-    )
+    for shift in ((10.25, -3.5), (1e6, -2e6)):  # (far away: solved about the part's centre)
+        moved = fc.Polygon(np.asarray(PAPER) + shift)
+        b = fc.modular_fixtures(moved, 0.5, 0.1, margin=0.05, top=3)
+        assert a.count == b.count and a.stats["distinct"] == b.stats["distinct"]
+        assert [f.quality for f in a.fixtures] == pytest.approx(
+            [f.quality for f in b.fixtures], rel=1e-9
+        )
+        best = b.fixtures[0]
+        centres = np.array([p.centre for p in best.locators])
+        holes = np.array([p.hole for p in best.locators])
+        assert np.allclose(best.to_plate(centres), 0.5 * holes, atol=1e-8)
+        assert np.allclose([p.point for p in best.locators],
+                           np.array([p.point for p in a.fixtures[0].locators]) + shift)  # fmt: skip
 
 
 def test_a_plate_keeps_the_holes_on_it_and_lowers_the_count():

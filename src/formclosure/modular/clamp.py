@@ -17,7 +17,7 @@ import numpy as np
 
 from formclosure.model.wrench import FACE_SIGN, face_planes, quality
 
-NIL = 1e-12  # Q at most this is no closure (rounding: the contacts are degenerate)
+NIL = 1e-9  # Q at most this is no closure (rounding: the contacts are degenerate)
 PROBES = (0.25, 0.5, 0.75)  # where in a clamp interval closure is looked for first
 GOLDEN_STEPS = 70  # the interval shrinks to 0.618**70 ~ 2e-15 of an edge: rounding
 INVERSE_PHI = (5.0**0.5 - 1.0) / 2.0

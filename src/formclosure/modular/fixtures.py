@@ -192,6 +192,10 @@ def modular_fixtures(
     pitch, r, top, plate, time_limit = _check(part, pitch, pin_radius, top, plate, time_limit)
     lam = part.torque_scale(torque_scale)
     k, s0, s1, p0, p1 = part.usable_spans(margin)
+    # in coordinates about the part's box centre (a lattice translation is the same fixture):
+    # far from the origin the poses' equation would cancel digits
+    origin = 0.5 * (part.vertices.min(axis=0) + part.vertices.max(axis=0))
+    p0, p1, centre = p0 - origin, p1 - origin, part.center - origin
     f = part.frame
     inward = f.inward[k]
     m = -inward  # outward normals
@@ -210,7 +214,21 @@ def modular_fixtures(
     stats = {"usable_edges": int(len(k)), "lattice_vectors": int(len(vectors))}
     deadline = None if time_limit is None else start + time_limit
     found = _enumerate(
-        part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats, deadline
+        part,
+        k,
+        p0,
+        p1,
+        m,
+        r,
+        pitch,
+        least,
+        greatest,
+        vectors,
+        tol,
+        plate,
+        stats,
+        deadline,
+        origin,
     )
     rejected = found.pop("rejected")
     keys, touch, edges, holes, phi, centres = (
@@ -218,12 +236,12 @@ def modular_fixtures(
     )
     # 5: closure and bounds, then the clamps best bound first
     angles = f.angle[k][edges]
-    torques = lam * faces_kernels.contact_torque(touch, part.center, angles)
+    torques = lam * faces_kernels.contact_torque(touch, centre, angles)
     clamp = ClampEdges(
         k,
         f.angle[k],
-        lam * faces_kernels.contact_torque(p0, part.center, f.angle[k]),
-        lam * faces_kernels.contact_torque(p1, part.center, f.angle[k]),
+        lam * faces_kernels.contact_torque(p0, centre, f.angle[k]),
+        lam * faces_kernels.contact_torque(p1, centre, f.angle[k]),
         p0,
         p1,
     )
@@ -263,7 +281,9 @@ def modular_fixtures(
     done = done[np.lexsort((done, -got_q[done]))]  # best Q first (ties: found first)
     best = [(float(got_q[i]), int(i), int(got_row[i]), float(got_u[i])) for i in done]
     fixtures = [
-        _fixture(part, k, p0, p1, q, i, j, u, touch, edges, holes, phi, centres, pitch, plate)
+        _fixture(
+            part, k, p0, p1, q, i, j, u, touch, edges, holes, phi, centres, pitch, plate, origin
+        )
         for q, i, j, u in (best if top is None else best[:top])
         if q > NIL
     ]
@@ -276,7 +296,9 @@ def modular_fixtures(
     )  # fmt: skip
 
 
-def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats, deadline):
+def _enumerate(
+    part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plate, stats, deadline, origin
+):
     """Steps 1-4: the distinct valid fixtures' locators (closure not yet checked); past the
     ``deadline`` the edges not yet taken as the first locator's are left (``stats``
     says how many were done)."""
@@ -295,7 +317,7 @@ def _enumerate(part, k, p0, p1, m, r, pitch, least, greatest, vectors, tol, plat
     span = np.linalg.norm(d, axis=1)
     direction = d / np.where(span > 0, span, 1.0)[:, None]
     g = np.einsum("ij,ij->i", m, p0) + r  # grown lines: m . P = g
-    outline = shapely.Polygon(part.vertices)
+    outline = shapely.Polygon(part.vertices - origin)
     shapely.prepare(outline)
     rejected = {"pins overlap each other": 0, "a pin overlaps the part": 0, "off the plate": 0}
     out = {x: [] for x in ("touch", "edges", "holes", "phi", "centres")}
@@ -406,7 +428,7 @@ def _on_plate(holes: np.ndarray, pitch: float, plate, tol: float) -> np.ndarray:
     return ((di <= w + tol) & (dj <= h + tol)) | ((dj <= w + tol) & (di <= h + tol))
 
 
-def _fixture(part, k, p0, p1, q, i, j, u, touch, edges, holes, phi, centres, pitch, plate):
+def _fixture(part, k, p0, p1, q, i, j, u, touch, edges, holes, phi, centres, pitch, plate, origin):
     """The fixture ``i`` with its clamp on usable edge ``j`` at ``u``, posed on the plate:
     of the four quarter turns of the lattice (the same fixture), the one with the smallest
     turn of the part that fits the plate."""
@@ -427,17 +449,19 @@ def _fixture(part, k, p0, p1, q, i, j, u, touch, edges, holes, phi, centres, pit
         if best is None or abs(theta) < abs(best[0]) - 1e-12:
             best = (theta, t, h)
     theta, t, h = best
+    c, s = math.cos(theta), math.sin(theta)
+    t = t - np.array([[c, -s], [s, c]]) @ origin  # (the poses are about ``origin``)
     pins = sorted(range(3), key=lambda a: (int(edges[i][a]), *touch[i][a].tolist()))
     locators = tuple(
         Locator(
             (int(h[a][0]), int(h[a][1])),
             part.numbers[int(k[edges[i][a]])],
             part.labels[int(k[edges[i][a]])],
-            tuple(float(x) for x in touch[i][a]),
-            tuple(float(x) for x in centres[i][a]),
+            tuple(float(x) for x in touch[i][a] + origin),
+            tuple(float(x) for x in centres[i][a] + origin),
         )
         for a in pins
     )
-    point = p0[j] + u * (p1[j] - p0[j])
+    point = p0[j] + u * (p1[j] - p0[j]) + origin
     clamp = Clamp(part.numbers[int(k[j])], part.labels[int(k[j])], tuple(float(x) for x in point))
     return ModularFixture(float(q), theta, (float(t[0]), float(t[1])), locators, clamp)
