@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import formclosure as fc
 from formclosure.geometry.samples import random_edge_sets  # noqa: F401 (re-exported for the tests)
+
+# the property tests draw the same examples on every run (CI passes or fails reproducibly);
+# HYPOTHESIS_PROFILE=explore draws new ones each run, to look for more
+settings.register_profile("ci", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 FIG6 = {
     "angles": [0.0, 4.9574, 5.9160, 3.7002, 2.7744, 4.1123, 1.5708, 0.7854],

@@ -118,6 +118,13 @@ def test_edge_tables_with_extreme_numbers(angles, lows, widths):
         assert math.isfinite(got.quality) and got.quality >= 0.0
 
 
+def test_a_table_of_nil_torque_ranges_has_no_grasp_and_ends():
+    # (every torque 0: no band above nil; the band search once looped at level 0)
+    table = fc.EdgeTable([0.0, 1.6, 3.2, 4.7], [0.0] * 4, [0.0] * 4)
+    got = fc.optimal_grasp(table, time_limit=5.0)
+    assert not got.form_closure and got.quality == 0.0 and got.upper_bound_global == 0.0
+
+
 def test_huge_torques_in_a_table_are_one_clear_error():
     with pytest.raises(fc.InvalidEdgeTable, match="overflow the solver's squares"):
         fc.EdgeTable([0, 1.6, 3.1, 4.7], [-1e200] * 4, [1e200] * 4)

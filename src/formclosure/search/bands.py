@@ -210,6 +210,8 @@ class BandSearch:
         while True:
             if expired():
                 return "time limit"
+            if not level > 0.0:  # (no band above nil: every torque range nil, say)
+                return "handed over"
             found = self.band(level, descend=not self.incumbent() > 0.0)
             if found is None:
                 return "handed over"
