@@ -11,7 +11,15 @@ import argparse
 import shutil
 from pathlib import Path
 
-from derivation import bisector, force_space, friction_cones, lagrange, solid_wrenches, wrench_faces
+from derivation import (
+    bisector,
+    force_space,
+    friction_cones,
+    lagrange,
+    modular_poses,
+    solid_wrenches,
+    wrench_faces,
+)
 from derivation.codegen import ROOT, lower, render_template
 
 TOPICS = {
@@ -21,6 +29,7 @@ TOPICS = {
     "lagrange": (lagrange, "Evaluation function F of the Lagrange conditions."),
     "cones": (friction_cones, "Primitive wrenches of a frictional contact's cone."),
     "solids": (solid_wrenches, "Wrenches of a solid's faces and the facets of seven wrenches."),
+    "modular": (modular_poses, "Poses of three pins on a lattice of holes touching three edges."),
 }
 BACKENDS = ("numpy", "casadi", "scalar")  # Python subpackages of formclosure.generated
 C_BACKEND = "c"  # header files for the compiled extension (not a Python package) ...

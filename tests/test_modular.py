@@ -378,3 +378,33 @@ def test_a_pin_touching_at_a_corner_is_a_locator():
             square, [p.point for p in f.locators], 0.0, edges=[p.edge for p in f.locators]
         )
         assert sampled <= f.quality + 1e-12 and sampled >= f.quality - 1e-3
+
+
+def test_the_pose_equation_kernels_agree_and_solve_the_contacts():
+    from formclosure.generated.casadi import modular as casadi_kernels
+    from formclosure.generated.numpy import modular as numpy_kernels
+    from formclosure.generated.scalar import modular as scalar_kernels
+
+    rng = np.random.default_rng(44)
+    a = rng.uniform(0, 2 * np.pi, (20, 3))
+    m = np.stack([np.cos(a), np.sin(a)], axis=-1)
+    g, b, c = rng.normal(size=(20, 3)), rng.integers(-4, 5, (20, 2)), rng.integers(-4, 5, (20, 2))
+    coef, alpha = numpy_kernels.pose_equation(m.reshape(-1, 6), g, b, c, 0.7)
+    for i in range(20):
+        args = (m[i].ravel(), g[i], b[i].astype(float), c[i].astype(float), 0.7)
+        s_coef, s_alpha = scalar_kernels.pose_equation(*args)
+        c_coef, c_alpha = casadi_kernels.pose_equation(*args)
+        assert np.allclose(coef[i], s_coef) and np.allclose(alpha[i], s_alpha)
+        assert np.allclose(coef[i], np.array(c_coef).ravel())
+    assert np.allclose(np.einsum("nk,nkj->nj", alpha, m), 0.0)  # alpha eliminates T
+    # at a root phi, the translation solving two contacts solves the third
+    big_a, big_b, big_c = coef.T
+    ok = np.abs(big_c) < np.hypot(big_a, big_b)
+    assert ok.sum() >= 5
+    with np.errstate(invalid="ignore"):
+        phi = np.arctan2(big_b, big_a) + np.arccos(big_c / np.hypot(big_a, big_b))
+    for i in np.flatnonzero(ok):
+        turn = np.array([[np.cos(phi[i]), -np.sin(phi[i])], [np.sin(phi[i]), np.cos(phi[i])]])
+        holes = 0.7 * np.array([[0, 0], turn @ b[i], turn @ c[i]])
+        t = np.linalg.solve(m[i, :2], g[i, :2] - np.einsum("kj,kj->k", m[i, :2], holes[:2]))
+        assert m[i, 2] @ (t + holes[2]) == pytest.approx(g[i, 2], abs=1e-9)

@@ -181,3 +181,24 @@ def test_the_pacer_takes_the_faster_thread_count():
     later = run(pacer, {1: 1e-4, 2: 0.5e-4}, 400)
     assert later[-100:].count(2) >= 99
     assert Pacer(1).choose(64) == 1 and Pacer(4).choose(1) == 1
+
+
+def test_the_default_thread_count_keeps_within_the_cgroup_quota(monkeypatch):
+    from formclosure.base import backend
+
+    files = {"/sys/fs/cgroup/cpu.max": "150000 100000\n"}  # a container's --cpus 1.5
+    monkeypatch.setattr(backend, "_read", files.get)
+    backend._cgroup_quota.cache_clear()
+    try:
+        assert backend._cgroup_quota() == 2
+        assert backend.cores() <= 2
+        files["/sys/fs/cgroup/cpu.max"] = "max 100000\n"  # no quota
+        backend._cgroup_quota.cache_clear()
+        assert backend._cgroup_quota() is None
+        del files["/sys/fs/cgroup/cpu.max"]  # cgroup v1
+        files["/sys/fs/cgroup/cpu/cpu.cfs_quota_us"] = "50000\n"
+        files["/sys/fs/cgroup/cpu/cpu.cfs_period_us"] = "100000\n"
+        backend._cgroup_quota.cache_clear()
+        assert backend._cgroup_quota() == 1 and backend.cores() == 1
+    finally:
+        backend._cgroup_quota.cache_clear()

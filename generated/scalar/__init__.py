@@ -7,6 +7,6 @@
 
 """Generated scalar kernels."""
 
-from . import bisector, cones, faces, force_space, lagrange, solids
+from . import bisector, cones, faces, force_space, lagrange, modular, solids
 
-__all__ = ["faces", "force_space", "bisector", "lagrange", "cones", "solids"]
+__all__ = ["faces", "force_space", "bisector", "lagrange", "cones", "solids", "modular"]

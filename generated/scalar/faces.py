@@ -13,7 +13,7 @@ includes) as Python, checked point by point against the NumPy kernels.  A vector
 tuple.
 """
 
-import numpy as np
+import numpy as np  # noqa: F401 (a kernel of products and sums alone uses none of it)
 
 
 def contact_torque(point, center, angle):

@@ -40,10 +40,10 @@ from formclosure.base.backend import check_threads, cores
 from formclosure.base.errors import BatchError, FormClosureError
 from formclosure.base.extras import require
 from formclosure.geometry.polygon import Polygon
+from formclosure.readers import SOLID_SUFFIXES
 
 PART_SUFFIXES = (".json", ".csv", ".dxf", ".svg", ".wkt", ".geojson")
-SOLID_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".3mf", ".glb", ".step", ".stp")
-PART_SUFFIXES += SOLID_SUFFIXES
+PART_SUFFIXES += SOLID_SUFFIXES  # (the mesh and STEP files, as the readers name them)
 CONTACTS = 7  # contact columns: four for a planar part, seven for a solid's fixture
 OUT_SUFFIXES = (".parquet", ".csv", ".jsonl")
 

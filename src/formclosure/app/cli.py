@@ -33,7 +33,7 @@ from formclosure.edge.edge_optimal import edge_optimal
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
 from formclosure.geometry.polyhedron import Polyhedron
-from formclosure.readers import FORMATS, SOLID_FORMATS
+from formclosure.readers import SOLID_SUFFIXES
 from formclosure.search.object_optimal import (
     ObjectOptimalResult,
     default_torque_scale,
@@ -833,9 +833,6 @@ def _solve(args) -> int:
 
 def _read(args):
     return read(args.part, _options(args))
-
-
-SOLID_SUFFIXES = tuple(k for k, v in FORMATS.items() if v in SOLID_FORMATS)
 
 
 def _solid_faces(args, part: Polyhedron, notes, caught) -> PartSolution:

@@ -322,12 +322,13 @@ def _enumerate(
     rejected = {"pins overlap each other": 0, "a pin overlaps the part": 0, "off the plate": 0}
     out = {x: [] for x in ("touch", "edges", "holes", "phi", "centres")}
     candidates = poses_found = 0
-    work = [
-        np.count_nonzero(fits(e)[e:][:, quad]) * np.count_nonzero(fits(e)[e:]) for e in range(u)
-    ]  # (pairs of the second and third pins' places to join, per first edge)
-    if deadline is None and sum(work) > MAX_PAIRS:
+    work = 0  # pairs of the second and third pins' places to join
+    for e in range(u):
+        near = fits(e)[e:]
+        work += np.count_nonzero(near[:, quad]) * np.count_nonzero(near)
+    if deadline is None and work > MAX_PAIRS:
         raise LimitExceeded(
-            f"pitch {pitch:g} with pins of radius {r:g} leaves {sum(work):.3g} pairs of pin "
+            f"pitch {pitch:g} with pins of radius {r:g} leaves {work:.3g} pairs of pin "
             f"places to try on this part (at most {MAX_PAIRS:.0e} without a time limit): use a "
             "coarser pitch, or give a time limit for what it finds in that time"
         )
@@ -399,7 +400,7 @@ def _enumerate(
     cat["edges"] = cat["edges"].astype(np.int64)
     cat["holes"] = cat["holes"].astype(np.int64)
     # 4: the same fixture once: its locators sorted, their points rounded
-    size = float(np.max(part.vertices.max(axis=0) - part.vertices.min(axis=0)))
+    size = tol / SIZE_TOL  # (the part's size)
     q = np.round(cat["touch"] / (size * 10.0**-KEY_DIGITS)).astype(np.int64)
     per = np.concatenate([cat["edges"][..., None], q], axis=-1)  # (N, 3, 3)
     order = np.lexsort((per[..., 2], per[..., 1], per[..., 0]), axis=-1)

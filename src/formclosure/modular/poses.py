@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from formclosure.generated.numpy import modular as modular_kernels
+
 ROOT_SLACK = 1e-12  # |C| / hypot(A, B) at most 1 + this still has a (double) root
 
 
@@ -46,7 +48,8 @@ def segment_gaps(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndarray
     ends = np.stack([p0, p1], axis=1)  # (U, 2 ends, 2)
     far = np.linalg.norm(ends[:, None, :, None] - ends[None, :, None, :], axis=-1)
     greatest = far.reshape(len(p0), len(p0), 4).max(axis=-1)
-    least = np.minimum(_point_segment(ends, p0, p1), _point_segment(ends, p0, p1).T)
+    to = _point_segment(ends, p0, p1)  # ends of i to segment j
+    least = np.minimum(to, to.T)
     return least, greatest
 
 
@@ -58,17 +61,6 @@ def _point_segment(ends: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarr
     t = np.clip(np.einsum("ijek,jk->ije", rel, d) / dd[None, :, None], 0.0, 1.0)
     gap = rel - t[..., None] * d[None, :, None, :]
     return np.linalg.norm(gap, axis=-1).min(axis=-1)
-
-
-def null_vectors(m: np.ndarray) -> np.ndarray:
-    """``alpha`` with ``sum_k alpha_k m_k = 0`` for ``(..., 3, 2)`` normals: the cross products
-    ``(m_2 x m_3, m_3 x m_1, m_1 x m_2)``."""
-    m1, m2, m3 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
-    return np.stack([_cross(m2, m3), _cross(m3, m1), _cross(m1, m2)], axis=-1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
 def poses(m: np.ndarray, g: np.ndarray, b: np.ndarray, c: np.ndarray, pitch: float):
@@ -84,15 +76,11 @@ def poses(m: np.ndarray, g: np.ndarray, b: np.ndarray, c: np.ndarray, pitch: flo
         ``(row, phi, centres)``: for each pose the candidate it solves ``(K,)``, the lattice
         angle ``(K,)`` and the three pin centres in the part's coordinates ``(K, 3, 2)``.
     """
-    alpha = null_vectors(m)
-    size = np.abs(alpha).max(axis=-1)
-    ok = size > 1e-12  # (three parallel edges: no pose gives closure with one clamp)
+    coefficients, alpha = modular_kernels.pose_equation(m.reshape(-1, 6), g, b, c, pitch)
+    ok = np.abs(alpha).max(axis=-1) > 1e-12  # (three parallel edges: no closure with one clamp)
     rows = np.flatnonzero(ok)
-    m, g, b, c, alpha = m[rows], g[rows], b[rows], c[rows], alpha[rows]
-    m2, m3 = m[:, 1], m[:, 2]
-    big_a = pitch * (alpha[:, 1] * np.einsum("ij,ij->i", m2, b) + alpha[:, 2] * (m3 * c).sum(1))
-    big_b = pitch * (alpha[:, 1] * _cross(b, m2) + alpha[:, 2] * _cross(c, m3))
-    big_c = np.einsum("ij,ij->i", alpha, g)  # A cos + B sin = C
+    m, g, b, c = m[rows], g[rows], b[rows], c[rows]
+    big_a, big_b, big_c = coefficients[rows].T  # A cos + B sin = C
     radius = np.hypot(big_a, big_b)
     ratio = np.divide(big_c, radius, out=np.full_like(big_c, np.inf), where=radius > 0)
     real = np.abs(ratio) <= 1.0 + ROOT_SLACK

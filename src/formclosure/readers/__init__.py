@@ -36,6 +36,7 @@ FORMATS = {
     ".stp": "step",
 }
 SOLID_FORMATS = ("stl", "obj", "ply", "off", "3mf", "glb", "step")
+SOLID_SUFFIXES = tuple(k for k, v in FORMATS.items() if v in SOLID_FORMATS)  # (".stl", ...)
 
 __all__ = ["FORMATS", "MAX_BYTES", "MAX_ENTITIES", "read_keep_out", "read_part"]
 

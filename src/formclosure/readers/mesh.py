@@ -22,16 +22,6 @@ from formclosure.geometry.polygon import GeometryWarning
 from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers.common import fail
 
-MESH_FORMATS = {
-    ".stl": "stl",
-    ".obj": "obj",
-    ".ply": "ply",
-    ".off": "off",
-    ".3mf": "3mf",
-    ".glb": "glb",
-    ".step": "step",
-    ".stp": "step",
-}
 STEP_UNITS = (  # a STEP file's length unit: its name and metres per unit
     (re.compile(rb"SI_UNIT\s*\(\s*\.MILLI\.\s*,\s*\.METRE\.\s*\)"), "millimetres", 1e-3),
     (re.compile(rb"SI_UNIT\s*\(\s*\.CENTI\.\s*,\s*\.METRE\.\s*\)"), "centimetres", 1e-2),
