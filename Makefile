@@ -16,7 +16,7 @@ CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard src/form
 $(STAMP): pyproject.toml $(CORE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[derive,dev,plot,batch,step]"  # (builds the compiled core)
+	$(PY) -m pip install -q -e ".[derive,dev,plot,batch,step,serve]"  # (builds the compiled core)
 	touch $(STAMP)
 
 generate: $(STAMP)

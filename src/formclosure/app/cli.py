@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formclosure.app import arguments as arg
 from formclosure.app.document import (
     PartSolution,
     SolveOptions,
@@ -81,108 +82,12 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
 
-def _number(text: str, what: str = "a number") -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-
-
-def _scale(text: str) -> float | str:
-    if text == "radius":
-        return text
-    value = _number(text, "a number or 'radius'")
-    if not (value > 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"the torque scale must be positive, got {text!r}")
-    return value
-
-
-def _length(text: str) -> float:
-    value = _number(text)
-    if not (value >= 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(
-            f"expected a non-negative length in part units, got {text!r}"
-        )
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _number(text)
-    if not (value > 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _fraction(text: str) -> float:
-    value = _number(text)
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"the fraction must be between 0 and 1, got {text!r}")
-    return value
-
-
-def _count(what: str):
-    """An argument type: a whole number of ``what`` from 1 to 1024."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not 1 <= value <= 1024:
-            raise argparse.ArgumentTypeError(f"expected 1 to 1024 {what}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _numbers(text: str, counts: tuple[int, ...], what: str) -> tuple[float, ...]:
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) not in counts or not all(np.isfinite(values)):
-        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
-    return values
-
-
-def _box(text: str) -> tuple[float, ...]:
-    return _numbers(text, (4, 6), "XMIN,YMIN,XMAX,YMAX (a solid: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX)")
-
-
-def _point(text: str) -> tuple[float, ...]:
-    return _numbers(text, (2, 3), "a point X,Y (a solid: X,Y,Z)")
-
-
-def _edge_list(text: str) -> tuple[str | int, ...]:
-    edges = tuple(int(e) if e.strip().isdigit() else e.strip() for e in text.split(","))
-    if not all(edges):
-        raise argparse.ArgumentTypeError(f"expected edge labels such as E1,E4, got {text!r}")
-    return edges
-
-
-def _friction(text: str) -> float:
-    value = _number(text, "a friction coefficient")
-    if not (value >= 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(
-            f"friction must be a finite number >= 0 (the coefficient mu), got {text!r}"
-        )
-    return value
-
-
-def _seconds(text: str) -> float:
-    value = _number(text, "a number of seconds")
-    if not (value > 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"the time limit must be positive, got {text!r}")
-    return value
-
-
 def _reading() -> Parser:
     """How a part file is read and its edges measured (every command)."""
     reading = Parser(add_help=False)
     reading.add_argument(
         "--margin",
-        type=_length,
+        type=arg.length,
         default=0.0,
         metavar="M",
         help="security distance excluded at both ends of every edge (the paper's margin; "
@@ -191,7 +96,7 @@ def _reading() -> Parser:
     )
     reading.add_argument(
         "--torque-scale",
-        type=_scale,
+        type=arg.scale,
         default=None,
         metavar="L|radius",
         help="the metric constant lambda of the wrench space w = (f, lambda tau). Default for "
@@ -208,7 +113,7 @@ def _reading() -> Parser:
     )
     reading.add_argument(
         "--join-tolerance",
-        type=_positive,
+        type=arg.positive,
         default=None,
         metavar="T",
         help="DXF: largest gap between curve ends that still joins them into one outline "
@@ -217,7 +122,7 @@ def _reading() -> Parser:
     )
     reading.add_argument(
         "--chord-tolerance",
-        type=_length,
+        type=arg.length,
         default=1e-3,
         metavar="T",
         help="largest distance between an arc or curve and the chords that replace it "
@@ -238,14 +143,14 @@ def _whole() -> Parser:
     )
     whole.add_argument(
         "--time-limit",
-        type=_seconds,
+        type=arg.seconds,
         default=None,
         metavar="S",
         help="stop after about S seconds with the best grasp found and its certified gap",
     )
     whole.add_argument(
         "--threads",
-        type=_count("threads"),
+        type=arg.count("threads"),
         default=None,
         metavar="N",
         help="threads of the best-first search (default: every core; batch: the cores shared "
@@ -253,7 +158,7 @@ def _whole() -> Parser:
     )
     whole.add_argument(
         "--tolerance",
-        type=_length,
+        type=arg.length,
         default=None,
         metavar="R",
         help="the robust-optimal grasp for locators within +-R (length) of their places: the "
@@ -269,7 +174,7 @@ def _whole() -> Parser:
     )
     whole.add_argument(
         "--friction",
-        type=_friction,
+        type=arg.friction,
         default=0.0,
         metavar="MU",
         help="friction coefficient of every contact (default 0: frictionless); each contact "
@@ -287,7 +192,7 @@ def _whole() -> Parser:
     fixture = whole.add_argument_group("fixture constraints")
     fixture.add_argument(
         "--keep-out",
-        type=_box,
+        type=arg.box,
         action="append",
         default=[],
         metavar="XMIN,YMIN,XMAX,YMAX",
@@ -310,7 +215,7 @@ def _whole() -> Parser:
     fixture.add_argument(
         "--allowed-edges",
         "--allowed-faces",
-        type=_edge_list,
+        type=arg.edge_list,
         metavar="E1,E4,...",
         help="the only edges (a solid: faces, F1,F3,...) contacts may use (labels, or 0-based "
         "numbers)",
@@ -318,7 +223,7 @@ def _whole() -> Parser:
     fixture.add_argument(
         "--fix",
         dest="fixed",
-        type=_point,
+        type=arg.point,
         action="append",
         default=[],
         metavar="X,Y",
@@ -336,7 +241,7 @@ def _solve_options(solve: Parser) -> None:
     )
     solve.add_argument(
         "--regions",
-        type=_fraction,
+        type=arg.fraction,
         default=None,
         metavar="F",
         help="contact regions around the grasp: the largest tolerance keeping Q >= F Q, each "
@@ -363,7 +268,7 @@ def _tolerance_options(tol: Parser) -> None:
     tol.add_argument(
         "--max",
         dest="r_max",
-        type=_positive,
+        type=arg.positive,
         default=None,
         metavar="R",
         help="largest tolerance (default: a tenth of the part's size)",
@@ -382,7 +287,7 @@ def _batch_options(batch: Parser) -> None:
     )
     batch.add_argument(
         "--workers",
-        type=_count("workers"),
+        type=arg.count("workers"),
         default=None,
         metavar="N",
         help="local worker processes (default: the machine's cores)",
@@ -410,45 +315,35 @@ def _batch_options(batch: Parser) -> None:
         "the clamp); needs --pitch and --pin-radius",
     )
     batch.add_argument(
-        "--pitch", type=_positive, metavar="D", help="--modular: the lattice's pitch"
+        "--pitch", type=arg.positive, metavar="D", help="--modular: the lattice's pitch"
     )
     batch.add_argument(
-        "--pin-radius", type=_positive, metavar="R", help="--modular: the pins' radius"
+        "--pin-radius", type=arg.positive, metavar="R", help="--modular: the pins' radius"
     )
     batch.add_argument(
-        "--plate", type=_plate, metavar="W,H", help="--modular: the holes within [0, W] x [0, H]"
+        "--plate", type=arg.plate, metavar="W,H", help="--modular: the holes within [0, W] x [0, H]"
     )
-
-
-def _plate(text: str) -> tuple[float, float]:
-    """``--plate W,H``: the plate's width and height."""
-    parts = [t.strip() for t in text.split(",")]
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(
-            f"expected the plate's width and height as W,H, got {text!r}"
-        )
-    return _positive(parts[0]), _positive(parts[1])
 
 
 def _modular_options(modular: Parser) -> None:
     modular.add_argument(
-        "--pitch", type=_positive, required=True, metavar="D",
+        "--pitch", type=arg.positive, required=True, metavar="D",
         help="the lattice's pitch: holes at (i D, j D), in part units",
     )  # fmt: skip
     modular.add_argument(
-        "--pin-radius", type=_positive, required=True, metavar="R",
+        "--pin-radius", type=arg.positive, required=True, metavar="R",
         help="the round pins' radius, in part units",
     )  # fmt: skip
     modular.add_argument(
-        "--top", type=_count("fixtures"), default=10, metavar="K",
+        "--top", type=arg.count("fixtures"), default=10, metavar="K",
         help="list the best K fixtures (default 10), proven",
     )  # fmt: skip
     modular.add_argument(
-        "--plate", type=_plate, default=None, metavar="W,H",
+        "--plate", type=arg.plate, default=None, metavar="W,H",
         help="every pin's hole within [0, W] x [0, H] (default: an unbounded plate)",
     )  # fmt: skip
     modular.add_argument(
-        "--time-limit", type=_seconds, default=None, metavar="S",
+        "--time-limit", type=arg.seconds, default=None, metavar="S",
         help="seconds for placing clamps; then the status says 'time limit' with a bound",
     )  # fmt: skip
     modular.add_argument("--json", action="store_true", help="print the fixtures as JSON")
@@ -461,7 +356,48 @@ def _modular_options(modular: Parser) -> None:
     )  # fmt: skip
 
 
-COMMANDS = ("solve", "tolerance", "batch", "table", "modular")
+COMMANDS = ("solve", "tolerance", "batch", "table", "modular", "serve")
+
+
+def _serve_options(serve: Parser) -> None:
+    from formclosure.app import serve as app
+
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on (default "
+                       "127.0.0.1: this machine only)")  # fmt: skip
+    serve.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free)")
+    serve.add_argument("--open", action="store_true", help="open the page in the browser")
+    serve.add_argument(
+        "--time-limit", type=arg.seconds, default=app.TIME_LIMIT, metavar="S",
+        help=f"a solve's time limit when the request gives none (default {app.TIME_LIMIT:g})",
+    )  # fmt: skip
+    serve.add_argument(
+        "--max-time-limit", type=arg.seconds, default=app.MAX_TIME_LIMIT, metavar="S",
+        help=f"the most a request may ask for (default {app.MAX_TIME_LIMIT:g})",
+    )  # fmt: skip
+    serve.add_argument(
+        "--max-upload", type=arg.positive, default=app.MAX_UPLOAD / 2**20, metavar="MB",
+        help=f"the largest upload in MB (default {app.MAX_UPLOAD / 2**20:g})",
+    )  # fmt: skip
+    serve.add_argument(
+        "--workers", type=arg.count("workers"), default=None, metavar="N",
+        help="solves at once (default: the cores this process may use)",
+    )  # fmt: skip
+
+
+def _serve(args) -> int:
+    from formclosure.app.serve import Settings, serve
+
+    settings = Settings(
+        max_upload=int(args.max_upload * 2**20),
+        time_limit=args.time_limit,
+        max_time_limit=max(args.max_time_limit, args.time_limit),
+    )
+    if args.workers is not None:
+        settings.workers = args.workers
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"formclosure: --port {args.port}: expected 0 to 65535")
+    serve(args.host, args.port, settings, args.open)
+    return 0
 
 
 def build_parser(command: str | None = None) -> Parser:
@@ -532,6 +468,15 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("modular"):
         _modular_options(modular)
+    serve = sub.add_parser(
+        "serve",
+        help="the designer's page in the browser, and its HTTP API (the serve extra)",
+        description="Serve a local web page: drop a part file, see its proven-optimal grasp, "
+        "drag a contact to fix it, draw keep-out zones; and the HTTP API under it "
+        "(POST /api/solve). Bound to 127.0.0.1 unless --host says otherwise.",
+    )
+    if wanted("serve"):
+        _serve_options(serve)
     sub.add_parser(
         "table",
         parents=[common] if wanted("table") else [],
@@ -1187,11 +1132,11 @@ def _joined(argv: Sequence[str]) -> list[str]:
     """``--keep-out -1,0,2,3`` as ``--keep-out=-1,0,2,3`` (argparse would take the value for
     an option)."""
     out: list[str] = []
-    for arg in argv:
-        if out and out[-1] in NUMBER_LISTS and arg[:1] == "-" and arg[1:2] in "0123456789.":
-            out[-1] = f"{out[-1]}={arg}"
+    for word in argv:
+        if out and out[-1] in NUMBER_LISTS and word[:1] == "-" and word[1:2] in "0123456789.":
+            out[-1] = f"{out[-1]}={word}"
         else:
-            out.append(arg)
+            out.append(word)
     return out
 
 
@@ -1217,6 +1162,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _solve(args)
         if args.command == "modular":
             return _modular(args)
+        if args.command == "serve":
+            return _serve(args)
         return _table(args)
     except UsageError as exc:
         print(str(exc), file=sys.stderr)

@@ -1,7 +1,7 @@
 """Optional dependencies: which extra each feature needs, and one clear error without it.
 
 ``pip install formclosure`` reads every supported part file and solves it; pictures, batches on
-Dask are extras (README, "Install").
+Dask and the page in the browser (``formclosure serve``) are extras (README, "Install").
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from formclosure.base.errors import MissingExtra
 EXTRAS = {
     "plot": "matplotlib",
     "batch": "dask, distributed and pyarrow",
+    "serve": "starlette, uvicorn and python-multipart",
 }
 
 
