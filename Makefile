@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo bench bench-solids bench-threads bench-modular lint browser fuzz wheel
+.PHONY: install generate test demo serve screenshot bench bench-solids bench-threads bench-modular lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -41,6 +41,15 @@ demo: $(STAMP)
 	$(VENV)/bin/formclosure solve examples/paper_object.json --margin 0.05 --torque-scale 1 --plot out/paper_object.png
 	@echo "A solid part (an L-bracket with two holes, STL) with a 1 mm margin, 10 s:"
 	$(VENV)/bin/formclosure solve examples/bracket_3d.stl --margin 1 --time-limit 10 --plot out/bracket_3d.png
+
+# the designer's page on http://127.0.0.1:8000 (PORT=...), opened in the browser
+PORT ?= 8000
+serve: $(STAMP)
+	$(VENV)/bin/formclosure serve --port $(PORT) --open
+
+# the README's picture of the page (docs/serve.png), taken by the browser test of the page
+screenshot: $(STAMP) browser
+	FORMCLOSURE_SCREENSHOT=docs/serve.png $(PY) -m pytest -q tests/test_page.py -k designer
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

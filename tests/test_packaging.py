@@ -111,6 +111,8 @@ def test_the_wheel_holds_every_package_of_the_source_tree(installed):
     want = {w.rstrip("/.") for w in want}
     assert want <= packages, sorted(want - packages)
     assert "formclosure/py.typed" in names
+    for page in ("index.html", "app.js", "style.css"):  # formclosure serve's page
+        assert f"formclosure/app/static/{page}" in names
     # the compiled core, built by pip (Cython from the build requirements, a C compiler)
     assert any(
         n.startswith("formclosure/edge/kernels/_front.") and n.endswith(".so") for n in names
@@ -212,6 +214,7 @@ def test_without_extras_the_features_that_need_one_say_which(installed, tmp_path
     parts.mkdir()
     shutil.copy(work / "paper_object.json", parts)
     _one_line_error(_run([fc, "batch", parts, "--out", tmp_path / "r.csv"], work, False), "batch")
+    _one_line_error(_run([fc, "serve", "--port", "0"], work, False), "serve")
     # the compiled backend needs no extra any more (the core is built with the wheel)
     env = ["env", "FORMCLOSURE_BACKEND=compiled"]
     assert _run(env + [fc, "solve", "paper_object.json"], work).returncode == 0

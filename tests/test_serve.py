@@ -328,3 +328,14 @@ def test_the_command_says_in_one_line_when_the_port_is_taken(capsys):
     assert "\n" not in err
     assert main(["serve", "--port", "70000"]) == 2
     assert main(["serve", "--time-limit", "0"]) == 2
+
+
+def test_another_host_than_loopback_is_warned_of(capsys):
+    server = serving.serve("0.0.0.0", 0, serving.Settings(), block=False)
+    try:
+        assert httpx.get(server.url.replace("0.0.0.0", "127.0.0.1") + "/api/settings").is_success
+    finally:
+        server.stop()
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("formclosure: warning: serving on 0.0.0.0: anyone who can reach")
+    assert err[1].startswith("formclosure: the page is at http://0.0.0.0:")

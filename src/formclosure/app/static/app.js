@@ -18,7 +18,8 @@ const state = {
   zones: [],       // [x0, y0, x1, y1] keep-out boxes drawn
   solving: false,
   controller: null,
-  sequence: 0,
+  sequence: 0,     // the latest request's number
+  shown: 0,        // the number of the request whose answer (or error) is on screen
   view: null,      // the part-to-pixel map
 };
 window.formclosure = state;  // (the browser tests read it)
@@ -74,7 +75,11 @@ async function loadPart() {
     return fail(`the server cannot be reached (${e.message})`);
   }
   if (sequence !== state.sequence) return false;
-  if (!response.ok) return fail(await errorOf(response));
+  if (!response.ok) {
+    const message = await errorOf(response);
+    state.shown = sequence;
+    return fail(message);
+  }
   state.part = await response.json();
   state.notes = state.part.notes || [];
   state.view = null;
@@ -116,6 +121,7 @@ async function solve() {
     const message = await errorOf(response);
     if (response.status === 409) return;  // replaced by a newer solve
     state.result = null;
+    state.shown = sequence;
     render();
     return fail(message);
   }
@@ -129,6 +135,7 @@ async function solve() {
   } catch (e) { /* no notes */ }
   showResult();
   render();
+  state.shown = sequence;
   loadViews(sequence);
 }
 
