@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo serve screenshot bench bench-solids bench-threads bench-modular lint browser fuzz wheel
+.PHONY: install generate test demo serve screenshot docs bench bench-solids bench-threads bench-modular lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -16,7 +16,7 @@ CORE := setup.py $(wildcard src/formclosure/*/kernels/*.pyx) $(wildcard src/form
 $(STAMP): pyproject.toml $(CORE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[derive,dev,plot,batch,step,serve]"  # (builds the compiled core)
+	$(PY) -m pip install -q -e ".[derive,dev,docs,plot,batch,step,serve]"  # (builds the compiled core)
 	touch $(STAMP)
 
 generate: $(STAMP)
@@ -42,6 +42,11 @@ demo: $(STAMP)
 	@echo "A solid part (an L-bracket with two holes, STL) with a 1 mm margin, 10 s:"
 	$(VENV)/bin/formclosure solve examples/bracket_3d.stl --margin 1 --time-limit 10 --plot out/bracket_3d.png
 
+# the documentation site in out/docs/html (Sphinx; warnings are errors; runs the tour notebook)
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs out/docs/html
+	@echo "the documentation: out/docs/html/index.html"
+
 # the designer's page on http://127.0.0.1:8000 (PORT=...), opened in the browser
 PORT ?= 8000
 serve: $(STAMP)
@@ -53,6 +58,7 @@ screenshot: $(STAMP) browser
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+	$(PY) benchmarks/plots.py out/bench/report.json
 	$(PY) benchmarks/solids.py
 	$(PY) benchmarks/modular.py
 

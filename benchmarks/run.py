@@ -34,7 +34,10 @@ OUT = ROOT / "out" / "bench"
 
 
 def machine() -> dict:
+    from datetime import UTC, datetime
+
     return {
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),  # (the run's start)
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
