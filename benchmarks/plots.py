@@ -107,13 +107,15 @@ def table(rep: dict) -> str:
     m = rep["machine"]
     polys = {(r["edges"], r["search"]): r for r in rep["random_polygons"]["polygons"]}
     e, b, s = rep["edge_sets"], rep["batch"], rep["startup"]
+    paper_ms = rep["paper_object"]["best_first_median_ms"]
     rows = [
-        ("the paper's part, proven optimal", f"{rep['paper_object']['best_first_median_ms']:.2g} ms"),
+        ("the paper's part, proven optimal", f"{paper_ms:.2g} ms"),
         ("examples/bracket.dxf (160 edges), proven", f"{rep['bracket']['seconds'] * 1e3:.0f} ms"),
-    ]  # fmt: skip
+    ]
     for n in (64, 256):
         if (n, "best-first") in polys:
-            rows.append((f"random {n}-edge polygon, proven", f"{polys[(n, 'best-first')]['seconds']:.3g} s"))  # fmt: skip
+            seconds = polys[(n, "best-first")]["seconds"]
+            rows.append((f"random {n}-edge polygon, proven", f"{seconds:.3g} s"))
     for r in rep.get("real_world", []):
         rows.append((f"{Path(r['file']).name} ({r['vertices']:,} edges), {r['status']}",
                      f"{r['seconds']:.1f} s"))  # fmt: skip

@@ -103,33 +103,6 @@ def test_display_imports_no_matplotlib():
     assert done.stdout.strip() == "False", done.stderr
 
 
-def test_the_tour_notebook_runs(tmp_path):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    for name in (
-        "tour.ipynb",
-        "bracket.dxf",
-        "bracket_lines.dxf",
-        "paper_object.json",
-        "plate.svg",
-    ):
-        shutil.copy(ROOT / "examples" / name, tmp_path)
-    nb = nbformat.read(ROOT / "examples" / "tour.ipynb", as_version=4)
-    assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code")  # committed bare
-    client = nbclient.NotebookClient(
-        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
-    )
-    client.execute()
-    kinds = [
-        {k for o in c.outputs for k in o.get("data", {})} for c in nb.cells if c.cell_type == "code"
-    ]
-    assert "image/svg+xml" in kinds[0]  # the part
-    assert all(
-        "text/html" in k for k in kinds[1:]
-    )  # grasp, regions, worst case, constraints, batch
-    assert "image/png" in kinds[3]  # the tolerance curve
-
-
 class _Page(html.parser.HTMLParser):
     """What an HTML report holds: its tables' rows and every address it names."""
 

@@ -73,8 +73,9 @@ def drop(page, path: Path, name: str | None = None) -> None:
             const transfer = new DataTransfer();
             transfer.items.add(new File([bytes], name));
             const target = document.getElementById("drawing");
-            target.dispatchEvent(new DragEvent("dragover", {dataTransfer: transfer, bubbles: true}));
-            target.dispatchEvent(new DragEvent("drop", {dataTransfer: transfer, bubbles: true}));
+            const event = (kind) => new DragEvent(kind, {dataTransfer: transfer, bubbles: true});
+            target.dispatchEvent(event("dragover"));
+            target.dispatchEvent(event("drop"));
         }""",
         [name or path.name, data],
     )

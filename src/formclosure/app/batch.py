@@ -534,6 +534,12 @@ def solve_many(
 
     Returns:
         One row per part file, in the order of ``paths`` (skipped parts included).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> rows = fc.solve_many(['examples/paper_object.json'], margin=0.05)
+        >>> rows[0]['status'], round(rows[0]['quality'], 7)
+        ('optimal', 0.3141075)
     """
     try:
         opts = SolveOptions(**options)

@@ -101,7 +101,16 @@ def _evaluation_function(angles, torques, cert: Certificate) -> float | None:
 
 @dataclass(frozen=True)
 class EdgeOptimalBatch:
-    """Edge optima of ``S`` edge sets: arrays along the set axis, ``result(k)`` for one set."""
+    """Edge optima of ``S`` edge sets: arrays along the set axis, ``result(k)`` for one set.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> b = fc.edge_optimal_many(part.edge_table(torque_scale=1.0), [('E2', 'E8', 'E5', 'E6')])
+        >>> len(b.quality), list(b.status)
+        (1, ['optimal'])
+    """
 
     quality: np.ndarray  # (S,)
     torques: np.ndarray  # (S, 4)
@@ -488,6 +497,17 @@ def edge_optimal_many(
         method: ``"batched"`` (default) or ``"enumeration"`` (every structure, set by set).
         friction: with a coefficient mu, sets of two to four frictional contacts, each
             proven on its own (a :class:`FrictionalEdgeBatch`).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> table = part.edge_table(margin=0.05, torque_scale=1.0)
+        >>> b = fc.edge_optimal_many(table, [('E2', 'E8', 'E5', 'E6'), ('E6', 'E1', 'E7', 'E4')])
+        >>> [round(float(q), 7) for q in b.quality]
+        [0.3999208, 0.4040015]
+        >>> round(b.result(0).quality, 7)
+        0.3999208
     """
     if friction is not None:
         from formclosure.friction import search as friction_search
@@ -585,6 +605,15 @@ def edge_optimal(
     Returns:
         The optimum; ``quality == 0`` with a status saying why when the edges allow no
         form-closure grasp.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> table = part.edge_table(margin=0.05, torque_scale=1.0)
+        >>> r = fc.edge_optimal(table, ['E2', 'E8', 'E5', 'E6'])
+        >>> round(r.quality, 7), r.diagnostics.structure
+        (0.3999208, 'three free torques')
     """
     if friction is not None and not (
         cones.check_friction(friction) == 0.0 and not isinstance(edges, str) and len(edges) == 4

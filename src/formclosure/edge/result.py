@@ -31,7 +31,18 @@ class Diagnostics:
 
 @dataclass(frozen=True)
 class EdgeOptimalResult:
-    """Edge-optimal grasp: quality, torques (in the order of ``edges``) and how it was found."""
+    """Edge-optimal grasp: quality, torques (in the order of ``edges``) and how it was found.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> r = fc.edge_optimal(part.edge_table(torque_scale=1.0), ['E2', 'E8', 'E5', 'E6'])
+        >>> round(r.quality, 7), r.status, r.edges
+        (0.4013033, 'optimal', (1, 7, 4, 5))
+        >>> [round(float(t), 4) for t in r.torques]
+        [1.1218, -0.4644, 1.0007, -2.463]
+    """
 
     quality: float
     torques: np.ndarray

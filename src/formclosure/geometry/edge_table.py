@@ -28,6 +28,14 @@ class EdgeTable:
             line (positive on the inward side); frictional grasps need it (a contact's
             tangential force has the torque ``-mu * distance``).  ``Polygon.edge_table``
             fills it.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> table = fc.EdgeTable([0.0, 4.9574, 5.9160, 3.7002],      # angles
+        ...                      [-0.5979, 0.0179, -2.1544, 0.8559],  # tau_min
+        ...                      [0.3021, 1.1548, -0.8615, 1.6993])   # tau_max
+        >>> len(table), table.labels
+        (4, ('E1', 'E2', 'E3', 'E4'))
     """
 
     angles: np.ndarray

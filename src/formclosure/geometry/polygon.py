@@ -21,7 +21,19 @@ MAX_VERTICES = 1_000_000  # outlines: validated by GEOS in O(n log n)
 
 
 class GeometryWarning(UserWarning):
-    """The outline was simplified (repeated vertices, collinear edges) or an edge is unusable."""
+    """The outline was simplified (repeated vertices, collinear edges) or an edge is unusable.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> import warnings
+        >>> with warnings.catch_warnings(record=True) as caught:
+        ...     warnings.simplefilter('always')
+        ...     square = fc.Polygon([(0, 0), (1, 0), (2, 0), (2, 2), (0, 2)])
+        >>> str(caught[0].message)
+        'edges E1 and E2 are collinear: merged into one edge'
+        >>> square.labels
+        ('E1+E2', 'E3', 'E4', 'E5')
+    """
 
 
 @dataclass(frozen=True)
@@ -221,6 +233,15 @@ class Polygon:
     closes the outline).  ``sources``: one :class:`EdgeSource` per input edge (the edge from
     vertex k to vertex k + 1), kept through the simplification, when the outline was read from
     a file.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> len(part.edges), part.labels[:3], round(part.area, 4)
+        (8, ('E1', 'E2', 'E3'), 5.155)
+        >>> [round(float(x), 6) for x in part.center]
+        [1.403912, 0.352118]
     """
 
     def __init__(

@@ -86,6 +86,16 @@ class Polyhedron:
 
     Repairs (repeated vertices and triangles, winding, extra bodies) are reported as
     :class:`GeometryWarning`; a mesh that cannot be a solid raises :class:`InvalidPolyhedron`.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> cube = fc.Polyhedron(
+        ...     [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0),
+        ...      (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)],
+        ...     [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
+        ...      (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)])
+        >>> len(cube.faces), [round(float(x), 6) for x in cube.center]
+        (6, [0.5, 0.5, 0.5])
     """
 
     def __init__(self, vertices, triangles, center=None) -> None:

@@ -102,7 +102,15 @@ def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
 
 
 def force_space(angles) -> ForceSpace:
-    """Q_f, C_13, C_24, range types and the case s of Proposition 2 for four directions."""
+    """Q_f, C_13, C_24, range types and the case s of Proposition 2 for four directions.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> import numpy as np
+        >>> fs = fc.force_space(np.array([0.0, np.pi / 2, np.pi, 3 * np.pi / 2]))
+        >>> type(fs).__name__
+        'ForceSpace'
+    """
     angles = np.asarray(angles, dtype=float)
     order, _ = angular_order(angles)
     g, q_f = (float(x) for x in upper_bounds(angles))

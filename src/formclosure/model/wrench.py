@@ -61,6 +61,13 @@ def quality(angles, torques) -> float | np.ndarray:
 
     Returns:
         Q, 0 where the contacts are not form closure.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> import numpy as np
+        >>> angles = np.array([0.0, np.pi / 2, np.pi, 3 * np.pi / 2])
+        >>> round(fc.quality(angles, np.array([0.5, -0.5, 0.5, -0.5])), 7)
+        0.3535534
     """
     angles = np.asarray(angles, dtype=float)
     torques = np.asarray(torques, dtype=float)

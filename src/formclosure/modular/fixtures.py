@@ -70,7 +70,15 @@ class Clamp:
 @dataclass(frozen=True)
 class ModularFixture:
     """One fixture: Q, the part's pose on the plate (plate point = R(angle) part point +
-    translation), the three locators and the best clamp."""
+    translation), the three locators and the best clamp.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket.dxf')
+        >>> best = fc.modular_fixtures(part, pitch=25, pin_radius=6, top=1).fixtures[0]
+        >>> [pin.label for pin in best.locators], best.clamp.label
+        (['E1', 'E52', 'E107'], 'E104')
+    """
 
     quality: float
     angle: float
@@ -94,7 +102,15 @@ class ModularResult:
     ``upper_bound_rest`` bounds the Q of those not solved, ``inf`` when the enumeration itself
     did not finish: ``stats["edges_done"]`` of the usable edges were taken as the first
     locator's); ``rejected``: the poses of three
-    pins touching three edges that were not valid, by reason."""
+    pins touching three edges that were not valid, by reason.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket.dxf')
+        >>> kit = fc.modular_fixtures(part, pitch=25, pin_radius=6, top=2)
+        >>> len(kit.fixtures), kit.count, kit.fixtures[0].quality >= kit.fixtures[1].quality
+        (2, 302, True)
+    """
 
     fixtures: list[ModularFixture]
     count: int
@@ -187,6 +203,15 @@ def modular_fixtures(
 
     Returns:
         A :class:`ModularResult`.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket.dxf')
+        >>> kit = fc.modular_fixtures(part, pitch=25, pin_radius=6, top=3)
+        >>> kit.count, kit.status
+        (302, 'optimal')
+        >>> round(kit.fixtures[0].quality, 7)
+        0.3207606
     """
     start = time.perf_counter()
     pitch, r, top, plate, time_limit = _check(part, pitch, pin_radius, top, plate, time_limit)

@@ -73,6 +73,14 @@ def read_part(
         keep_out_layer: DXF: the closed shapes on this layer are keep-out zones
             (``read_keep_out``), never the part.
         keep_out_ids: SVG: these elements are keep-out zones, never the part.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, notes = fc.read_part('examples/bracket.dxf')
+        >>> type(part).__name__, len(part.edges)
+        ('Polygon', 208)
+        >>> notes
+        ['outer loop of 1 entity on layer 0; units mm']
     """
     path, fmt = _checked(path, chord_tolerance, join_tolerance, layer, path_id)
     if keep_out_layer is not None and fmt != "dxf":

@@ -57,7 +57,18 @@ FIRST_BLOCK = 16
 
 @dataclass(frozen=True)
 class Contact:
-    """One contact of the grasp."""
+    """One contact of the grasp.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> c = fc.optimal_grasp(part, margin=0.05).contacts[0]
+        >>> c.label, c.edge, c.point
+        ('E1', 0, (0.0, 0.05))
+        >>> round(c.angle, 6), c.fixed
+        (0.0, False)
+    """
 
     edge: int  # the part's edge number, 0-based (label E<edge + 1>); the table row for tables
     label: str
@@ -74,7 +85,18 @@ class Contact:
 class ObjectOptimalResult:
     """The object-optimal grasp.  ``edges`` are the part's own edge numbers (0-based: label
     ``E<k + 1>``, a merged ``E3+E4`` is 2), the same for every margin and torque scale;
-    ``table_edges`` index ``table`` (the usable edges)."""
+    ``table_edges`` index ``table`` (the usable edges).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> grasp = fc.optimal_grasp(part, margin=0.05)
+        >>> round(grasp.quality, 7), grasp.status, grasp.edges
+        (0.3141075, 'optimal', (0, 3, 5, 6))
+        >>> grasp.gap <= 1e-9, grasp.form_closure
+        (True, True)
+    """
 
     quality: float
     edges: tuple[int, ...]
@@ -413,6 +435,17 @@ def optimal_grasp(
             (``search="paper"``), the NumPy reference backend and the frictional search run
             on one thread, as does a process forked from one that ran threads (GNU OpenMP's
             threads do not survive ``fork``).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> grasp = fc.optimal_grasp(part, margin=0.05)
+        >>> round(grasp.quality, 7), [c.label for c in grasp.contacts]
+        (0.3141075, ['E1', 'E4', 'E6', 'E7'])
+        >>> g = fc.optimal_grasp(part, friction=0.5, contacts=3)
+        >>> round(g.quality, 7), g.status
+        (0.4762763, 'optimal')
     """
     if isinstance(part, Polyhedron):
         return _solid_grasp(

@@ -26,7 +26,15 @@ NEAR_REVOLUTION = 0.02  # a turning reach below this: the part is nearly a solid
 @dataclass(frozen=True)
 class SolidContact:
     """One contact of a solid's fixture: its face (0-based; label ``F<face + 1>``), point,
-    inward unit normal and position ``(s, t)`` in the face's frame."""
+    inward unit normal and position ``(s, t)`` in the face's frame.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket_3d.stl')
+        >>> c = fc.optimal_grasp(part, margin=1.0, time_limit=2).contacts[0]
+        >>> c.label.startswith('F'), len(c.point), len(c.normal)
+        (True, 3, 3)
+    """
 
     face: int
     label: str
@@ -39,7 +47,17 @@ class SolidContact:
 @dataclass(frozen=True)
 class SolidGraspResult:
     """The optimal fixture of a solid: ``quality`` Q of the seven contacts (0 without
-    closure), ``upper_bound_global`` (no placement on the part does better), ``status``."""
+    closure), ``upper_bound_global`` (no placement on the part does better), ``status``.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket_3d.stl')
+        >>> fixture = fc.optimal_grasp(part, margin=1.0, time_limit=2)
+        >>> fixture.contact_count, fixture.form_closure
+        (7, True)
+        >>> fixture.quality <= fixture.upper_bound_global
+        True
+    """
 
     quality: float
     contacts: tuple[SolidContact, ...]
@@ -147,7 +165,15 @@ def face_optimal(
     gap: float = GAP,
 ) -> SolidGraspResult:
     """The optimal placement of seven contacts on the given faces (labels or 0-based numbers;
-    repeat one for two contacts on it), with its certified bound."""
+    repeat one for two contacts on it), with its certified bound.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part, _ = fc.read_part('examples/bracket_3d.stl')
+        >>> r = fc.face_optimal(part, ['F1', 'F1', 'F2', 'F4', 'F7', 'F8', 'F37'], time_limit=1)
+        >>> r.form_closure, len(r.contacts), r.quality <= r.upper_bound_global
+        (True, 7, True)
+    """
     margin, limit = _check(part, margin, time_limit, SIMPLEX)
     chosen = _face_numbers(part, faces)
     if len(chosen) != SIMPLEX:

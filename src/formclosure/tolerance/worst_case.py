@@ -27,7 +27,16 @@ BISECTION_STEPS = 80
 
 @dataclass(frozen=True)
 class WorstCase:
-    """The least Q over the box, the corner that attains it, and its contact points."""
+    """The least Q over the box, the corner that attains it, and its contact points.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> w = fc.worst_case_quality(part, fc.optimal_grasp(part, margin=0.05), 0.01)
+        >>> type(w).__name__, round(w.quality, 7)
+        ('WorstCase', 0.31034)
+    """
 
     quality: float
     torques: np.ndarray  # (4,) the attaining corner
@@ -135,7 +144,17 @@ def _points(part, g: _Grasp, torques) -> np.ndarray | None:
 def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
     """The exact least Q when every contact may be anywhere within ``+-tolerance`` (length
     units, clipped to the usable edge) of its place in ``grasp`` (solved on ``part``: the
-    Polygon or EdgeTable)."""
+    Polygon or EdgeTable).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> grasp = fc.optimal_grasp(part, margin=0.05)
+        >>> w = fc.worst_case_quality(part, grasp, 0.01)
+        >>> round(w.quality, 6) < round(grasp.quality, 6)
+        True
+    """
     g = _grasp_data(part, grasp)
     box = _box(g, check_length(tolerance))
     q, corner = box_worst_case(g.angles, box)
@@ -144,7 +163,16 @@ def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
 
 @dataclass(frozen=True)
 class ContactRegions:
-    """Regions around a grasp where Q stays at least ``fraction`` of the grasp's."""
+    """Regions around a grasp where Q stays at least ``fraction`` of the grasp's.
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> regions = fc.contact_regions(part, fc.optimal_grasp(part, margin=0.05), 0.9)
+        >>> round(regions.tolerance, 6) > 0
+        True
+    """
 
     fraction: float
     level: float  # fraction * Q(grasp)
@@ -179,7 +207,17 @@ class ContactRegions:
 
 def contact_regions(part, grasp, fraction: float = 0.5) -> ContactRegions:
     """The largest uniform tolerance keeping ``Q >= fraction Q(grasp)`` and each contact's
-    own interval (bisection on exact worst cases; both sets are intervals by convexity)."""
+    own interval (bisection on exact worst cases; both sets are intervals by convexity).
+
+    Examples:
+        >>> import formclosure as fc
+        >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
+        ...                    (1.7, 0.5), (3.6, -0.8), (0.8, -0.8)])
+        >>> grasp = fc.optimal_grasp(part, margin=0.05)
+        >>> regions = fc.contact_regions(part, grasp, 0.5)
+        >>> regions.fraction, len(regions.torques)
+        (0.5, 4)
+    """
     if not (isinstance(fraction, int | float) and 0.0 < fraction < 1.0):
         raise InvalidTolerance(f"the fraction must be strictly between 0 and 1, got {fraction!r}")
     g = _grasp_data(part, grasp)
