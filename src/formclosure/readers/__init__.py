@@ -74,6 +74,17 @@ def read_part(
             (``read_keep_out``), never the part.
         keep_out_ids: SVG: these elements are keep-out zones, never the part.
 
+    Returns:
+        ``(part, notes)``: the part and the reader's notes (what it took: units, layers,
+        entities, repairs), one sentence each.
+
+    Raises:
+        PartFileError: the file is missing, unreadable, of an unknown type, crafted to
+            exhaust a reader, or has no usable outline or solid; one line naming the file.
+        LimitExceeded: more than ``MAX_BYTES`` bytes, ``MAX_VERTICES`` vertices or
+            ``MAX_ENTITIES`` entities.
+        MissingExtra: a STEP file without the ``step`` extra.
+
     Examples:
         >>> import formclosure as fc
         >>> part, notes = fc.read_part('examples/bracket.dxf')

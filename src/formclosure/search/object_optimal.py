@@ -436,6 +436,19 @@ def optimal_grasp(
             on one thread, as does a process forked from one that ran threads (GNU OpenMP's
             threads do not survive ``fork``).
 
+    Returns:
+        An :class:`ObjectOptimalResult`: ``quality``, ``contacts`` (edge, point, normal,
+        where in the drawing), ``status`` (``"optimal"`` when proven), ``upper_bound_global``
+        and ``gap`` (the proof's bound on every grasp of the part), ``stats``.  Without form
+        closure, ``quality`` is 0 and ``status`` says why.
+
+    Raises:
+        InvalidEdgeTable: a margin that leaves an edge no range.
+        InvalidConstraint: a keep-out zone, allowed edge or fixed contact that cannot be used.
+        InvalidFriction: a friction coefficient or contact count out of range.
+        InvalidTolerance: a locator tolerance out of range (or on a solid).
+        LimitExceeded: a part beyond the search's documented size.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
