@@ -498,6 +498,9 @@ def edge_optimal_many(
         friction: with a coefficient mu, sets of two to four frictional contacts, each
             proven on its own (a :class:`FrictionalEdgeBatch`).
 
+    Raises:
+        InvalidEdgeSet: a set with edges the table does not have, or not four.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
@@ -605,6 +608,9 @@ def edge_optimal(
     Returns:
         The optimum; ``quality == 0`` with a status saying why when the edges allow no
         form-closure grasp.
+
+    Raises:
+        InvalidEdgeSet: edges the table does not have, or not four of them.
 
     Examples:
         >>> import formclosure as fc

@@ -29,6 +29,10 @@ class EdgeTable:
             tangential force has the torque ``-mu * distance``).  ``Polygon.edge_table``
             fills it.
 
+    Raises:
+        InvalidEdgeTable: lengths that differ, numbers that are not finite, a range with
+            ``tau_min > tau_max``, or repeated labels.
+
     Examples:
         >>> import formclosure as fc
         >>> table = fc.EdgeTable([0.0, 4.9574, 5.9160, 3.7002],      # angles

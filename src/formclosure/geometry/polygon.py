@@ -234,6 +234,11 @@ class Polygon:
     vertex k to vertex k + 1), kept through the simplification, when the outline was read from
     a file.
 
+    Raises:
+        InvalidPolygon: fewer than three distinct vertices, a coordinate that is not finite,
+            zero area, a self-intersection, or a size a float cannot solve in.
+        LimitExceeded: more than 1,000,000 vertices.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),

@@ -87,6 +87,10 @@ class Polyhedron:
     Repairs (repeated vertices and triangles, winding, extra bodies) are reported as
     :class:`GeometryWarning`; a mesh that cannot be a solid raises :class:`InvalidPolyhedron`.
 
+    Raises:
+        InvalidPolyhedron: a mesh that is not closed, not manifold, not orientable, crosses
+            itself, is flat or has coordinates that are not finite.
+
     Examples:
         >>> import formclosure as fc
         >>> cube = fc.Polyhedron(

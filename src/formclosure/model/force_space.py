@@ -104,6 +104,13 @@ def directional_range_types(angles: np.ndarray) -> tuple[int, ...]:
 def force_space(angles) -> ForceSpace:
     """Q_f, C_13, C_24, range types and the case s of Proposition 2 for four directions.
 
+    Args:
+        angles: the four contacts' inward normal angles (radians).
+
+    Returns:
+        A ``ForceSpace``: ``upper_bound`` (Q_f, eq. 6), ``internal_bounds`` (C_13, C_24), the
+        contacts with infinite ranges and ``case`` (s of Proposition 2).
+
     Examples:
         >>> import formclosure as fc
         >>> import numpy as np

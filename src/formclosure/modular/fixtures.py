@@ -204,6 +204,10 @@ def modular_fixtures(
     Returns:
         A :class:`ModularResult`.
 
+    Raises:
+        InvalidKit: a pitch, pin radius or plate that is not a positive number, or a part
+            that is not a polygon.
+
     Examples:
         >>> import formclosure as fc
         >>> part, _ = fc.read_part('examples/bracket.dxf')

@@ -167,6 +167,23 @@ def face_optimal(
     """The optimal placement of seven contacts on the given faces (labels or 0-based numbers;
     repeat one for two contacts on it), with its certified bound.
 
+    Args:
+        part: the solid.
+        faces: seven face labels (``"F3"``) or 0-based numbers, a face repeated for two
+            contacts on it.
+        margin: distance kept from each face polygon's boundary.
+        torque_scale: lambda (default ``"radius"``: 1 / the largest distance from the
+            centroid).
+        time_limit: seconds; the best placement by then, with its bound.
+        gap: the relative gap at which the search stops as proven.
+
+    Returns:
+        A :class:`SolidGraspResult`: ``quality``, seven ``contacts`` (face, point, normal),
+        ``upper_bound_global`` (no placement on these faces has Q above it), ``status``.
+
+    Raises:
+        InvalidConstraint: not seven faces, or a face label the part does not have.
+
     Examples:
         >>> import formclosure as fc
         >>> part, _ = fc.read_part('examples/bracket_3d.stl')

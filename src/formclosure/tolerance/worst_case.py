@@ -146,6 +146,18 @@ def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
     units, clipped to the usable edge) of its place in ``grasp`` (solved on ``part``: the
     Polygon or EdgeTable).
 
+    Args:
+        part: the part the grasp was solved on.
+        grasp: an ``optimal_grasp`` result with form closure.
+        tolerance: the locator tolerance r, a length.
+
+    Returns:
+        A :class:`WorstCase`: ``quality`` (the least Q), the corner of the box of placements
+        that attains it and its contact points.
+
+    Raises:
+        InvalidTolerance: a negative or non-finite tolerance, or a grasp without closure.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
@@ -208,6 +220,18 @@ class ContactRegions:
 def contact_regions(part, grasp, fraction: float = 0.5) -> ContactRegions:
     """The largest uniform tolerance keeping ``Q >= fraction Q(grasp)`` and each contact's
     own interval (bisection on exact worst cases; both sets are intervals by convexity).
+
+    Args:
+        part: the part the grasp was solved on.
+        grasp: an ``optimal_grasp`` result with form closure.
+        fraction: the share of the grasp's Q to keep, strictly between 0 and 1.
+
+    Returns:
+        :class:`ContactRegions`: ``tolerance`` (the largest uniform +-r), ``torques`` and
+        ``segments`` (each contact's region, together), ``alone`` (each on its own).
+
+    Raises:
+        InvalidTolerance: a fraction outside (0, 1), or a grasp without closure.
 
     Examples:
         >>> import formclosure as fc
