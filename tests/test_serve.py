@@ -135,7 +135,7 @@ def test_the_part_as_read_for_drawing(server):
 
 def test_a_solid_is_solved_and_drawn(server):
     solid = ROOT / "examples" / "bracket_3d.stl"
-    got = post(server.url, solid, [("margin", "1"), ("time_limit", "3")])
+    got = post(server.url, solid, [("margin", "1"), ("time_limit", "3"), ("contacts", "7")])
     assert got.status_code == 200, got.text
     doc = got.json()
     assert doc["kind"] == "solid" and doc["contact_count"] == 7 and doc["form_closure"]
@@ -150,6 +150,7 @@ def test_a_solid_is_solved_and_drawn(server):
         ([("margin", "-1")], "field 'margin': expected a non-negative length"),
         ([("friction", "-0.1")], "field 'friction': friction must be a finite number >= 0"),
         ([("contacts", "5")], "field 'contacts': expected 2, 3, 4 or 7 contacts"),
+        ([("contacts", "7")], "paper_object.json: contacts must be 2, 3 or 4, got 7"),
         ([("keep_out", "1,2,3")], "field 'keep_out': expected XMIN,YMIN,XMAX,YMAX"),
         ([("fixed", "1,2")], "paper_object.json: fixed contact (1, 2) is 0.438 off the outline"),
         ([("colour", "red")], "unknown field 'colour'; the fields are part, tab, margin"),

@@ -242,8 +242,6 @@ def _options(form, settings: Settings) -> tuple[SolveOptions, dict]:
             f"field 'time_limit': {limit:g} s is above this server's limit of "
             f"{settings.max_time_limit:g} s (formclosure serve --max-time-limit)",
         )
-    if values.get("contacts") == 7:
-        values["contacts"] = 4  # (a solid's fixture is seven contacts whatever this says)
     try:
         return SolveOptions(**values), sent
     except FormClosureError as exc:
