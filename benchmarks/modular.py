@@ -22,6 +22,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from archive import keep  # (benchmarks/archive.py: every run kept in results/runs/)
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
@@ -163,6 +164,7 @@ def main() -> None:
     (OUT / "modular.json").write_text(json.dumps(rep, indent=2))
     text = markdown(rep)
     (OUT / "modular.md").write_text(text)
+    keep("modular", rep, text)
     print(text)
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import casadi
 import numpy as np
+from archive import keep  # (benchmarks/archive.py: every run kept in results/runs/)
 
 import formclosure as fc
 from formclosure.crosscheck import brute_force_contacts, ipopt_contacts
@@ -1203,6 +1204,7 @@ def main() -> None:
         OUT.mkdir(parents=True, exist_ok=True)
         (OUT / "threads.json").write_text(json.dumps(rep, indent=2))
         (OUT / "threads.md").write_text(text)
+        keep("threads", rep, text)
         print(text)
         return
     rep = {
@@ -1226,6 +1228,7 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "report.json").write_text(json.dumps(rep, indent=2))
     (OUT / "report.md").write_text(markdown(rep))
+    keep("report", rep, markdown(rep))
     print(markdown(rep))
     print(f"report: {OUT / 'report.md'}")
 

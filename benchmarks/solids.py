@@ -23,6 +23,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from archive import keep  # (benchmarks/archive.py: every run kept in results/runs/)
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))  # the test parts (box, extrusions)
@@ -280,6 +281,7 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "solids.json").write_text(json.dumps(rep, indent=2))
     (OUT / "solids.md").write_text(markdown(rep))
+    keep("solids", rep, markdown(rep))
     print(markdown(rep))
 
 

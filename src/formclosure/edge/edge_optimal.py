@@ -103,6 +103,25 @@ def _evaluation_function(angles, torques, cert: Certificate) -> float | None:
 class EdgeOptimalBatch:
     """Edge optima of ``S`` edge sets: arrays along the set axis, ``result(k)`` for one set.
 
+    Attributes:
+        quality: ``(S,)`` Q of each set's optimum.
+        torques: ``(S, 4)`` the optimal torques.
+        certified: ``(S,)`` True where the optimum is proven.
+        upper_bound: ``(S,)`` each set's Q_f.
+        status: each set's status.
+        edges: ``(S, 4)`` the sets' edges (table rows).
+        angles: ``(S, 4)`` the contacts' normal angles.
+        tau_min: ``(S, 4)`` the lower ends of the torque intervals.
+        tau_max: ``(S, 4)`` the upper ends.
+        case: ``(S,)`` the winning case of the paper (eq. 26-28).
+        orientation: ``(S,)`` the winning orientation class.
+        iterations: ``(S,)`` Newton iterations taken.
+        candidates: ``(S,)`` candidate points evaluated.
+        gap: ``(S,)`` the proven bound minus quality (inf: none).
+        certificates: the winning class's certificates, one row per set.
+        problem_sets: ``(P,)`` the set of each (set, class) problem solved.
+        problem_paths: what each problem ran.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),

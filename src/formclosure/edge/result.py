@@ -33,6 +33,16 @@ class Diagnostics:
 class EdgeOptimalResult:
     """Edge-optimal grasp: quality, torques (in the order of ``edges``) and how it was found.
 
+    Attributes:
+        quality: Q of the optimum on the four edges (0 without closure).
+        torques: ``(4,)`` the optimal torques, in the order of ``edges``.
+        edges: the edges (table rows) of the set.
+        status: ``"optimal"`` when certified, else what the solver found.
+        upper_bound: the force-space bound Q_f of the set.
+        diagnostics: how the optimum was found (case, orientation class, iterations), or
+            None.
+        angles: the contacts' inward normal angles.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),

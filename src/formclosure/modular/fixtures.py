@@ -72,6 +72,13 @@ class ModularFixture:
     """One fixture: Q, the part's pose on the plate (plate point = R(angle) part point +
     translation), the three locators and the best clamp.
 
+    Attributes:
+        quality: Q of the fixture (three locators and the clamp).
+        angle: the part's rotation on the plate (radians).
+        translation: the part's translation on the plate.
+        locators: the three locator pins (hole, edge, contact point).
+        clamp: the best clamp.
+
     Examples:
         >>> import formclosure as fc
         >>> part, _ = fc.read_part('examples/bracket.dxf')
@@ -103,6 +110,19 @@ class ModularResult:
     did not finish: ``stats["edges_done"]`` of the usable edges were taken as the first
     locator's); ``rejected``: the poses of three
     pins touching three edges that were not valid, by reason.
+
+    Attributes:
+        fixtures: the best :class:`ModularFixture` objects, best first.
+        count: distinct valid fixtures with closure (Q > 0).
+        status: ``"optimal"`` or ``"time limit"``.
+        pitch: the lattice's hole spacing.
+        pin_radius: the pins' radius.
+        margin: the margin solved with.
+        plate: the plate's size ``(width, height)``, or None for an unbounded lattice.
+        upper_bound_rest: with a time limit, a bound on the Q of the fixtures not solved.
+        rejected: poses of three pins touching three edges that were not valid, by reason.
+        stats: counts of the enumeration.
+        part: the outline.
 
     Examples:
         >>> import formclosure as fc

@@ -59,6 +59,18 @@ FIRST_BLOCK = 16
 class Contact:
     """One contact of the grasp.
 
+    Attributes:
+        edge: the part's edge number, 0-based (label ``E<edge + 1>``); the table row for an
+            edge table.
+        label: the edge's label, ``"E3"`` or ``"E3+E4"`` for merged edges.
+        angle: the inward normal's angle (radians).
+        torque: the contact's torque ``lambda (p - c) x n``.
+        point: ``(x, y)`` in the part's coordinates (None for an edge table).
+        source: where in the file the edge came from (``"LWPOLYLINE 1, arc 2 of 4, 37 %"``).
+        outline_position: distance along the outline from its first vertex.
+        fixed: placed by the designer (``optimal_grasp(..., fixed=...)``).
+        forces: with friction, the cone's edge forces ``n + mu t`` and ``n - mu t``.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
@@ -86,6 +98,30 @@ class ObjectOptimalResult:
     """The object-optimal grasp.  ``edges`` are the part's own edge numbers (0-based: label
     ``E<k + 1>``, a merged ``E3+E4`` is 2), the same for every margin and torque scale;
     ``table_edges`` index ``table`` (the usable edges).
+
+    Attributes:
+        quality: Q of the grasp, the radius of the largest ball in its wrench hull (0 without
+            form closure).
+        edges: the contacts' edges, the part's own 0-based numbers.
+        torques: ``(k,)`` the contacts' torques, in the order of ``edges``.
+        upper_bound: the force-space bound Q_f of the winning edge set.
+        contacts: one :class:`Contact` per contact (edge, point, normal, torque, source).
+        stats: counts of the search (sets solved, bounded, nodes, ...).
+        status: ``"optimal"`` when proven, else why it stopped (``"time limit"``, ...).
+        table: the :class:`EdgeTable` searched (the usable edges).
+        edge_result: the winning set's :class:`EdgeOptimalResult`, when there is one.
+        upper_bound_global: no grasp on the part has Q above this (the proof).
+        table_edges: the contacts' rows of ``table``.
+        margin: the margin the grasp was solved with.
+        torque_scale: the lambda used.
+        worst_case_quality: with ``tolerance=r``, the least Q over every placement within
+            +-r of each contact (else None).
+        tolerance: the locator tolerance r (0 without).
+        boxes: with a tolerance, ``"clipped"`` or ``"inside"``.
+        constraints: the keep-out zones, allowed edges and fixed contacts, when any.
+        part: the outline solved on (None for an edge table).
+        friction: the friction coefficient mu of every contact.
+        contact_count: the number of contacts asked for.
 
     Examples:
         >>> import formclosure as fc

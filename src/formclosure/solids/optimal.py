@@ -28,6 +28,14 @@ class SolidContact:
     """One contact of a solid's fixture: its face (0-based; label ``F<face + 1>``), point,
     inward unit normal and position ``(s, t)`` in the face's frame.
 
+    Attributes:
+        face: the face's 0-based number (label ``F<face + 1>``).
+        label: the face's label, ``"F3"``.
+        point: ``(x, y, z)`` on the face.
+        normal: the face's inward unit normal.
+        position: ``(s, t)`` in the face's own frame (``Polyhedron.point``).
+        fixed: placed by the designer (``optimal_grasp(..., fixed=...)``).
+
     Examples:
         >>> import formclosure as fc
         >>> part, _ = fc.read_part('examples/bracket_3d.stl')
@@ -48,6 +56,20 @@ class SolidContact:
 class SolidGraspResult:
     """The optimal fixture of a solid: ``quality`` Q of the seven contacts (0 without
     closure), ``upper_bound_global`` (no placement on the part does better), ``status``.
+
+    Attributes:
+        quality: Q of the contacts, the radius of the largest ball in their wrench hull in R^6
+            (0 without closure).
+        contacts: one :class:`SolidContact` per contact.
+        status: ``"optimal"`` when proven, else why it stopped.
+        upper_bound_global: no placement on the part has Q above this (the proof).
+        stats: counts of the search (nodes, climbs, samples, ...).
+        margin: the margin solved with.
+        torque_scale: the lambda used.
+        part: the :class:`Polyhedron` solved on.
+        contact_count: the number of contacts (seven without friction).
+        notes: what the solver noticed (a part nearly a solid of revolution, ...).
+        friction: the friction coefficient mu of every contact.
 
     Examples:
         >>> import formclosure as fc

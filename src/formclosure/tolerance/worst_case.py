@@ -29,6 +29,12 @@ BISECTION_STEPS = 80
 class WorstCase:
     """The least Q over the box, the corner that attains it, and its contact points.
 
+    Attributes:
+        quality: the least Q over the box of placements.
+        torques: ``(4,)`` the corner that attains it.
+        points: ``(4, 2)`` its contact positions on the outline, when there is one.
+        box: ``(4, 2)`` the clipped torque box.
+
     Examples:
         >>> import formclosure as fc
         >>> part = fc.Polygon([(0, 0), (0, 1), (1.2, 1.3), (1.7, 2.6), (2.2, 1.8),
@@ -176,6 +182,14 @@ def worst_case_quality(part, grasp, tolerance: float) -> WorstCase:
 @dataclass(frozen=True)
 class ContactRegions:
     """Regions around a grasp where Q stays at least ``fraction`` of the grasp's.
+
+    Attributes:
+        fraction: the fraction of the grasp's Q asked for.
+        level: ``fraction * Q(grasp)``.
+        tolerance: the largest uniform +-r (length) that keeps Q >= level everywhere.
+        torques: ``(4, 2)`` the box's torque range per contact at that r.
+        segments: ``(4, 2, 2)`` each contact's region on its edge (end points), or None.
+        alone: ``(4, 2)`` each contact's own largest torque interval, the others fixed.
 
     Examples:
         >>> import formclosure as fc
