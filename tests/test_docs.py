@@ -4,15 +4,18 @@ the JSON documents follow their JSON Schema."""
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import doctest
 import io
 import json
+import re
 import subprocess
 import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import formclosure as fc
@@ -128,3 +131,73 @@ def test_the_schema_refuses_a_document_that_breaks_it(validator):
         {**doc, "contacts": [{**doc["contacts"][0], "point": [1.0]}]},
     ):
         assert list(validator.iter_errors(broken))
+
+
+# -- the guide's code -------------------------------------------------------------------------
+PAGES = ["README.md", *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md"))]
+CLAIM = re.compile(r"(?<![\w.])-?\d+\.\d{4,}")  # a value a comment states: 0.3141075
+
+
+def _blocks(text: str) -> list[str]:
+    """The page's ```python blocks, but those after a ``<!-- not run: why -->`` line."""
+    out, lines = [], text.splitlines()
+    for k, line in enumerate(lines):
+        if line.strip() == "```python" and not (k and lines[k - 1].startswith("<!-- not run")):
+            end = lines.index("```", k + 1)
+            out.append("\n".join(lines[k + 1 : end]))
+    return out
+
+
+def _numbers(value) -> list[float]:
+    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
+        return [float(value)]
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [x for v in value for x in _numbers(v)]
+    return []
+
+
+def _run_checking_claims(code: str, scope: dict) -> int:
+    """Run a block statement by statement; a bare expression whose comment states values
+    (``grasp.quality  # 0.3141075``; of a ``print``, its arguments) must have each of them
+    among its numbers, to the digits stated.  Returns how many values were checked."""
+    checked = 0
+    lines = code.splitlines()
+    for node in ast.parse(code).body:
+        segment = ast.get_source_segment(code, node)
+        if not isinstance(node, ast.Expr):
+            exec(compile(ast.Module([node], []), "<docs>", "exec"), scope)  # noqa: S102
+            continue
+        call = node.value
+        printed = isinstance(call, ast.Call) and getattr(call.func, "id", None) == "print"
+        shown = ast.Tuple(call.args, ast.Load()) if printed else call  # print(...): its args
+        value = eval(
+            compile(ast.fix_missing_locations(ast.Expression(shown)), "<docs>", "eval"), scope
+        )  # noqa: S307
+        comment = lines[node.lineno - 1].partition("  #")[2]
+        numbers = _numbers(value)
+        for claim in CLAIM.findall(comment):
+            digits = len(claim.split(".")[1])
+            assert any(round(v, digits) == float(claim) for v in numbers), (segment, claim, value)
+            checked += 1
+    return checked
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if _blocks((ROOT / p).read_text())])
+def test_the_code_on_every_page_runs_and_says_what_it_prints(page, tmp_path, monkeypatch):
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    (tmp_path / "parts").mkdir()
+    for name in ("paper_object.json", "bracket.dxf"):
+        (tmp_path / "parts" / name).symlink_to(ROOT / "examples" / name)
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("ignore")
+        for block in _blocks((ROOT / page).read_text()):
+            _run_checking_claims(block, scope)
+    assert scope, page
+
+
+def test_a_wrong_value_on_a_page_fails():
+    with pytest.raises(AssertionError):
+        _run_checking_claims("x = (0.25, 'a')\nx  # 0.2501, 'a'", {})
+    assert _run_checking_claims("x = (0.25, 'a')\nx  # 0.2500, 'a'", {}) == 1
