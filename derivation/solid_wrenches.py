@@ -6,6 +6,11 @@ frictionless force there is ``w = (n, lambda (p - c) x n)``: its moment is affin
 and ``u -> u x n`` turns the plane by -90 degrees about ``n``, so the moments of a face form a
 congruent copy of the face, turned and moved, in the plane ``m . n = 0`` (both checked below).
 
+With friction (MATH.md, "Friction in 3-D") the force is an edge of the ``m``-edge pyramid,
+``f = n + mu (cos phi t1 + sin phi t2)`` (unit normal force), and the primitive wrench
+``(f, lambda (p - c) x f)`` is again affine in ``(s, t)`` (checked below): the hull bounds over
+a region's corners hold for every edge of the pyramid.
+
 Seven wrenches in general position span a 6-simplex; its facet opposite ``w_l`` is the
 hyperplane through the other six.  Its normal is the generalised cross product of the five
 differences ``d_k = w_k - w_1`` (the cofactors of the 6 x 5 matrix ``[d_2 .. d_6]``), its
@@ -38,6 +43,32 @@ def face_wrench() -> tuple[list[sp.Symbol], list[sp.Expr], list[sp.Expr]]:
     jacobian = [sp.diff(w, v) for w in wrench for v in (s, t)]
     _check_moment_map(n, e1, e2, lam, moment, (s, t))
     inputs = [*n, *r, *e1, *e2, lam, s, t]
+    return inputs, wrench, jacobian
+
+
+def pyramid_wrench() -> tuple[list[sp.Symbol], list[sp.Expr], list[sp.Expr]]:
+    """The inputs (normal, tangent frame ``t1, t2``, origin ``p0 - c``, frame ``e1, e2``,
+    ``lambda``, ``mu``, the edge's angle ``phi``, ``s, t``), the primitive wrench
+    ``(f, lambda (p - c) x f)`` of the pyramid's edge ``f = n + mu (cos phi t1 + sin phi t2)``
+    and its row-major 6 x 2 Jacobian in ``(s, t)``."""
+    n, t1, t2, r = _vector("n"), _vector("t1"), _vector("t2"), _vector("r")
+    e1, e2 = _vector("e1"), _vector("e2")
+    lam, mu = sp.Symbol("lam", positive=True), sp.Symbol("mu", nonnegative=True)
+    phi, s, t = (sp.Symbol(x, real=True) for x in ("phi", "s", "t"))
+    force = n + mu * (sp.cos(phi) * t1 + sp.sin(phi) * t2)
+    moment = lam * (r + s * e1 + t * e2).cross(force)
+    wrench = list(force) + list(moment)
+    jacobian = [sp.diff(w, v) for w in wrench for v in (s, t)]
+    for w in wrench:  # affine in the position: the hull of a region's corners holds it
+        if any(sp.diff(w, a, b) != 0 for a in (s, t) for b in (s, t)):
+            raise AssertionError("a primitive wrench is not affine in the contact's position")
+    frictionless = (n.tolist(), lam * (r + s * e1 + t * e2).cross(n))
+    if [sp.simplify(w.subs(mu, 0)) for w in wrench] != [
+        *[c[0] for c in frictionless[0]],
+        *[sp.simplify(c) for c in frictionless[1]],
+    ]:
+        raise AssertionError("with mu = 0 the pyramid's wrench is not the frictionless one")
+    inputs = [*n, *t1, *t2, *r, *e1, *e2, lam, mu, phi, s, t]
     return inputs, wrench, jacobian
 
 
@@ -95,6 +126,7 @@ def _check_facet(points, w, normal, offset) -> None:
 def kernels() -> list[Kernel]:
     inputs, wrench, jacobian = face_wrench()
     points, normal, offset = facet_plane()
+    p_inputs, p_wrench, p_jacobian = pyramid_wrench()
     distance = offset / sp.sqrt(sum(c**2 for c in normal))
     return [
         Kernel(
@@ -111,6 +143,24 @@ def kernels() -> list[Kernel]:
                 ("position", inputs[13:15]),
             ],
             outputs=[("wrench", wrench), ("jacobian", jacobian)],
+        ),
+        Kernel(
+            name="pyramid_wrench",
+            doc="The primitive wrench (f, lam (p - c) x f) of the friction pyramid's edge "
+            "f = n + mu (cos phi t1 + sin phi t2) (unit normal force) at p = p0 + s e1 + t e2 "
+            "(r = p0 - c), and its 6 x 2 Jacobian in (s, t), row-major.",
+            source="the friction pyramid of a face, MATH.md 'Friction in 3-D'",
+            inputs=[
+                ("normal", p_inputs[0:3]),
+                ("tangents", p_inputs[3:9]),
+                ("origin", p_inputs[9:12]),
+                ("axes", p_inputs[12:18]),
+                ("scale", [p_inputs[18]]),
+                ("friction", [p_inputs[19]]),
+                ("angle", [p_inputs[20]]),
+                ("position", p_inputs[21:23]),
+            ],
+            outputs=[("wrench", p_wrench), ("jacobian", p_jacobian)],
         ),
         Kernel(
             name="facet_plane",

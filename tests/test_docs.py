@@ -113,8 +113,19 @@ def validator():
         (PAPER, "--contacts", "2"),  # no grasp: a proven none
         (PAPER, "--margin", "0.05", "--search", "paper"),
         (ROOT / "examples" / "bracket_3d.stl", "--margin", "1", "--time-limit", "2"),
+        (ROOT / "examples" / "bracket_3d.stl", "--friction", "0.5", "--time-limit", "1"),
     ],
-    ids=["plain", "tolerance", "friction", "constraints", "edges", "none", "paper", "solid"],
+    ids=[
+        "plain",
+        "tolerance",
+        "friction",
+        "constraints",
+        "edges",
+        "none",
+        "paper",
+        "solid",
+        "solid-friction",
+    ],
 )
 def test_the_json_documents_follow_their_schema(validator, args):
     doc = _document(*args)

@@ -129,7 +129,8 @@ def test_solid_options_that_do_not_apply(tmp_path):
     path = tmp_path / "bracket.stl"
     path.write_bytes(_mesh().export(file_type="stl"))
     for extra, words in (
-        (["--friction", "0.5"], "friction on a solid part"),
+        (["--friction", "0.5", "--contacts", "7"], "2, 3 or 4 fingers"),
+        (["--friction", "0.5", "--cone-edges", "2"], "3 to 64 pyramid edges"),
         (["--keep-out", "0,0,1,1"], "XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX"),
         (["--fix", "0,0"], "X,Y,Z"),
         (["--tolerance", "0.1"], "planar parts"),

@@ -92,6 +92,104 @@ def _build_face_wrench() -> ca.Function:
 face_wrench = _build_face_wrench()
 
 
+def _build_pyramid_wrench() -> ca.Function:
+    """The primitive wrench (f, lam (p - c) x f) of the friction pyramid's edge f = n + mu (cos phi t1 + sin phi t2) (unit normal force) at p = p0 + s e1 + t e2 (r = p0 - c), and its 6 x 2 Jacobian in (s, t), row-major.
+
+    Symbolic source: derivation/solid_wrenches.py (the friction pyramid of a face, MATH.md 'Friction in 3-D').
+
+    Args:
+        normal: (3,) n_x, n_y, n_z
+        tangents: (6,) t1_x, t1_y, t1_z, t2_x, t2_y, t2_z
+        origin: (3,) r_x, r_y, r_z
+        axes: (6,) e1_x, e1_y, e1_z, e2_x, e2_y, e2_z
+        scale: (1,) lam
+        friction: (1,) mu
+        angle: (1,) phi
+        position: (2,) s, t
+
+    Returns:
+        wrench: (6,)
+        jacobian: (12,)
+    """
+
+    # Inputs
+    normal = ca.SX.sym("normal", 3)
+    n_x = normal[0]
+    n_y = normal[1]
+    n_z = normal[2]
+    tangents = ca.SX.sym("tangents", 6)
+    t1_x = tangents[0]
+    t1_y = tangents[1]
+    t1_z = tangents[2]
+    t2_x = tangents[3]
+    t2_y = tangents[4]
+    t2_z = tangents[5]
+    origin = ca.SX.sym("origin", 3)
+    r_x = origin[0]
+    r_y = origin[1]
+    r_z = origin[2]
+    axes = ca.SX.sym("axes", 6)
+    e1_x = axes[0]
+    e1_y = axes[1]
+    e1_z = axes[2]
+    e2_x = axes[3]
+    e2_y = axes[4]
+    e2_z = axes[5]
+    scale = ca.SX.sym("scale", 1)
+    lam = scale[0]
+    friction = ca.SX.sym("friction", 1)
+    mu = friction[0]
+    angle = ca.SX.sym("angle", 1)
+    phi = angle[0]
+    position = ca.SX.sym("position", 2)
+    s = position[0]
+    t = position[1]
+
+    # Intermediate terms
+    _tmp0 = ca.cos(phi)
+    _tmp1 = ca.sin(phi)
+    _tmp2 = mu * (_tmp0 * t1_x + _tmp1 * t2_x) + n_x
+    _tmp3 = mu * (_tmp0 * t1_y + _tmp1 * t2_y) + n_y
+    _tmp4 = mu * (_tmp0 * t1_z + _tmp1 * t2_z) + n_z
+    _tmp5 = e1_z * s + e2_z * t + r_z
+    _tmp6 = e1_y * s + e2_y * t + r_y
+    _tmp7 = e1_x * s + e2_x * t + r_x
+
+    # Output terms
+    wrench = ca.vertcat(
+        _tmp2,
+        _tmp3,
+        _tmp4,
+        -lam * (_tmp3 * _tmp5 - _tmp4 * _tmp6),
+        lam * (_tmp2 * _tmp5 - _tmp4 * _tmp7),
+        -lam * (_tmp2 * _tmp6 - _tmp3 * _tmp7),
+    )
+    jacobian = ca.vertcat(
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        lam * (-_tmp3 * e1_z + _tmp4 * e1_y),
+        lam * (-_tmp3 * e2_z + _tmp4 * e2_y),
+        -lam * (-_tmp2 * e1_z + _tmp4 * e1_x),
+        -lam * (-_tmp2 * e2_z + _tmp4 * e2_x),
+        lam * (-_tmp2 * e1_y + _tmp3 * e1_x),
+        lam * (-_tmp2 * e2_y + _tmp3 * e2_x),
+    )
+    return ca.Function(
+        "pyramid_wrench",
+        [normal, tangents, origin, axes, scale, friction, angle, position],
+        [wrench, jacobian],
+        ["normal", "tangents", "origin", "axes", "scale", "friction", "angle", "position"],
+        ["wrench", "jacobian"],
+    )
+
+
+pyramid_wrench = _build_pyramid_wrench()
+
+
 def _build_facet_plane() -> ca.Function:
     """The hyperplane through six wrenches w_1..w_6 in R^6: its normal N (the generalised cross product of w_k - w_1), its offset N . w_1 = det[w_1..w_6] and the signed distance N . w_1 / |N| of the origin.
 

@@ -416,3 +416,125 @@ def _simplex_q(w: np.ndarray) -> float:
     except (QhullError, ValueError):
         return 0.0
     return max(0.0, float(-hull.equations[:, -1].max()))
+
+
+# -- frictional solids (MATH.md, "Friction in 3-D"): IPOPT on the hull's facets --------------
+
+FRICTION_FACETS = 32  # facets near the origin per IPOPT round
+FRICTION_ROUNDS = 4  # rounds per start: the hull's facets taken afresh at IPOPT's last point
+
+
+@cache
+def _solid_friction_solver(contacts: int) -> ca.Function:
+    """IPOPT on ``max t`` s.t. ``sigma_F d_F >= t`` for ``FRICTION_FACETS`` facets, ``d_F`` the
+    generated ``facet_plane``'s distance of the hyperplane through the facet's six primitive
+    wrenches.  Each contact's position is the barycentric weights ``(alpha, beta)`` of a
+    triangle; a facet's vertex is ``w0 + alpha_c da + beta_c db`` of its contact ``c`` (given
+    one-hot) and pyramid edge (``w0, da, db`` in the parameters)."""
+    from formclosure.generated.casadi import solids as solids_ca
+
+    k, f = contacts, FRICTION_FACETS
+    per = 18 + k  # a vertex: w0, da, db, its contact one-hot
+    z = ca.SX.sym("z", 2 * k + 1)
+    p = ca.SX.sym("p", f * 6 * per + f)
+    alpha, beta = z[0 : 2 * k : 2], z[1 : 2 * k : 2]
+    g = []
+    for facet in range(f):
+        points = []
+        for i in range(6):
+            o = (facet * 6 + i) * per
+            w0, da, db = p[o : o + 6], p[o + 6 : o + 12], p[o + 12 : o + 18]
+            owner = p[o + 18 : o + per]
+            points.append(w0 + ca.dot(owner, alpha) * da + ca.dot(owner, beta) * db)
+        _, _, d = solids_ca.facet_plane(ca.vertcat(*points))
+        g.append(p[f * 6 * per + facet] * d - z[-1])
+    for c in range(k):
+        g.append(1 - alpha[c] - beta[c])
+    nlp = {"x": z, "p": p, "f": -z[-1], "g": ca.vertcat(*g)}
+    # (the exact Hessian of 32 facet distances costs 80 ms a solve; quasi-Newton does not)
+    options = {**IPOPT_OPTIONS, "ipopt.hessian_approximation": "limited-memory"}
+    return ca.nlpsol("solid_friction", "ipopt", nlp, options)
+
+
+def ipopt_solid_friction(
+    part,
+    faces,
+    lam: float,
+    mu: float,
+    edges: int = 8,
+    margin: float = 0.0,
+    starts: int = SOLID_STARTS,
+    seed: int = 0,
+) -> tuple[float, list]:
+    """The best Q that IPOPT finds for frictional fingers on ``faces`` (0-based, repeats
+    allowed; ``m = edges`` of the pyramid) from ``starts`` random starts (each finger at a
+    random point of a random piece of its face, area-weighted).  Each start runs
+    ``FRICTION_ROUNDS`` IPOPT solves on the facets of the hull nearest the origin (Qhull at
+    the last point), and its Q is the hull's at IPOPT's point (Qhull again).  Returns
+    ``(Q, [(face, (s, t)), ...])``."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    from formclosure.generated.numpy import solids as solids_np
+
+    k, m, f = len(faces), int(edges), FRICTION_FACETS
+    pieces = part.pieces(margin)
+    pa, pb = part.pyramid_maps(lam, mu, m)
+    rng = np.random.default_rng(seed)
+    solver = _solid_friction_solver(k)
+    owner = np.repeat(np.eye(k), m, axis=0)  # (k m, k): each primitive wrench's contact
+    best_q, best = 0.0, []
+
+    def hull_of(tris, x):
+        st = [
+            t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]) for t, (a, b) in zip(tris, x, strict=True)
+        ]
+        w = np.concatenate([pa[c] + pb[c] @ s for c, s in zip(faces, st, strict=True)])
+        try:
+            hull = ConvexHull(w)
+        except (QhullError, ValueError):
+            return w, st, None, 0.0
+        return w, st, hull, max(0.0, float(-hull.equations[:, -1].max()))
+
+    for _ in range(starts):
+        tris, geometry = [], []
+        for c in faces:
+            rows = np.flatnonzero(pieces.face == c)
+            corners = pieces.corners[rows]
+            d1, d2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+            area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+            tri = corners[rng.choice(len(rows), p=area / area.sum())]
+            tris.append(tri)
+            w0 = pa[c] + pb[c] @ tri[0]  # (m, 6)
+            da, db = pb[c] @ (tri[1] - tri[0]), pb[c] @ (tri[2] - tri[0])
+            geometry.append(np.concatenate([w0, da, db], axis=1))
+        vertex = np.concatenate([np.concatenate(geometry), owner], axis=1)  # (k m, 18 + k)
+        x = rng.random((k, 2))
+        x[x.sum(axis=1) > 1.0] = 1.0 - x[x.sum(axis=1) > 1.0]
+        for _ in range(FRICTION_ROUNDS + 1):
+            w, st, hull, q = hull_of(tris, x)
+            if q > best_q:
+                best_q, best = q, [(int(a), s) for a, s in zip(faces, st, strict=True)]
+            if hull is None:
+                break
+            p = w[hull.simplices]
+            scale = np.prod(np.linalg.norm(p, axis=2), axis=1)
+            keep = np.flatnonzero(np.abs(np.linalg.det(p)) > 1e-12 * scale)
+            if not len(keep):
+                break
+            near = keep[np.argsort(-hull.equations[keep, -1], kind="stable")[:f]]
+            near = np.resize(near, f)  # (repeats pad the facets)
+            normal, _, _ = solids_np.facet_plane(p[near].reshape(f, 36))
+            outward = hull.equations[near, :-1]
+            sigma = np.where(np.einsum("fi,fi->f", normal, outward) < 0.0, -1.0, 1.0)
+            sol = solver(
+                x0=np.r_[x.ravel(), 0.0],
+                p=np.concatenate([vertex[hull.simplices[near]].ravel(), sigma]),
+                lbx=np.r_[np.zeros(2 * k), -np.inf],
+                ubx=np.r_[np.ones(2 * k), np.inf],
+                lbg=np.zeros(f + k),
+                ubg=np.inf,
+            )
+            x = np.clip(np.asarray(sol["x"]).ravel()[:-1], 0.0, 1.0).reshape(k, 2)
+            over = x.sum(axis=1) > 1.0
+            x[over] /= x[over].sum(axis=1, keepdims=True)
+    return best_q, best

@@ -47,16 +47,16 @@ def fraction(text: str) -> float:
     return value
 
 
-def count(what: str):
-    """An argument type: a whole number of ``what`` from 1 to 1024."""
+def count(what: str, low: int = 1, high: int = 1024):
+    """An argument type: a whole number of ``what`` from ``low`` to ``high``."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not 1 <= value <= 1024:
-            raise argparse.ArgumentTypeError(f"expected 1 to 1024 {what}, got {text!r}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected {low} to {high} {what}, got {text!r}")
         return value
 
     return parse

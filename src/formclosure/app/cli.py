@@ -187,7 +187,16 @@ def _whole() -> Parser:
         default=None,
         metavar="K",
         help="number of contacts, 2, 3 or 4 (default 4; solve --edges: one per edge listed; "
-        "fewer than four need --friction); a solid's fixture has 7",
+        "fewer than four need --friction); a solid's fixture has 7, and with --friction a "
+        "solid is grasped by 2, 3 or 4 fingers (default 3)",
+    )
+    whole.add_argument(
+        "--cone-edges",
+        type=arg.count("pyramid edges", 3, 64),
+        default=None,
+        metavar="M",
+        help="a solid's friction pyramid: its edges (default 8, as GraspIt! and Dex-Net); "
+        "a planar contact's cone has its two edges",
     )
     fixture = whole.add_argument_group("fixture constraints")
     fixture.add_argument(
@@ -660,7 +669,8 @@ def _options(args) -> SolveOptions:
         allowed_edges=getattr(args, "allowed_edges", None),
         fixed=tuple(getattr(args, "fixed", ())),
         friction=getattr(args, "friction", 0.0),
-        contacts=getattr(args, "contacts", None) or 4,
+        contacts=getattr(args, "contacts", None),
+        cone_edges=getattr(args, "cone_edges", None),
         pitch=getattr(args, "pitch", None),
         pin_radius=getattr(args, "pin_radius", None),
         plate=getattr(args, "plate", None),
@@ -699,7 +709,10 @@ def _solve_edges(args) -> PartSolution:
 
 
 def _solve(args) -> int:
-    if _options(args).frictional and (args.regions is not None or args.crosscheck):
+    from formclosure.readers import SOLID_SUFFIXES
+
+    solid = str(args.part).lower().endswith(SOLID_SUFFIXES)  # (IPOPT checks a solid's grasp)
+    if _options(args).frictional and (args.regions is not None or (args.crosscheck and not solid)):
         raise UsageError(
             "formclosure: --regions and --crosscheck need four frictionless contacts (they "
             "rest on the frictionless structure of Q); drop them with --friction or --contacts"
@@ -805,13 +818,19 @@ def _solid_output(args, solved: PartSolution) -> int:
         raise UsageError("formclosure: --regions applies to planar parts")
     crosscheck = None
     if args.crosscheck and result.form_closure:
-        from formclosure.crosscheck import ipopt_solid
+        from formclosure.crosscheck import ipopt_solid, ipopt_solid_friction
 
-        q, _ = ipopt_solid(part, [c.face for c in result.contacts], solved.lam, result.margin)
+        faces = [c.face for c in result.contacts]
+        if result.friction:
+            q, _ = ipopt_solid_friction(
+                part, faces, solved.lam, result.friction, result.cone_edges, result.margin
+            )
+        else:
+            q, _ = ipopt_solid(part, faces, solved.lam, result.margin)
         crosscheck = {
             "quality": q,
             "status": "20 random starts",
-            "difference": q - result.quality,
+            "difference": abs(q - result.quality),
             "agree": q <= result.quality + 1e-9,
         }
     doc = solid_document(args.part, result, crosscheck, solved.lam)
@@ -849,6 +868,11 @@ def _print_solid(doc: dict) -> None:
     print(f"quality Q        {doc['quality']:.7f}")
     print(f"status           {doc['status']}")
     print(f"faces            {', '.join(doc['faces'])}")
+    if doc["friction"]:
+        print(
+            f"friction         mu {doc['friction']:g}, {doc['contact_count']} fingers, "
+            f"{doc['cone_edges']}-edge pyramids"
+        )
     print(f"torque scale     {doc['torque_scale']:.7g}")
     c = doc["center"]
     print(f"centre of mass   ({c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g})")

@@ -75,7 +75,8 @@ class SolveOptions:
     allowed_edges: tuple[str | int, ...] | None = None  # a solid's faces: allowed faces
     fixed: tuple[tuple[float, ...], ...] = ()  # (x, y) on an outline, (x, y, z) on a solid
     friction: float = 0.0  # the coefficient mu of every contact
-    contacts: int = 4  # how many contacts (a solid: 7, whatever this says when it is 4)
+    contacts: int | None = None  # how many contacts (None: 4, a solid 7, or 3 with friction)
+    cone_edges: int | None = None  # a solid's friction pyramid (None: 8)
     pitch: float | None = None  # a modular kit (batch --modular): the lattice's pitch,
     pin_radius: float | None = None  # the pins' radius
     plate: tuple[float, float] | None = None  # and the plate, (W, H)
@@ -117,8 +118,14 @@ class SolveOptions:
             if value not in allowed:
                 raise FormClosureError(f"option {name}: one of {allowed}, got {value!r}")
         object.__setattr__(self, "friction", check_friction(self.friction))
-        if self.contacts != SOLID_CONTACTS:
+        if self.contacts is not None and self.contacts != SOLID_CONTACTS:
             object.__setattr__(self, "contacts", check_contacts(self.contacts))
+        if self.cone_edges is not None and not (
+            isinstance(self.cone_edges, int) and 3 <= self.cone_edges <= 64
+        ):
+            raise FormClosureError(
+                f"option cone_edges: a whole number from 3 to 64, got {self.cone_edges!r}"
+            )
         for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
             object.__setattr__(self, name, _tuples(getattr(self, name)))
         if self.allowed_edges is not None:
@@ -132,7 +139,7 @@ class SolveOptions:
     @property
     def frictional(self) -> bool:
         """Friction, or other than four contacts: the frictional search."""
-        return self.friction > 0.0 or self.contacts != 4
+        return self.friction > 0.0 or self.contacts not in (None, 4)
 
     @property
     def constrained(self) -> bool:
@@ -291,19 +298,10 @@ def solve_kit(path, options: SolveOptions) -> KitSolution:
 
 
 def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
-    """A solid part: the options that apply to it, checked, and its seven-locator fixture."""
+    """A solid part: the options that apply to it, checked, and its seven-locator fixture or
+    (``--friction``) its grasp by two to four fingers."""
     from formclosure.solids.optimal import optimal_grasp as solid_grasp
 
-    if options.frictional and options.contacts not in (4, SOLID_CONTACTS):
-        raise FormClosureError(
-            f"a solid's fixture has {SOLID_CONTACTS} frictionless contacts; "
-            f"--contacts {options.contacts} applies to planar parts"
-        )
-    if options.friction > 0.0:
-        raise FormClosureError(
-            "friction on a solid part is not available yet: its fixture is seven frictionless "
-            "contacts; drop --friction"
-        )
     if options.tolerance is not None or options.search != "best-first":
         raise FormClosureError("--tolerance and --search paper apply to planar parts")
     for box in options.keep_out:
@@ -321,9 +319,12 @@ def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
         lam,
         options.time_limit,
         progress,
+        contacts=options.contacts,
         allowed_faces=options.allowed_edges,
         fixed=options.fixed or None,
         keep_out=options.keep_out or None,
+        friction=options.friction,
+        cone_edges=options.cone_edges,
     )
     return result, lam
 
@@ -342,8 +343,9 @@ def solid_document(path: str, result, crosscheck: dict | None, lam: float) -> di
         "upper_bound_global": result.upper_bound_global,
         "gap": result.gap,
         "torque_scale": lam,
-        "friction": 0.0,
+        "friction": result.friction,
         "contact_count": result.contact_count,
+        "cone_edges": result.cone_edges or None,
         "center": [float(x) for x in result.part.center],
         "faces": [c.label for c in result.contacts],
         "face_numbers": [c.face for c in result.contacts],
@@ -355,6 +357,7 @@ def solid_document(path: str, result, crosscheck: dict | None, lam: float) -> di
                 "normal": list(c.normal),
                 "position": list(c.position),
                 "fixed": c.fixed,
+                "forces": None if c.forces is None else [list(f) for f in c.forces],
             }
             for c in result.contacts
         ],

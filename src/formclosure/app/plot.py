@@ -245,9 +245,10 @@ def plot_tolerance_curve(curves: dict, path: str | Path, label: str = "") -> Pat
 def plot_solid(result, path: str | Path) -> Path:
     """Write the picture of a solid's fixture to ``path`` (.png, .svg or .pdf): three
     orthographic views and an isometric view (``display.solid_picture``: face edges, hidden
-    ones dimmed), the contacts with their inward normals and faces, Q, status and gap."""
+    ones dimmed), the contacts with their inward normals and faces (with friction, their
+    pyramids' edges), Q, status and gap."""
     from formclosure.display.picture import summary
-    from formclosure.display.solid_picture import VIEWS, face_edges, projected
+    from formclosure.display.solid_picture import VIEWS, cone_edges, face_edges, projected
 
     matplotlib = require("matplotlib", "plot", "a picture (--plot)")
     matplotlib.use("Agg")
@@ -273,6 +274,8 @@ def plot_solid(result, path: str | Path) -> Path:
         for contact in result.contacts:
             p = np.asarray(contact.point) @ frame.T
             n = np.asarray(contact.normal) @ frame.T
+            cone = [(p, p + 0.12 * size * f) for f in cone_edges(contact, frame)]
+            ax.add_collection(LineCollection(cone, colors="tab:red", linewidths=0.6, zorder=4))
             ax.plot(*p, "o", color="tab:red", ms=5, zorder=5)
             ax.annotate(
                 "",

@@ -2,8 +2,9 @@
 
 Each view draws the part's face edges (mesh edges between two different planar faces): an
 edge of a face turned towards the viewer is drawn solid, the others dimmed (hidden lines, as
-far as back faces hide them); the contacts as dots with their inward normals, their faces
-labelled.  ``views`` and ``projected`` are shared with the command line's matplotlib picture.
+far as back faces hide them); the contacts as dots with their inward normals (with friction,
+the edges of their friction pyramids too), their faces labelled.  ``views`` and ``projected``
+are shared with the command line's matplotlib picture.
 """
 
 from __future__ import annotations
@@ -71,6 +72,8 @@ def _view_svg(part, name, axes, view_dir, ends, faces, result, width) -> str:
         for c in result.contacts:
             p = np.asarray(c.point) @ axes.T
             n = np.asarray(c.normal) @ axes.T
+            for f in cone_edges(c, axes):  # the friction pyramid's edges, thin
+                canvas.line(p, p + 0.12 * size * f, stroke=COLOURS["contact"], stroke_width="0.6")
             canvas.line(
                 p,
                 p + 0.12 * size * n,
@@ -81,6 +84,14 @@ def _view_svg(part, name, axes, view_dir, ends, faces, result, width) -> str:
             canvas.circle(p, 3.5, fill=COLOURS["contact"])
             canvas.text(p - 0.06 * size * n, c.label, size=10, fill=COLOURS["contact"])
     return canvas.svg(caption=name)
+
+
+def cone_edges(contact, axes: np.ndarray) -> np.ndarray:
+    """``(m, 2)``: a frictional contact's pyramid edges (unit normal force, so an edge's length
+    is ``sqrt(1 + mu^2)``) projected by ``axes``; none without friction."""
+    if contact.forces is None:
+        return np.zeros((0, 2))
+    return np.asarray(contact.forces) @ axes.T
 
 
 def solid_svg(part, result=None, width: int = 260) -> str:

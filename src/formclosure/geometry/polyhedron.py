@@ -380,6 +380,27 @@ class Polyhedron:
         )
         return wrench, jacobian.reshape(-1, 6, 2)
 
+    def pyramid_maps(self, lam: float, mu: float, edges: int) -> tuple[np.ndarray, np.ndarray]:
+        """``a (n, m, 6)`` and ``B (n, m, 6, 2)``: the primitive wrenches of a contact at
+        ``(s, t)`` on face k are ``a_kj + B_kj (s, t)``, one per edge
+        ``f_j = n + mu (cos(2 pi j / m) t1 + sin(2 pi j / m) t2)`` of the friction pyramid
+        (the generated ``pyramid_wrench``; MATH.md, "Friction in 3-D").  The tangent frame
+        ``t1, t2`` is the face's own ``e1, e2`` (``e1`` from the coordinate axis of least
+        ``|e . n|``, ``e2 = n x e1``)."""
+        n = len(self.labels)
+        phi = 2.0 * np.pi * np.arange(edges) / edges
+        wrench, jacobian = solid_kernels.pyramid_wrench(
+            self.face_normals[:, None, :],
+            self.face_axes.reshape(n, 1, 6),
+            (self.face_origins - self.center)[:, None, :],
+            self.face_axes.reshape(n, 1, 6),
+            np.full((n, 1), lam),
+            np.full((n, 1), float(mu)),
+            phi[None, :],
+            np.zeros((n, 1, 2)),
+        )
+        return wrench, jacobian.reshape(n, edges, 6, 2)
+
     def wrenches(self, faces, st, lam: float) -> np.ndarray:
         """``(..., 6)``: the wrenches of contacts at ``st (..., 2)`` on ``faces (...)``."""
         a, b = self.wrench_maps(lam)

@@ -33,6 +33,7 @@ from formclosure.base.backend import check_threads
 from formclosure.base.errors import (
     InvalidConstraint,
     InvalidEdgeTable,
+    InvalidFriction,
     InvalidTolerance,
     LimitExceeded,
 )
@@ -420,11 +421,13 @@ def optimal_grasp(
     friction: float = 0.0,
     contacts: int | None = None,
     threads: int | None = None,
+    cone_edges: int | None = None,
 ) -> ObjectOptimalResult:
     """Object-optimal grasp G_o (Definition 2) of a polygon or an edge table; for a solid
-    (a :class:`Polyhedron`), its seven-locator fixture (``solids.optimal.optimal_grasp``:
-    margin, torque_scale, time_limit, progress, keep_out as 3-D boxes, allowed_edges as
-    faces, fixed as points on the surface).
+    (a :class:`Polyhedron`), its seven-locator fixture or, with friction, its grasp by two to
+    four fingers (``solids.optimal.optimal_grasp``: margin, torque_scale, time_limit,
+    progress, friction, contacts, cone_edges, keep_out as 3-D boxes, allowed_edges as faces,
+    fixed as points on the surface).
 
     Args:
         part: the part outline, or its edge table.
@@ -471,6 +474,8 @@ def optimal_grasp(
             (``search="paper"``), the NumPy reference backend and the frictional search run
             on one thread, as does a process forked from one that ran threads (GNU OpenMP's
             threads do not survive ``fork``).
+        cone_edges: a solid's friction pyramid: its edges m (default 8); a planar contact's
+            cone has its two edges, so this applies to solids only.
 
     Returns:
         An :class:`ObjectOptimalResult`: ``quality``, ``contacts`` (edge, point, normal,
@@ -509,6 +514,12 @@ def optimal_grasp(
             keep_out,
             allowed_edges,
             fixed,
+            cone_edges,
+        )
+    if cone_edges is not None:
+        raise InvalidFriction(
+            "cone_edges sets a solid's friction pyramid; a planar contact's cone has its two "
+            "edges n + mu t and n - mu t (drop cone_edges)"
         )
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -603,13 +614,9 @@ def _solid_grasp(
     keep_out,
     allowed,
     fixed,
+    cone_edges,
 ):
-    """A solid part: the seven-locator fixture (``solids.optimal``)."""
-    if friction:
-        raise InvalidConstraint(
-            "friction on a solid part is not available yet: a solid's fixture here is seven "
-            "frictionless contacts; drop friction"
-        )
+    """A solid part: the seven-locator fixture, or the frictional grasp (``solids.optimal``)."""
     if tolerance is not None:
         raise InvalidTolerance("a locator tolerance applies to planar parts only")
     from formclosure.solids.optimal import optimal_grasp as solid_optimal_grasp
@@ -620,10 +627,12 @@ def _solid_grasp(
         torque_scale,
         time_limit,
         progress,
-        contacts=7 if contacts is None else contacts,
+        contacts=contacts,
         allowed_faces=allowed,
         fixed=fixed,
         keep_out=keep_out,
+        friction=friction,
+        cone_edges=cone_edges,
     )
 
 

@@ -4,7 +4,9 @@ At the top, groups of faces (split by where their wrenches lie, a median cut in 
 face, groups of its pieces (``Polyhedron.pieces``); below a piece, its halves by longest-edge
 bisection, made when first needed, without end.  Every cell keeps the wrenches of its corners
 (``points``): every contact in the cell has its wrench in their convex hull, because a face's
-wrenches are affine in the contact's position (MATH.md, "Solids", the moment polygon).  A
+wrenches are affine in the contact's position (MATH.md, "Solids", the moment polygon).  With
+friction the points are every corner's primitive wrenches (one per edge of the pyramid, each
+affine in the position: MATH.md, "Friction in 3-D").  A
 cell's support on the search's fixed directions is kept too (``support``).
 """
 
@@ -19,9 +21,14 @@ class CellTree:
     """The cells of a part's usable surface (see the module).  ``fixed`` points become cells
     of their own that are never split."""
 
-    def __init__(self, part, pieces, lam: float, directions: np.ndarray, allowed=None) -> None:
+    def __init__(
+        self, part, pieces, lam: float, directions: np.ndarray, allowed=None, primitive=None
+    ) -> None:
         self.part = part
         self.a, self.b = part.wrench_maps(lam)
+        # the wrenches a cell's corners hold: ``a (n, m, 6)``, ``B (n, m, 6, 2)`` (m = 1 without
+        # friction; ``Polyhedron.pyramid_maps`` with it)
+        self.pa, self.pb = primitive or (self.a[:, None], self.b[:, None])
         self.directions = directions
         self.points: list[np.ndarray] = []
         self.support: list[np.ndarray] = []
@@ -50,6 +57,11 @@ class CellTree:
     def wrench(self, face: int, st: np.ndarray) -> np.ndarray:
         return self.a[face] + self.b[face] @ st
 
+    def corner_wrenches(self, face: int, corners: np.ndarray) -> np.ndarray:
+        """``(P m, 6)``: the primitive wrenches of contacts at ``corners (P, 2)`` of a face."""
+        w = self.pa[face][None] + np.einsum("mij,pj->pmi", self.pb[face], corners)
+        return w.reshape(-1, 6)
+
     def _add(self, points, face, corners, rep_face, rep, children, region) -> int:
         cid = len(self.points)
         self.points.append(points)
@@ -74,7 +86,7 @@ class CellTree:
         return Region(face, r.a, r.b, r.inside)
 
     def piece(self, face: int, corners: np.ndarray, part: int) -> int:
-        w = self.a[face] + corners @ self.b[face].T
+        w = self.corner_wrenches(face, corners)
         region = self.region(face, part)
         return self._add(w, face, corners, face, corners.mean(axis=0), None, region)
 
@@ -116,8 +128,8 @@ class CellTree:
 
     def point_cell(self, face: int, st: np.ndarray) -> int:
         """A cell of one point (a fixed contact): never split."""
-        w = self.wrench(face, st)[None, :]
         st = np.asarray(st, dtype=float)
+        w = self.corner_wrenches(face, st[None, :])
         pin = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
         region = Region(face, pin, pin @ st, st, pinned=True)  # the climb may not move it
         return self._add(w, face, None, face, np.asarray(st, dtype=float), [], region)
@@ -137,7 +149,7 @@ class CellTree:
             halves = [np.array([p, mid, r]), np.array([mid, q, r])]
             children = []
             for h in halves:
-                w = self.a[face] + h @ self.b[face].T
+                w = self.corner_wrenches(face, h)
                 children.append(self._add(w, face, h, face, h.mean(axis=0), None, region))
             self.children[cid] = children
         return children

@@ -81,6 +81,8 @@ def _area(t: np.ndarray) -> float:
 class SolidSearch:
     """One search (see the module): ``run(time_limit)``."""
 
+    contacts = SIMPLEX  # seven frictionless contacts (the frictional search: 2, 3 or 4)
+
     def __init__(
         self,
         part,
@@ -92,6 +94,7 @@ class SolidSearch:
         progress=None,
         seed: int = 0,
         zones=(),
+        primitive=None,
     ) -> None:
         self.part = part
         pieces = part.pieces(margin, zones)
@@ -99,7 +102,7 @@ class SolidSearch:
         turn = np.zeros((2, 6))
         turn[0, 3:], turn[1, 3:] = self.axis, -self.axis
         self.directions = np.concatenate([fixed_directions(), turn])
-        self.tree = CellTree(part, pieces, lam, self.directions, allowed)
+        self.tree = CellTree(part, pieces, lam, self.directions, allowed, primitive)
         self.start = None  # the root node, when not every face (face_optimal)
         self.gap = gap
         self.progress = progress
@@ -152,7 +155,7 @@ class SolidSearch:
         x[k] = t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
         self.stats.climbs += 1
         self.stats.hops += 1
-        q, y = climb(tree.a, tree.b, regions, x)
+        q, y = self.local_climb(regions, x)
         self.offer(q, faces, y, regions)
 
     def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
@@ -216,9 +219,13 @@ class SolidSearch:
             return False
         self.climbed[key] = self.climbed.get(key, 0) + 1
         self.stats.climbs += 1
-        q, x = climb(self.tree.a, self.tree.b, regions, np.asarray(start))
+        q, x = self.local_climb(regions, np.asarray(start))
         self.offer(q, faces, x, regions)
         return True
+
+    def local_climb(self, regions, start):
+        """The local climb from ``start`` in ``regions``: ``(Q, positions)``."""
+        return climb(self.tree.a, self.tree.b, regions, start)
 
     # -- nodes -----------------------------------------------------------------------------
     def bound(self, node: tuple[int, ...], parent: float) -> float:
@@ -268,7 +275,7 @@ class SolidSearch:
     def root(self) -> tuple[int, ...]:
         if self.start is not None:
             return self.start
-        free = SIMPLEX - len(self.fixed)
+        free = self.contacts - len(self.fixed)
         return tuple(sorted(self.fixed + [self.tree.root] * free))
 
     def level(self) -> float:

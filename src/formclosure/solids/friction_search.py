@@ -1,0 +1,125 @@
+"""The frictional grasp of a solid: best-first branch and bound over multisets of ``k`` cells
+(2, 3 or 4 fingers), as the seven-locator search (``search``) with the pyramid's wrenches.
+
+Every cell keeps the primitive wrenches of its corners (``cells``, with friction), so the hull
+bound of a node — the least support of its corner wrenches over a set of directions — bounds
+every placement in it (MATH.md, "Friction in 3-D": each primitive wrench is affine in the
+contact's position).  A placement's Q is its hull's (Qhull); the climb (``friction.climb``)
+follows the facets near the origin.  The second-order level test of the seven-locator search
+has no analogue here (the facet structure varies), so a node's bound tightens only as its
+cells shrink: proofs close where the optimum is a sharp corner of Q, and elsewhere the result
+is the best placement with its certified gap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formclosure.solids.bounds import hull_directions, support
+from formclosure.solids.friction import climb, hull, primitive_wrenches
+from formclosure.solids.search import CACHE, SolidSearch
+
+SAMPLES = 4096  # random placements at the start, screened by their support bound
+SCREENED = 64  # of them, Q computed (Qhull)
+SAMPLE_CLIMBS = 8
+HULL_POINTS = 32  # nodes with at most this many corner wrenches get their hull's own facets
+NEAREST = 8  # facets of a placement's hull (nearest the origin) tried as bound directions
+
+
+class FrictionSolidSearch(SolidSearch):
+    """One search over ``contacts`` frictional fingers (see the module)."""
+
+    def __init__(self, part, lam, margin, contacts, mu, edges, **kw) -> None:
+        self.contacts = int(contacts)
+        self.mu, self.edges = float(mu), int(edges)
+        self.pa, self.pb = part.pyramid_maps(lam, mu, edges)
+        super().__init__(part, lam, margin, primitive=(self.pa, self.pb), **kw)
+
+    def local_climb(self, regions, start):
+        return climb(self.pa, self.pb, regions, start)
+
+    def evaluate(self, faces, st):
+        """The hull of a placement's primitive wrenches: ``(Q, facet normals nearest the
+        origin)``."""
+        h = hull(primitive_wrenches(self.pa, self.pb, faces, st))
+        if h is None:
+            return 0.0, np.zeros((0, 6))
+        near = np.argsort(h[3], kind="stable")[:NEAREST]
+        return max(h[0], 0.0), h[1][near]
+
+    def spans(self, node) -> bool:
+        """Contacts all on one planar face never hold the part (no force leaves its normal's
+        half-space)."""
+        faces = {self.tree.face[c] for c in node}
+        return not (len(faces) == 1 and min(faces) >= 0)
+
+    def bound(self, node, parent: float) -> float:
+        tree = self.tree
+        if not self.spans(node):
+            return 0.0
+        h = np.max([tree.support[c] for c in node], axis=0)
+        b = min(parent, float(h.min()))
+        dirs = self.cache
+        if min(tree.face[c] for c in node) >= 0:  # a face set: its representative placement
+            faces = [tree.rep_face[c] for c in node]
+            st = np.array([tree.rep[c] for c in node])
+            q, u = self.evaluate(faces, st)
+            if q > self.best_q:
+                self.offer(q, faces, st, [tree.region_of[c] for c in node])
+            dirs = np.concatenate([u, dirs])
+        points = [tree.points[c] for c in set(node)]
+        if sum(len(p) for p in points) <= HULL_POINTS:
+            dirs = np.concatenate([hull_directions(np.concatenate(points)), dirs])
+        if len(dirs):
+            hd = support(points, dirs)
+            j = int(np.argmin(hd))
+            if hd[j] < b:
+                b = float(hd[j])
+                self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
+        return b
+
+    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
+        """Random placements, area-weighted over the usable pieces; the best by their support
+        bound get their Q, and the climbs start from the best of those."""
+        tree = self.tree
+        pieces = self.piece_cells
+        if not len(pieces):
+            return
+        free = self.contacts - len(self.fixed)
+        corners = np.array([tree.corners[c] for c in pieces])
+        if self.face_set is None:
+            pick = self.rng.choice(len(pieces), size=(count, free), p=self.piece_weights)
+        else:
+            pick = np.stack([self._on_face(f, count) for f in self.face_set], axis=1)
+        r = self.rng.random((count, free, 2))
+        flip = r.sum(axis=2) > 1.0
+        r[flip] = 1.0 - r[flip]
+        c = corners[pick]
+        st = c[..., 0, :] + r[..., :1] * (c[..., 1, :] - c[..., 0, :])
+        st = st + r[..., 1:] * (c[..., 2, :] - c[..., 0, :])
+        cells = np.asarray(pieces)[pick]
+        if self.fixed:
+            fixed = np.array(self.fixed)
+            fs = np.array([tree.rep[x] for x in self.fixed])
+            st = np.concatenate([np.broadcast_to(fs, (count,) + fs.shape), st], axis=1)
+            cells = np.concatenate([np.broadcast_to(fixed, (count, len(fixed))), cells], axis=1)
+        f = np.array(tree.face)[cells]
+        w = self.pa[f] + np.einsum("nkmij,nkj->nkmi", self.pb[f], st)  # (N, k, m, 6)
+        estimate = (w.reshape(count, -1, 6) @ self.directions.T).max(axis=1).min(axis=1)
+        self.stats.samples += count
+        done = 0
+        for n in np.argsort(-estimate, kind="stable")[:SCREENED].tolist():
+            if estimate[n] <= 0.0:
+                break
+            q, _ = self.evaluate(f[n], st[n])
+            if q <= 0.0:
+                continue
+            regions = [tree.region_of[x] for x in cells[n]]
+            self.offer(q, f[n], st[n], regions)
+            if done < climbs and self._climb(f[n], st[n], regions):
+                done += 1
+
+    def _prune_by_level(self, children) -> None:
+        for b, node in children:
+            if b > self.level():
+                self.push(node, b)
