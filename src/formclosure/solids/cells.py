@@ -57,6 +57,10 @@ class CellTree:
     def wrench(self, face: int, st: np.ndarray) -> np.ndarray:
         return self.a[face] + self.b[face] @ st
 
+    def corner_blocks(self, cid: int) -> np.ndarray:
+        """``(V, m, 6)``: the wrenches of the cell's corners, one block of ``m`` per corner."""
+        return self.points[cid].reshape(-1, self.pa.shape[1], 6)
+
     def corner_wrenches(self, face: int, corners: np.ndarray) -> np.ndarray:
         """``(P m, 6)``: the primitive wrenches of contacts at ``corners (P, 2)`` of a face."""
         w = self.pa[face][None] + np.einsum("mij,pj->pmi", self.pb[face], corners)
@@ -102,8 +106,9 @@ class CellTree:
         return self._join(left, right, face)
 
     def _join(self, left: int, right: int, face: int) -> int:
-        points = np.concatenate([self.points[left], self.points[right]])
-        points = np.unique(points, axis=0)
+        m = self.pa.shape[1]  # (each corner's m wrenches kept together: ``corner_blocks``)
+        blocks = np.concatenate([self.points[left], self.points[right]]).reshape(-1, 6 * m)
+        points = np.unique(blocks, axis=0).reshape(-1, 6)
         # the representative: the child nearer the points' mean
         centre = points.mean(axis=0)
         pick = min(

@@ -4,11 +4,18 @@
 Every cell keeps the primitive wrenches of its corners (``cells``, with friction), so the hull
 bound of a node — the least support of its corner wrenches over a set of directions — bounds
 every placement in it (MATH.md, "Friction in 3-D": each primitive wrench is affine in the
-contact's position).  A placement's Q is its hull's (Qhull); the climb (``friction.climb``)
-follows the facets near the origin.  The second-order level test of the seven-locator search
-has no analogue here (the facet structure varies), so a node's bound tightens only as its
-cells shrink: proofs close where the optimum is a sharp corner of Q, and elsewhere the result
-is the best placement with its certified gap.
+contact's position).  The hull bound lets every direction choose its own placement; the
+**game bound** makes them share one.  For any weights ``lambda`` on directions ``u``,
+``Q(x) = min_u h(u, x) <= sum_u lambda_u h(u, x)`` with ``h(u, x) = max_i u . w_i(x)``, a convex
+function of the placement; its maximum over the node is at a combination of the cells'
+corners.  So ``Q <= min_lambda max_corners sum_u lambda_u h(u, corners)``: the value of a
+matrix game (rows the corner combinations, columns the directions), a linear programme;
+any weights the solver returns give a valid bound, evaluated exactly.
+
+A placement's Q is its hull's (Qhull); the climb (``friction.climb``) follows the facets near
+the origin.  The second-order level test of the seven-locator search has no analogue here (the
+facet structure varies), so a node's bound tightens only as its cells shrink: the result is
+the best placement with its certified gap, ``"optimal"`` when the gap closes.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ SAMPLES = 4096  # random placements at the start, screened by their support boun
 SCREENED = 64  # of them, Q computed (Qhull)
 SAMPLE_CLIMBS = 8
 HULL_POINTS = 32  # nodes with at most this many corner wrenches get their hull's own facets
+COMBOS = 4096  # nodes with at most this many corner combinations get the game bound
+GAME_DIRECTIONS = 48  # directions of the game bound: those whose hull bounds are least
 NEAREST = 8  # facets of a placement's hull (nearest the origin) tried as bound directions
 
 
@@ -76,7 +85,30 @@ class FrictionSolidSearch(SolidSearch):
             if hd[j] < b:
                 b = float(hd[j])
                 self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
+        if b > self.level():
+            b = min(b, self.game_bound(node, np.concatenate([dirs, self.directions])))
         return b
+
+    def game_bound(self, node, dirs: np.ndarray) -> float:
+        """The game bound of the node (see the module) on the directions ``dirs``; inf when
+        its cells have too many corner combinations."""
+        tree = self.tree
+        blocks = [tree.corner_blocks(c) for c in node]
+        if np.prod([len(x) for x in blocks], dtype=float) > COMBOS:
+            return np.inf
+        # h(u) at each corner of each cell: its largest primitive wrench along u
+        per = [np.einsum("vmi,ui->vmu", x, dirs).max(axis=1) for x in blocks]  # (V_c, U)
+        least = np.max([p.max(axis=0) for p in per], axis=0)  # each direction's hull bound
+        keep = np.argsort(least, kind="stable")[:GAME_DIRECTIONS]
+        h = per[0][:, keep]
+        for p in per[1:]:
+            h = np.maximum(
+                h[..., None, :], p[:, keep].reshape((1,) * (h.ndim - 1) + p[:, keep].shape)
+            )
+        h = h.reshape(-1, len(keep))  # (corner combinations, directions)
+        weights = _game(h)
+        self.stats.game_bounds += 1
+        return float((h @ weights).max())
 
     def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
         """Random placements, area-weighted over the usable pieces; the best by their support
@@ -123,3 +155,29 @@ class FrictionSolidSearch(SolidSearch):
         for b, node in children:
             if b > self.level():
                 self.push(node, b)
+
+
+def _game(h: np.ndarray) -> np.ndarray:
+    """Weights ``lambda`` (on the columns of ``h``) of least ``max_rows h lambda``: the linear
+    programme ``min t`` s.t. ``h lambda <= t``, ``sum lambda = 1``, ``lambda >= 0`` (HiGHS);
+    the best single column when it fails."""
+    from scipy.optimize import linprog
+
+    rows, cols = h.shape
+    cost = np.zeros(cols + 1)
+    cost[-1] = 1.0
+    done = linprog(
+        cost,
+        A_ub=np.hstack([h, -np.ones((rows, 1))]),
+        b_ub=np.zeros(rows),
+        A_eq=np.r_[np.ones(cols), 0.0][None, :],
+        b_eq=[1.0],
+        bounds=[(0, None)] * cols + [(None, None)],
+        method="highs",
+    )
+    if done.status != 0:
+        weights = np.zeros(cols)
+        weights[int(np.argmin(h.max(axis=0)))] = 1.0
+        return weights
+    weights = np.clip(done.x[:-1], 0.0, None)
+    return weights / weights.sum()

@@ -324,6 +324,7 @@ def _result(part, out, search, margin, lam, fixed_count, default_limit) -> Solid
     k, m = search.contacts, getattr(search, "edges", 0)
     if mu:
         stats["search"] = f"best-first, solid, {k} frictional fingers"
+        stats["game_bounds"] = out.stats.game_bounds
     elif search.axis_reach < NEAR_REVOLUTION:
         axis = ", ".join(f"{x:.4f}" for x in search.axis)
         notes.append(

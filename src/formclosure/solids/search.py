@@ -47,6 +47,7 @@ class SearchStats:
     level_proofs: int = 0
     samples: int = 0
     hops: int = 0
+    game_bounds: int = 0  # (the frictional search's game bound: ``friction_search``)
 
 
 @dataclass
