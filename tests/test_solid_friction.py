@@ -100,7 +100,7 @@ def test_face_sets_against_ipopt():
         assert ours.quality >= q - 1e-6
 
 
-def test_hull_bound_is_above_every_sampled_placement():
+def test_hull_and_game_bounds_are_above_every_sampled_placement():
     p = part(box())
     search = FrictionSolidSearch(p, p.torque_scale(), 0.05, 3, MU, 8)
     tree = search.tree
@@ -117,6 +117,7 @@ def test_hull_bound_is_above_every_sampled_placement():
             node.append(cell)
         node = tuple(sorted(node))
         bound = search.bound(node, np.inf)
+        game = search.game_bound(node, search.directions)  # (on its own, every node)
         for _ in range(40):
             st = []
             for c in node:
@@ -130,9 +131,9 @@ def test_hull_bound_is_above_every_sampled_placement():
                 st.append(t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0]))
             fs = [tree.face[c] if tree.face[c] >= 0 else tree.rep_face[c] for c in node]
             q = quality(primitive_wrenches(search.pa, search.pb, fs, np.array(st)))
-            assert q <= max(bound, 0.0) + 1e-12
+            assert q <= max(bound, 0.0) + 1e-12 and q <= max(game, 0.0) + 1e-12
             checked += int(q > 0)
-    assert checked > 20
+    assert checked > 20 and search.stats.game_bounds >= 30
 
 
 def test_the_climb_never_loses_and_stays_in_its_regions():
