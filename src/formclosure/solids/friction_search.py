@@ -30,7 +30,7 @@ SAMPLES = 4096  # random placements at the start, screened by their support boun
 SCREENED = 64  # of them, Q computed (Qhull)
 SAMPLE_CLIMBS = 8
 HULL_POINTS = 32  # nodes with at most this many corner wrenches get their hull's own facets
-COMBOS = 4096  # nodes with at most this many corner combinations get the game bound
+COMBOS = 512  # nodes with at most this many corner combinations get the game bound
 GAME_DIRECTIONS = 48  # directions of the game bound: those whose hull bounds are least
 NEAREST = 8  # facets of a placement's hull (nearest the origin) tried as bound directions
 
