@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo serve screenshot docs bench bench-solids bench-threads bench-modular lint browser fuzz wheel
+.PHONY: install generate test demo serve screenshot docs bench bench-solids bench-solid-friction bench-threads bench-modular lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -60,6 +60,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/run.py
 	$(PY) benchmarks/plots.py out/bench/report.json
 	$(PY) benchmarks/solids.py
+	$(PY) benchmarks/solid_friction.py
 	$(PY) benchmarks/modular.py
 
 # the modular fixture bench alone (benchmarks/results/modular.md)
@@ -69,6 +70,10 @@ bench-modular: $(STAMP)
 # the threads rows alone, quiet and under load (benchmarks/results/threads.md)
 bench-threads: $(STAMP)
 	$(PY) benchmarks/run.py --threads-only
+
+# the frictional solid bench alone (benchmarks/results/solid_friction.md)
+bench-solid-friction: $(STAMP)
+	$(PY) benchmarks/solid_friction.py
 
 # the solid bench alone (benchmarks/results/solids.md)
 bench-solids: $(STAMP)

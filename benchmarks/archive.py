@@ -38,3 +38,13 @@ def keep(name: str, rep: dict, text: str) -> Path:
     stem.with_suffix(".json").write_text(json.dumps(rep, indent=2))
     stem.with_suffix(".md").write_text(text)
     return stem.with_suffix(".md")
+
+
+def publish(name: str, rep: dict, text: str, folder: Path) -> None:
+    """Write the run as ``folder/<name>.{json,md}`` (the latest), keep it in ``runs/`` and
+    print its Markdown."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{name}.json").write_text(json.dumps(rep, indent=2))
+    (folder / f"{name}.md").write_text(text)
+    keep(name, rep, text)
+    print(text)

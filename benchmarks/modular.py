@@ -22,7 +22,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from archive import keep  # (benchmarks/archive.py: every run kept in results/runs/)
+from archive import publish  # (benchmarks/archive.py: every run kept in results/runs/)
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
@@ -160,12 +160,7 @@ def main() -> None:
         "rows": rows(),
         "peer": peer(),
     }
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "modular.json").write_text(json.dumps(rep, indent=2))
-    text = markdown(rep)
-    (OUT / "modular.md").write_text(text)
-    keep("modular", rep, text)
-    print(text)
+    publish("modular", rep, markdown(rep), OUT)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from archive import keep  # (benchmarks/archive.py: every run kept in results/runs/)
+from archive import publish  # (benchmarks/archive.py: every run kept in results/runs/)
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))  # the test parts (box, extrusions)
@@ -165,25 +165,15 @@ def reading_section() -> dict:
     return {"triangles": int(triangles), "seconds": float(seconds), "bytes": path.stat().st_size}
 
 
-def whole_process_box() -> dict:
-    """``formclosure solve box.stl --json --time-limit 1`` in a fresh process."""
+def whole_process_box(options=("--time-limit", "1")) -> dict:
+    """``formclosure solve box.stl --json --quiet <options>`` in a fresh process."""
     import trimesh
 
     path = Path("/tmp/formclosure-bench-box.stl")
     trimesh.Trimesh(*box(), process=False).export(path)
     t0 = time.perf_counter()
     done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "formclosure",
-            "solve",
-            str(path),
-            "--json",
-            "--quiet",
-            "--time-limit",
-            "1",
-        ],
+        [sys.executable, "-m", "formclosure", "solve", str(path), "--json", "--quiet", *options],
         capture_output=True,
         text=True,
         check=True,
@@ -278,11 +268,7 @@ def main() -> None:
     ]
     rep["reading"] = reading_section()
     rep["box_process"] = whole_process_box()
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "solids.json").write_text(json.dumps(rep, indent=2))
-    (OUT / "solids.md").write_text(markdown(rep))
-    keep("solids", rep, markdown(rep))
-    print(markdown(rep))
+    publish("solids", rep, markdown(rep), OUT)
 
 
 if __name__ == "__main__":

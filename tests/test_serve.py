@@ -141,6 +141,10 @@ def test_a_solid_is_solved_and_drawn(server):
     assert doc["kind"] == "solid" and doc["contact_count"] == 7 and doc["form_closure"]
     views = httpx.get(f"{server.url}/api/results/{got.headers['X-Formclosure-Result']}/views")
     assert views.json()["views"][0].count("<svg") >= 1
+    fields = [("margin", "1"), ("time_limit", "1"), ("friction", "0.5"), ("cone_edges", "6")]
+    fingers = post(server.url, solid, [*fields, ("contacts", "3")]).json()
+    assert fingers["contact_count"] == 3 and fingers["cone_edges"] == 6
+    assert all(len(c["forces"]) == 6 for c in fingers["contacts"])
 
 
 @pytest.mark.parametrize(

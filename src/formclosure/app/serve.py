@@ -84,6 +84,7 @@ FIELDS = {
     "torque_scale": ("torque_scale", arg.scale),
     "friction": ("friction", arg.friction),
     "contacts": ("contacts", _contacts),
+    "cone_edges": ("cone_edges", arg.count("pyramid edges", 3, 64)),
     "time_limit": ("time_limit", arg.seconds),
     "chord_tolerance": ("chord_tolerance", arg.length),
     "join_tolerance": ("join_tolerance", arg.positive),
