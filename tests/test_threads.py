@@ -202,3 +202,52 @@ def test_the_default_thread_count_keeps_within_the_cgroup_quota(monkeypatch):
         assert backend._cgroup_quota() == 1 and backend.cores() == 1
     finally:
         backend._cgroup_quota.cache_clear()
+
+
+def test_the_pacer_keeps_to_one_thread_while_other_processes_keep_the_cores():
+    from formclosure.search.branch_and_bound import Pacer
+
+    class Load:  # other processes' busy cores, as OtherLoad would read them
+        def __init__(self, busy):
+            self.busy = busy
+
+        def first(self):
+            return self.busy
+
+        def sample(self):
+            return self.busy
+
+    pacer = Pacer(2, Load(1.0))
+    pacer.free = 0  # (a machine of two cores)
+    counts = []
+    for _ in range(200):
+        t = pacer.choose(64)
+        counts.append(t)
+        pacer.record(t, 64, 64 * {1: 1e-4, 2: 0.6e-4}[t])  # (threads would win if they ran)
+    assert set(counts) == {1}
+    quiet = Pacer(2, Load(0.1))
+    quiet.free = 0
+    assert quiet.choose(64) == 2  # a little load elsewhere leaves the threads their cores
+
+
+def test_other_load_sees_a_busy_process():
+    import subprocess
+    import sys
+    import time
+
+    from formclosure.base.backend import OtherLoad
+
+    load = OtherLoad()
+    if load.last is None:
+        pytest.skip("no /proc/stat on this system")
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)
+        load.sample()
+        time.sleep(0.7)
+        seen = load.sample()
+    finally:
+        busy.kill()
+        busy.wait()
+    assert seen is not None and seen >= 0.6  # (one core kept busy; this process asleep)
+    assert OtherLoad.first() is not None

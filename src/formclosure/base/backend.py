@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import operator
 import os
+import time
 from functools import cache
 
 BACKENDS = ("auto", "numpy", "compiled")
@@ -87,6 +88,55 @@ def _read(path: str) -> str | None:
             return f.read()
     except OSError:
         return None
+
+
+class OtherLoad:
+    """How many cores other processes keep busy, machine-wide: the busy time of ``/proc/stat``
+    less this process's own CPU time (``os.times``, every thread of it), over the wall time
+    since the last reading.  ``first()`` is the instant guess before there is an interval:
+    the runnable tasks of ``/proc/loadavg`` less this process's own.  None where the system
+    does not say (not Linux)."""
+
+    BUSY = (0, 1, 2, 5, 6, 7)  # user, nice, system, irq, softirq, steal (not idle, iowait)
+
+    def __init__(self) -> None:
+        self.tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        self.last = self._reading()
+
+    def _reading(self):
+        text = _read("/proc/stat")
+        if text is None:
+            return None
+        try:
+            fields = [int(x) for x in text.split("\n", 1)[0].split()[1:]]
+            busy = sum(fields[k] for k in self.BUSY if k < len(fields)) / self.tick
+        except ValueError:
+            return None
+        t = os.times()
+        return time.perf_counter(), busy, t.user + t.system
+
+    def sample(self) -> float | None:
+        """Cores busy elsewhere since the last call (or since this was made)."""
+        now = self._reading()
+        last, self.last = self.last, now
+        if now is None or last is None or now[0] - last[0] <= 0.0:
+            return None
+        return max(0.0, ((now[1] - last[1]) - (now[2] - last[2])) / (now[0] - last[0]))
+
+    @staticmethod
+    def first() -> float | None:
+        text = _read("/proc/loadavg")
+        if text is None:
+            return None
+        try:
+            running = int(text.split()[3].split("/")[0])
+            own = 0
+            for task in os.listdir("/proc/self/task"):
+                stat = _read(f"/proc/self/task/{task}/stat") or ""
+                own += stat.rpartition(")")[2].split()[:1] == ["R"]
+        except (ValueError, IndexError, OSError):
+            return None
+        return float(max(0, running - max(own, 1)))
 
 
 def check_threads(threads: int | None) -> int:

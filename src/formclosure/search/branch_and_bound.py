@@ -36,6 +36,7 @@ bound still open, so ``upper_bound_global - Q`` is a certified gap.
 from __future__ import annotations
 
 import heapq
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,7 +45,7 @@ from math import comb
 
 import numpy as np
 
-from formclosure.base.backend import backend_in_use, cores
+from formclosure.base.backend import OtherLoad, backend_in_use, cores
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.model.wrench import sphere_directions
 from formclosure.search.bands import BAND_EDGES, MAX_EDGES, BandSearch
@@ -455,23 +456,45 @@ class Pacer:
     the slower tried again now and then, less often each time it loses (every 8 rounds, then
     16, ... up to every 1,024; a try replaces its stale average).  On a busy machine (another
     program keeping a core) the threads wait for each other at every round's end, and one
-    thread is then the faster; on rounds too small to share, too.  Every thread count takes
-    the same steps to the same answer: the choice changes only the time."""
+    thread is then the faster; on rounds too small to share, too.  Before measuring, the
+    pacer looks: while other processes keep busy the cores the threads would need (``load``,
+    ``base.backend.OtherLoad``: sampled every ``LOOK`` seconds, a moving average), a round
+    runs on one thread without trying more.  Every thread count takes the same steps to the
+    same answer: the choice changes only the time."""
 
     WEIGHT = 0.3  # of the newest round in each moving average
     FIRST_PROBE, LAST_PROBE = 8, 1024  # rounds between tries of the slower count
+    LOOK = 0.05  # seconds between readings of the other processes' load
+    SPARE = 0.5  # of a core: the load elsewhere that still leaves the threads their cores
 
-    def __init__(self, threads: int) -> None:
+    def __init__(self, threads: int, load=None) -> None:
         self.threads = threads
+        self.load = load  # an OtherLoad, or None: the measured rounds alone decide
+        self.others = None if load is None else load.first()
+        self.looked = time.perf_counter()
+        self.free = max(0, (os.cpu_count() or threads) - threads)  # cores beyond the threads'
+
         self.rate: dict[int, float | None] = {1: None, threads: None}
         self.rounds = 0
         self.interval = self.FIRST_PROBE
         self.next_probe = self.FIRST_PROBE
         self.best = threads
 
+    def crowded(self) -> bool:
+        """Whether other processes keep busy the cores the threads would run on."""
+        if self.load is None:
+            return False
+        now = time.perf_counter()
+        if now - self.looked >= self.LOOK:
+            self.looked = now
+            seen = self.load.sample()
+            if seen is not None:
+                self.others = seen if self.others is None else 0.5 * (self.others + seen)
+        return self.others is not None and self.others > self.free + self.SPARE
+
     def choose(self, pending: int) -> int:
         """The thread count of the next round of ``pending`` nodes."""
-        if self.threads == 1 or pending < 2:
+        if self.threads == 1 or pending < 2 or self.crowded():
             return 1
         self.rounds += 1
         for count in (self.threads, 1):  # each measured once first
@@ -524,7 +547,7 @@ class _ArrayQueue:
         # a round's nodes bounded side by side on ``threads`` threads, queued in order; the
         # pacer picks one thread for the rounds where that is faster
         self.split = search_compiled.Split(ROUND_NODES, LEAF_SETS) if self.threads > 1 else None
-        self.pacer = Pacer(self.threads)
+        self.pacer = Pacer(self.threads, OtherLoad() if self.threads > 1 else None)
         self.counters = np.zeros(7, dtype=np.int64)
         self.counters[search_compiled.NODES] = stats.nodes  # (the band search's, if any)
         self.counters[search_compiled.BOUNDED] = stats.bounded
