@@ -103,7 +103,8 @@ def climb(pa, pb, regions, start: np.ndarray):
         rows[c][:, 1 + 2 * c : 3 + 2 * c] = r.a
     lin_a, lin_b = np.vstack(rows), np.concatenate([r.b for r in regions])
     pinned = np.array([r.pinned for r in regions])
-    size = max(float(np.ptp(np.concatenate([r.b for r in regions]))), 1e-12)
+    # the regions' size: twice the farthest of their sides from their inside points
+    size = max([2.0 * float(np.max(r.b - r.a @ r.inside)) for r in regions] + [1e-12])
     reach = REACH * size
     flat_b = bf.reshape(k * m, 6, 2)
     for _ in range(ROUNDS):
