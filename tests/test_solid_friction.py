@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from formclosure.solids.friction_search import FrictionSolidSearch
 from solid_parts import box, l_bracket, rotated
 
 MU = 0.5
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def part(mesh) -> Polyhedron:
@@ -98,6 +100,17 @@ def test_face_sets_against_ipopt():
         q, placed = ipopt_solid_friction(p, numbers, lam, MU, starts=6, seed=2)
         assert placed and q <= ours.upper_bound_global + 1e-12
         assert ours.quality >= q - 1e-6
+
+
+def test_a_mesh_another_program_wrote_against_ipopt():
+    """pybullet's jenga block (tests/data/solids, zlib): the search's Q at least IPOPT's on the
+    same faces, and Qhull's from the printed contacts."""
+    p, _ = fc.read_part(ROOT / "tests" / "data" / "solids" / "jenga.obj")
+    r = fc.optimal_grasp(p, friction=MU, contacts=3, time_limit=3)
+    q, _ = ipopt_solid_friction(p, list(r.faces), r.torque_scale, MU, starts=8, seed=1)
+    assert 0.0 < q <= r.quality + 1e-6 and r.quality <= r.upper_bound_global
+    points, normals = [c.point for c in r.contacts], [c.normal for c in r.contacts]
+    assert hull_q(points, normals, p.center, r.torque_scale, MU, 8) == pytest.approx(r.quality)
 
 
 def test_hull_and_game_bounds_are_above_every_sampled_placement():
