@@ -47,6 +47,30 @@ class FrictionSolidSearch(SolidSearch):
     def local_climb(self, regions, start):
         return climb(self.pa, self.pb, regions, start)
 
+    def hop(self) -> None:
+        """Half the hops as the seven-locator search's (one finger moved); the others start
+        every movable finger afresh on its own face (area-weighted) and climb: the
+        incumbent's face set from random starts, as a multi-start optimiser would."""
+        if self.best is None or self.best_regions is None or self.rng.random() < 0.5:
+            return super().hop()
+        tree = self.tree
+        faces, x = list(self.best[0]), self.best[1].copy()
+        regions = list(self.best_regions)
+        for k, region in enumerate(regions):
+            if region.pinned:
+                continue
+            cell = self.piece_cells[self._on_face(faces[k], 1)[0]]
+            r = self.rng.random(2)
+            if r.sum() > 1.0:
+                r = 1.0 - r
+            t = tree.corners[cell]
+            regions[k] = tree.region_of[cell]
+            x[k] = t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
+        self.stats.climbs += 1
+        self.stats.hops += 1
+        q, y = self.local_climb(regions, x)
+        self.offer(q, faces, y, regions)
+
     def evaluate(self, faces, st):
         """The hull of a placement's primitive wrenches: ``(Q, facet normals nearest the
         origin)``."""
