@@ -319,7 +319,8 @@ def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
         lam,
         options.time_limit,
         progress,
-        contacts=options.contacts,
+        # (4, the planar default that the page and older callers send, means the default)
+        contacts=None if options.contacts == 4 and not options.friction else options.contacts,
         allowed_faces=options.allowed_edges,
         fixed=options.fixed or None,
         keep_out=options.keep_out or None,
