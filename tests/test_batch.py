@@ -116,8 +116,15 @@ def run_batch(*args, **kw):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its cluster's processes too, for killpg
+        # Ctrl-C as a terminal's foreground job has it, even where this runs with SIGINT
+        # ignored (a background job of a shell: `make test &` ignores it in every child)
+        preexec_fn=_default_sigint,
         **kw,
     )
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def written(path: Path) -> dict[str, dict]:
