@@ -22,9 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from formclosure.solids.bounds import hull_directions, support
 from formclosure.solids.friction import climb, hull, primitive_wrenches
-from formclosure.solids.search import CACHE, SolidSearch
+from formclosure.solids.search import SolidSearch
 
 SAMPLES = 4096  # random placements at the start, screened by their support bound
 SCREENED = 64  # of them, Q computed (Qhull)
@@ -60,12 +59,7 @@ class FrictionSolidSearch(SolidSearch):
             if region.pinned:
                 continue
             cell = self.piece_cells[self._on_face(faces[k], 1)[0]]
-            r = self.rng.random(2)
-            if r.sum() > 1.0:
-                r = 1.0 - r
-            t = tree.corners[cell]
-            regions[k] = tree.region_of[cell]
-            x[k] = t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
+            regions[k], x[k] = tree.region_of[cell], self.random_point(cell)
         self.stats.climbs += 1
         self.stats.hops += 1
         q, y = self.local_climb(regions, x)
@@ -100,15 +94,7 @@ class FrictionSolidSearch(SolidSearch):
             if q > self.best_q:
                 self.offer(q, faces, st, [tree.region_of[c] for c in node])
             dirs = np.concatenate([u, dirs])
-        points = [tree.points[c] for c in set(node)]
-        if sum(len(p) for p in points) <= HULL_POINTS:
-            dirs = np.concatenate([hull_directions(np.concatenate(points)), dirs])
-        if len(dirs):
-            hd = support(points, dirs)
-            j = int(np.argmin(hd))
-            if hd[j] < b:
-                b = float(hd[j])
-                self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
+        b, dirs = self.support_bound(node, dirs, b, HULL_POINTS)
         if b > self.level():
             b = min(b, self.game_bound(node, np.concatenate([dirs, self.directions])))
         return b

@@ -333,26 +333,15 @@ def _result(part, out, search, margin, lam, fixed_count, default_limit) -> Solid
             "so Q is at most that"
         )
     kind = f"{k} fingers with friction {mu:g}" if mu else "seven frictionless contacts"
+    common = (margin, lam, part, k, tuple(notes), mu, m)  # (the result's other fields)
     if out.quality <= 0.0:
         status = (
             f"no form closure with {kind} on this part"
             if out.finished
             else f"{out.stopped}: no form-closure placement found yet"
         )
-        return SolidGraspResult(
-            0.0,
-            (),
-            status,
-            out.upper_bound_global,
-            stats,
-            margin,
-            lam,
-            part,
-            k,
-            tuple(notes),
-            mu,
-            m,
-        )
+        contacts, quality = (), 0.0
+        return SolidGraspResult(quality, contacts, status, out.upper_bound_global, stats, *common)
     contacts = []
     for j, (f, st) in enumerate(zip(out.faces, out.positions, strict=True)):
         p = part.point(f, st)
@@ -376,18 +365,7 @@ def _result(part, out, search, margin, lam, fixed_count, default_limit) -> Solid
     else:
         status = out.stopped or "stopped"
     return SolidGraspResult(
-        float(out.quality),
-        contacts,
-        status,
-        float(out.upper_bound_global),
-        stats,
-        margin,
-        lam,
-        part,
-        k,
-        tuple(notes),
-        mu,
-        m,
+        float(out.quality), contacts, status, float(out.upper_bound_global), stats, *common
     )
 
 

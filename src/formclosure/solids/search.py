@@ -148,16 +148,20 @@ class SolidSearch:
         else:  # (half the hops, and face_optimal's: to another point of the same face)
             cell = self.piece_cells[self._on_face(faces[k], 1)[0]]
         tree = self.tree
-        r = self.rng.random(2)
-        if r.sum() > 1.0:
-            r = 1.0 - r
-        t = tree.corners[cell]
         faces[k], regions[k] = tree.face[cell], tree.region_of[cell]
-        x[k] = t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
+        x[k] = self.random_point(cell)
         self.stats.climbs += 1
         self.stats.hops += 1
         q, y = self.local_climb(regions, x)
         self.offer(q, faces, y, regions)
+
+    def random_point(self, cell: int) -> np.ndarray:
+        """``(s, t)``: a uniform random point of a piece's triangle."""
+        r = self.rng.random(2)
+        if r.sum() > 1.0:
+            r = 1.0 - r
+        t = self.tree.corners[cell]
+        return t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
 
     def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
         """Random placements, area-weighted over the usable pieces (the sampling planner's
@@ -245,8 +249,14 @@ class SolidSearch:
                 regions = [tree.region_of[c] for c in node]
                 self.offer(q, faces, st, None if None in regions else regions)
         dirs = np.concatenate([u, self.cache]) if ok else self.cache
-        points = [tree.points[c] for c in set(node)]
-        if sum(len(p) for p in points) <= HULL_POINTS:
+        return self.support_bound(node, dirs, b)[0]
+
+    def support_bound(self, node, dirs: np.ndarray, b: float, hull_points: int = HULL_POINTS):
+        """``(bound, directions)``: the least of ``b`` and the node's support on ``dirs`` (and
+        on its own hull's facets when it has at most ``hull_points`` corner wrenches); the
+        direction that lowered it joins the cache of recent proofs."""
+        points = [self.tree.points[c] for c in set(node)]
+        if sum(len(p) for p in points) <= hull_points:
             dirs = np.concatenate([hull_directions(np.concatenate(points)), dirs])
         if len(dirs):
             hd = support(points, dirs)
@@ -254,7 +264,7 @@ class SolidSearch:
             if hd[j] < b:
                 b = float(hd[j])
                 self.cache = np.concatenate([dirs[j : j + 1], self.cache])[:CACHE]
-        return b
+        return b, dirs
 
     def spans(self, node) -> bool:
         """Whether the node's contacts can span R^6 at all: the wrenches of a cell lie in an
