@@ -100,18 +100,8 @@ def whole_part(part, margin, name, contacts=3, limits=(2.0, 10.0)) -> list[dict]
 def best_of(part, margin, n: int, seed: int = 99) -> tuple[float, float]:
     """The exact best Q of ``n`` area-weighted random 3-finger placements, and the seconds."""
     search = FrictionSolidSearch(part, part.torque_scale(), margin, 3, MU, 8, seed=seed)
-    tree = search.tree
     t0 = time.perf_counter()
-    pieces = search.piece_cells
-    corners = np.array([tree.corners[c] for c in pieces])
-    pick = search.rng.choice(len(pieces), size=(n, 3), p=search.piece_weights)
-    r = search.rng.random((n, 3, 2))
-    flip = r.sum(axis=2) > 1.0
-    r[flip] = 1.0 - r[flip]
-    c = corners[pick]
-    st = c[..., 0, :] + r[..., :1] * (c[..., 1, :] - c[..., 0, :])
-    st = st + r[..., 1:] * (c[..., 2, :] - c[..., 0, :])
-    faces = np.array(tree.face)[pieces[pick]]
+    faces, st, _ = search.placements(n)
     estimate = np.empty(n)
     for lo in range(0, n, 8192):  # the support bound of each placement
         f, x = faces[lo : lo + 8192], st[lo : lo + 8192]

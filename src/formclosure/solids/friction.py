@@ -19,6 +19,8 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
+from formclosure.solids.quality import hull_quality
+
 ROUNDS = 5  # of the climb: facets taken, maximised, hull recomputed
 ACTIVE = 48  # facets nearest the origin kept per round
 REACH = 0.25  # of the trust region, in the regions' own size, at the first round
@@ -45,11 +47,7 @@ def hull(points: np.ndarray):
     return float(d.min()), h.equations[:, :-1], h.simplices, d
 
 
-def quality(points: np.ndarray) -> float:
-    """Q of the primitive wrenches ``points (N, 6)``: 0 when the origin is not strictly inside
-    their hull."""
-    h = hull(points)
-    return 0.0 if h is None else max(h[0], 0.0)
+quality = hull_quality  # Q of the primitive wrenches (Qhull), as for any wrenches in R^6
 
 
 def facet_distances(w: np.ndarray, simplices: np.ndarray, normals: np.ndarray):

@@ -124,28 +124,9 @@ class FrictionSolidSearch(SolidSearch):
         """Random placements, area-weighted over the usable pieces; the best by their support
         bound get their Q, and the climbs start from the best of those."""
         tree = self.tree
-        pieces = self.piece_cells
-        if not len(pieces):
+        if not len(self.piece_cells):
             return
-        free = self.contacts - len(self.fixed)
-        corners = np.array([tree.corners[c] for c in pieces])
-        if self.face_set is None:
-            pick = self.rng.choice(len(pieces), size=(count, free), p=self.piece_weights)
-        else:
-            pick = np.stack([self._on_face(f, count) for f in self.face_set], axis=1)
-        r = self.rng.random((count, free, 2))
-        flip = r.sum(axis=2) > 1.0
-        r[flip] = 1.0 - r[flip]
-        c = corners[pick]
-        st = c[..., 0, :] + r[..., :1] * (c[..., 1, :] - c[..., 0, :])
-        st = st + r[..., 1:] * (c[..., 2, :] - c[..., 0, :])
-        cells = np.asarray(pieces)[pick]
-        if self.fixed:
-            fixed = np.array(self.fixed)
-            fs = np.array([tree.rep[x] for x in self.fixed])
-            st = np.concatenate([np.broadcast_to(fs, (count,) + fs.shape), st], axis=1)
-            cells = np.concatenate([np.broadcast_to(fixed, (count, len(fixed))), cells], axis=1)
-        f = np.array(tree.face)[cells]
+        f, st, cells = self.placements(count)
         w = self.pa[f] + np.einsum("nkmij,nkj->nkmi", self.pb[f], st)  # (N, k, m, 6)
         estimate = (w.reshape(count, -1, 6) @ self.directions.T).max(axis=1).min(axis=1)
         self.stats.samples += count

@@ -163,17 +163,15 @@ class SolidSearch:
         t = self.tree.corners[cell]
         return t[0] + r[0] * (t[1] - t[0]) + r[1] * (t[2] - t[0])
 
-    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
-        """Random placements, area-weighted over the usable pieces (the sampling planner's
-        way): a first incumbent, and the climbs from the best of them on distinct face
-        sets."""
+    def placements(self, count: int):
+        """``count`` random placements, area-weighted over the usable pieces (face_optimal:
+        each contact on its own face), the fixed contacts first: faces ``(N, k)``, positions
+        ``(N, k, 2)`` and cells ``(N, k)``."""
         tree = self.tree
         pieces = self.piece_cells
-        if not len(pieces):
-            return
         corners = np.array([tree.corners[c] for c in pieces])
         faces = np.array([tree.face[c] for c in pieces])
-        free = SIMPLEX - len(self.fixed)
+        free = self.contacts - len(self.fixed)
         if self.face_set is None:
             pick = self.rng.choice(len(pieces), size=(count, free), p=self.piece_weights)
         else:  # face_optimal: each contact on its own face
@@ -193,6 +191,16 @@ class SolidSearch:
             f = np.concatenate([np.broadcast_to(ff, (count, len(ff))), f], axis=1)
             st = np.concatenate([np.broadcast_to(fs, (count,) + fs.shape), st], axis=1)
             cells = np.concatenate([np.broadcast_to(fixed, (count, len(fixed))), cells], axis=1)
+        return f, st, cells
+
+    def sample(self, count: int = SAMPLES, climbs: int = SAMPLE_CLIMBS, deadline=None) -> None:
+        """Random placements, area-weighted over the usable pieces (the sampling planner's
+        way): a first incumbent, and the climbs from the best of them on distinct face
+        sets."""
+        tree = self.tree
+        if not len(self.piece_cells):
+            return
+        f, st, cells = self.placements(count)
         w = tree.a[f] + np.einsum("nkij,nkj->nki", tree.b[f], st)
         q = simplex_quality(w)
         self.stats.samples += count
