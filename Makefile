@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install generate test demo serve screenshot docs bench bench-solids bench-solid-friction bench-threads bench-modular lint browser fuzz wheel
+.PHONY: install generate test demo serve screenshot docs bench bench-first bench-solids bench-solid-friction bench-threads bench-modular lint browser fuzz wheel
 
 install: $(STAMP)
 
@@ -62,6 +62,11 @@ bench: $(STAMP)
 	$(PY) benchmarks/solids.py
 	$(PY) benchmarks/solid_friction.py
 	$(PY) benchmarks/modular.py
+	$(PY) benchmarks/first_answers.py
+
+# a new process's first answers alone (benchmarks/results/first_answers.md)
+bench-first: $(STAMP)
+	$(PY) benchmarks/first_answers.py
 
 # the modular fixture bench alone (benchmarks/results/modular.md)
 bench-modular: $(STAMP)

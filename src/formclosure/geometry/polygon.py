@@ -108,11 +108,12 @@ ORIENT_ERROR = (3.0 + 16.0 * EPS) * EPS  # Shewchuk's bound on orient2d's roundi
 
 
 def _certainly_apart(v: np.ndarray) -> bool:
-    """True only when every two non-adjacent edges are certainly apart: the two ends of one
-    lie strictly on one side of the other's line, by float orientation tests whose signs
-    Shewchuk's error bound makes certain (a zero, a sign within the bound, an overflow or an
-    underflow is not certain: then GEOS decides).  A filter, O(n^2): no import of shapely
-    for the small outlines (most files)."""
+    """True only when every two non-adjacent edges are certainly apart: their boxes are
+    apart (exact comparisons), or the two ends of one lie strictly on one side of the
+    other's line, by float orientation tests whose signs Shewchuk's error bound makes
+    certain (a zero, a sign within the bound, an overflow or an underflow is not certain:
+    then GEOS decides).  A filter, O(n^2): no import of shapely for the small outlines
+    (most files)."""
     n = len(v)
     a, b = v[:, None, :], np.roll(v, -1, axis=0)[:, None, :]  # edge i from a_i to b_i
     c = v[None, :, :]  # vertex k
@@ -125,7 +126,11 @@ def _certainly_apart(v: np.ndarray) -> bool:
     side = np.where(certain, np.sign(det), 0.0)
     # edge j (vertices j, j + 1) strictly on one side of edge i's line
     one_side = side * np.roll(side, -1, axis=1) > 0
-    apart = one_side | one_side.T
+    # or the two edges' boxes apart (exact comparisons: collinear edges of one straight side)
+    w = np.roll(v, -1, axis=0)
+    lo, hi = np.minimum(v, w), np.maximum(v, w)
+    boxes = np.any((hi[:, None, :] < lo[None, :, :]) | (hi[None, :, :] < lo[:, None, :]), axis=2)
+    apart = one_side | one_side.T | boxes
     k = np.arange(n)
     gap = (k[None, :] - k[:, None]) % n
     adjacent = (gap <= 1) | (gap == n - 1)

@@ -12,11 +12,13 @@ contacts' ``source``.
 from __future__ import annotations
 
 import math
+import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from formclosure.base.errors import FormClosureError
+from formclosure.base.errors import FormClosureError, PartFileError
 from formclosure.geometry.polygon import EdgeSource
 from formclosure.readers.common import (
     MAX_ENTITIES,
@@ -33,6 +35,7 @@ CURVES = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "SPLINE", "ELLIPSE"
 MAX_BLOCK_DEPTH = 8
 LOOP_TIMEOUT = 10.0  # seconds for edgeminer's loop search
 JOIN_TOLERANCE = 1e-6  # default joining tolerance, relative to the drawing's extent
+OPEN_ENDS = 2000  # loose ends among which an open outline's message finds the nearest two
 
 
 def read_dxf(
@@ -40,30 +43,58 @@ def read_dxf(
 ):
     """The part of a DXF file (the loop of largest area; ``exclude_layer``: never from that
     layer, whose closed shapes are keep-out zones)."""
-    return _guarded(
-        path, lambda doc: _read(path, doc, chord_tolerance, layer, join_tolerance, exclude_layer)
-    )
+
+    def part(pieces, units):
+        return _read(path, pieces, units, chord_tolerance, layer, join_tolerance, exclude_layer)
+
+    return _either(path, chord_tolerance, layer, exclude_layer, part)
 
 
 def read_dxf_zones(path: Path, layer: str, chord_tolerance: float, join_tolerance=None):
     """The closed shapes on ``layer`` (LWPOLYLINE, CIRCLE, joined LINE / ARC loops, ...) as
     keep-out zones: ``(shapely geometry, note)``."""
 
-    def zones(doc):
+    def zones(pieces, units):
         import shapely
 
-        loops = _loops(path, doc, chord_tolerance, layer, join_tolerance, None)
+        loops = _loops(path, pieces, layer, join_tolerance)
         polys = [shapely.make_valid(shapely.Polygon(o.vertices)) for o, _ in loops]
         return shapely.union_all(
             polys
         ), f"{len(loops)} keep-out zone{'s' * (len(loops) > 1)} from layer {layer!r}"
 
-    return _guarded(path, zones)
+    return _either(path, chord_tolerance, layer, None, zones)
+
+
+def _either(path: Path, chord_tolerance: float, layer, exclude, work):
+    """``work(pieces, units)`` on the drawing's flattened curves, read by the light path
+    (``dxf_tags``) where it can and by ezdxf, the reference, where it cannot: a file outside
+    the light path's entities, an ambiguous or open joint, or a curve it cannot evaluate
+    (the reference's message says why)."""
+    from formclosure.readers.dxf_tags import scan
+
+    drawing = None if os.environ.get("FORMCLOSURE_DXF") == "ezdxf" else scan(path)
+    if drawing is not None:
+        try:
+            pieces = _light_pieces(path, drawing, chord_tolerance, layer, exclude)
+            return work(pieces, drawing.units)
+        except FormClosureError:
+            raise
+        except Exception:  # noqa: BLE001 - (dxf_tags.Heavy, or a failure the reference words)
+            pass
+    return _guarded(
+        path,
+        lambda doc: work(
+            _reference_pieces(path, doc, chord_tolerance, layer, exclude),
+            int(doc.header.get("$INSUNITS", 0) or 0),
+        ),
+    )
 
 
 def _guarded(path: Path, work):
-    """``work(doc)`` on the file's drawing, ezdxf's failures as the reader's one-line error
-    and ezdxf's log records (a repaired handle, an unknown entity) as notes, not stderr."""
+    """``work(doc)`` on the file's drawing (ezdxf), ezdxf's failures as the reader's one-line
+    error and ezdxf's log records (a repaired handle, an unknown entity) as notes, not
+    stderr."""
     import ezdxf
 
     with LogNotes("ezdxf") as heard:
@@ -89,10 +120,70 @@ def _reason(exc: Exception) -> str:
     return text if len(text) <= 120 else text[:117] + "..."
 
 
-def _entities(path: Path, msp, layer, exclude=None):
-    """``(entity, name, layer)`` of every curve (on ``layer`` when given, never on
-    ``exclude``), blocks exploded, in drawing order."""
-    counts: dict[str, int] = {}
+@dataclass
+class Piece:
+    """A curve of the drawing, flattened: ``points`` from its start to its end, a source per
+    edge, whether it closes by itself, and (the reference's open pieces) its edgeminer edge."""
+
+    name: str
+    layer: str
+    points: np.ndarray
+    sources: list
+    closed: bool
+    edge: object = None
+
+
+class _Names:
+    """``names(kind, block)``: "LINE 3" (within its block, "LINE 3 (block 'B')"), counted per
+    kind in drawing order, at most ``MAX_ENTITIES`` curves."""
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.counts, self.total = path, {}, 0
+
+    def __call__(self, kind: str, block: str | None = None) -> str:
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        if self.total >= MAX_ENTITIES:
+            raise fail(self.path, f"the drawing has over {MAX_ENTITIES} curves")
+        self.total += 1
+        return f"{kind} {self.counts[kind]}" + (f" (block {block!r})" if block else "")
+
+
+def _none_found(path: Path, layer) -> PartFileError:
+    where = f" on layer {layer!r}" if layer is not None else ""
+    return fail(path, f"no lines, arcs, polylines, circles, splines or ellipses{where}")
+
+
+def _light_pieces(path: Path, drawing, chord_tolerance: float, layer, exclude) -> list[Piece]:
+    """The light path's curves (``dxf_tags``), flattened as the reference's."""
+    names = _Names(path)
+    out = []
+    for c in drawing.curves:
+        if (layer is not None and c.layer != layer) or (exclude is not None and c.layer == exclude):
+            continue
+        name = names(c.kind)
+        if c.kind in ("LWPOLYLINE", "POLYLINE"):
+            points, sources, closed = _polyline_points(c.vertices, c.closed, name, chord_tolerance)
+        elif c.kind == "LINE":
+            points, sources, closed = _line_points(c.numbers, name)
+        else:
+            full = c.kind == "CIRCLE"
+            cx, cy, r = c.numbers[:3]
+            angles = None if full else c.numbers[3:]
+            points, sources, closed = _arc_points(cx, cy, r, angles, name, chord_tolerance)
+        if len(points) >= 2:
+            out.append(Piece(name, c.layer, np.asarray(points, dtype=float), sources, closed))
+    if not out:
+        raise _none_found(path, layer)
+    return out
+
+
+def _reference_pieces(path: Path, doc, chord_tolerance: float, layer, exclude) -> list[Piece]:
+    """Every curve (on ``layer`` when given, never on ``exclude``) of the drawing ezdxf read,
+    blocks exploded, in drawing order, flattened; an open one with its edgeminer edge (none:
+    a curve edgeminer does not join, left out)."""
+    from ezdxf import edgesmith
+
+    names = _Names(path)
     out = []
 
     def visit(entities, block: str | None, outer_layer: str | None, depth: int):
@@ -109,14 +200,18 @@ def _entities(path: Path, msp, layer, exclude=None):
                 continue
             if exclude is not None and effective == exclude:
                 continue
-            counts[kind] = counts.get(kind, 0) + 1
-            if len(out) >= MAX_ENTITIES:
-                raise fail(path, f"the drawing has over {MAX_ENTITIES} curves")
-            name = f"{kind} {counts[kind]}" + (f" (block {block!r})" if block else "")
-            out.append((e, name, effective))
+            out.append((e, names(kind, block), effective))
 
-    visit(msp, None, None, 0)
-    return out
+    visit(doc.modelspace(), None, None, 0)
+    if not out:
+        raise _none_found(path, layer)
+    pieces = []
+    for e, name, lay in out:
+        points, sources, closed = _pieces(e, name, chord_tolerance)
+        edge = None if closed else edgesmith.make_edge_2d(e)
+        if len(points) >= 2 and (closed or edge is not None):
+            pieces.append(Piece(name, lay, points, sources, closed, edge))
+    return pieces
 
 
 def _to_wcs(entity, points: np.ndarray) -> np.ndarray:
@@ -128,17 +223,33 @@ def _to_wcs(entity, points: np.ndarray) -> np.ndarray:
     return np.array([tuple(ocs.to_wcs((x, y, 0.0)))[:2] for x, y in points])
 
 
-def _polyline_pieces(entity, name: str, chord_tolerance: float):
-    """Points and per-edge sources of a (LW)POLYLINE, bulges flattened."""
-    if entity.dxftype() == "LWPOLYLINE":
+def _pieces(entity, name: str, chord_tolerance: float):
+    """Points (start to end), per-edge sources and closedness of an ezdxf entity."""
+    kind = entity.dxftype()
+    if kind == "LWPOLYLINE":
         verts = [(x, y, b) for x, y, b in entity.get_points("xyb")]
-        closed = bool(entity.closed)
-    else:
+        pts, sources, closed = _polyline_points(verts, bool(entity.closed), name, chord_tolerance)
+    elif kind == "POLYLINE":
         if not entity.is_2d_polyline:
             verts = [(v.dxf.location.x, v.dxf.location.y, 0.0) for v in entity.vertices]
         else:
             verts = [(v.dxf.location.x, v.dxf.location.y, v.dxf.bulge) for v in entity.vertices]
         closed = bool(entity.is_closed)
+        pts, sources, closed = _polyline_points(verts, closed, name, chord_tolerance)
+    elif kind == "LINE":
+        s, e = entity.dxf.start, entity.dxf.end
+        return _line_points((s.x, s.y, e.x, e.y), name)
+    elif kind in ("ARC", "CIRCLE"):
+        c, r = entity.dxf.center, float(entity.dxf.radius)
+        angles = None if kind == "CIRCLE" else (entity.dxf.start_angle, entity.dxf.end_angle)
+        pts, sources, closed = _arc_points(c.x, c.y, r, angles, name, chord_tolerance)
+    else:
+        return _flattened(entity, name, chord_tolerance)
+    return _to_wcs(entity, np.asarray(pts, dtype=float)), sources, closed
+
+
+def _polyline_points(verts, closed: bool, name: str, chord_tolerance: float):
+    """Points and per-edge sources of a (LW)POLYLINE's ``(x, y, bulge)``, bulges flattened."""
     if len(verts) > MAX_ENTITIES:
         raise ValueError(f"{name} has {len(verts)} vertices")
     segments = len(verts) if closed else len(verts) - 1
@@ -159,30 +270,30 @@ def _polyline_pieces(entity, name: str, chord_tolerance: float):
         for j in range(n):
             points.append(tuple(pts[j]))
             sources.append(EdgeSource(name, f"arc {arc_no} of {arcs}", j / n, (j + 1) / n))
-    pts = _to_wcs(entity, np.asarray(points, dtype=float))
-    return pts, sources, closed
+    return points, sources, closed
 
 
-def _curve_pieces(entity, name: str, chord_tolerance: float):
-    """Points (start to end) and per-edge sources of a LINE, ARC, CIRCLE, SPLINE or ELLIPSE."""
-    kind = entity.dxftype()
-    if kind == "LINE":
-        s, e = entity.dxf.start, entity.dxf.end
-        return np.array([(s.x, s.y), (e.x, e.y)]), [EdgeSource(name)], False
-    if kind in ("ARC", "CIRCLE"):
-        c, r = entity.dxf.center, float(entity.dxf.radius)
-        if kind == "CIRCLE":
-            start, sweep = 0.0, 2.0 * math.pi
-        else:
-            start = math.radians(entity.dxf.start_angle)
-            sweep = (
-                math.radians((entity.dxf.end_angle - entity.dxf.start_angle) % 360.0) or 2 * math.pi
-            )
-        first = (c.x + r * math.cos(start), c.y + r * math.sin(start))
-        pts = np.vstack([first, arc_points((c.x, c.y), r, start, sweep, chord_tolerance)])
-        n = len(pts) - 1
-        sources = [EdgeSource(name, "", j / n, (j + 1) / n) for j in range(n)]
-        return _to_wcs(entity, pts), sources, kind == "CIRCLE"
+def _line_points(numbers, name: str):
+    x1, y1, x2, y2 = numbers
+    return np.array([(x1, y1), (x2, y2)]), [EdgeSource(name)], False
+
+
+def _arc_points(cx: float, cy: float, r: float, angles, name: str, chord_tolerance: float):
+    """An ARC's (``angles``: start and end, degrees) or a CIRCLE's (None) points, start to end."""
+    if angles is None:
+        start, sweep = 0.0, 2.0 * math.pi
+    else:
+        start = math.radians(angles[0])
+        sweep = math.radians((angles[1] - angles[0]) % 360.0) or 2 * math.pi
+    first = (cx + r * math.cos(start), cy + r * math.sin(start))
+    pts = np.vstack([first, arc_points((cx, cy), r, start, sweep, chord_tolerance)])
+    n = len(pts) - 1
+    sources = [EdgeSource(name, "", j / n, (j + 1) / n) for j in range(n)]
+    return pts, sources, angles is None
+
+
+def _flattened(entity, name: str, chord_tolerance: float):
+    """A SPLINE's or ELLIPSE's points by ezdxf's flattening (the reference path only)."""
     pts = np.array([(p.x, p.y) for p in entity.flattening(chord_tolerance)])
     if len(pts) > MAX_ENTITIES:
         raise ValueError(f"{name} flattens to {len(pts)} points")
@@ -194,12 +305,6 @@ def _curve_pieces(entity, name: str, chord_tolerance: float):
     return pts, sources, closed
 
 
-def _pieces(entity, name, chord_tolerance):
-    if entity.dxftype() in ("LWPOLYLINE", "POLYLINE"):
-        return _polyline_pieces(entity, name, chord_tolerance)
-    return _curve_pieces(entity, name, chord_tolerance)
-
-
 def _outline_from(points, sources, name: str) -> Outline:
     out = Outline(name=name)
     for p, s in zip(points[:-1], sources, strict=True):
@@ -207,82 +312,160 @@ def _outline_from(points, sources, name: str) -> Outline:
     return out
 
 
-def _read(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclude=None):
-    loops = _loops(path, doc, chord_tolerance, layer, join_tolerance, exclude)
+def _read(path: Path, pieces, units: int, chord_tolerance, layer, join_tolerance, exclude):
+    loops = _loops(path, pieces, layer, join_tolerance)
     loops.sort(key=lambda x: -x[0].log_area())
     outer, outer_layers = loops[0]
     part = polygon(path, outer.vertices, sources=outer.sources)
-    return part, [_note(outer, outer_layers, loops[1:], part, doc)]
+    return part, [_note(outer, outer_layers, loops[1:], units)]
 
 
-def _loops(path: Path, doc, chord_tolerance: float, layer, join_tolerance, exclude):
-    """Every closed loop of the drawing's curves (of positive area) with its layers."""
-    from ezdxf import edgeminer, edgesmith
-
-    entities = _entities(path, doc.modelspace(), layer, exclude)
-    if not entities:
-        where = f" on layer {layer!r}" if layer is not None else ""
-        raise fail(path, f"no lines, arcs, polylines, circles, splines or ellipses{where}")
-    closed_loops: list[tuple[Outline, list[str]]] = []
-    open_edges, names, layers = [], {}, {}
-    for entity, name, lay in entities:
-        points, sources, closed = _pieces(entity, name, chord_tolerance)
-        if len(points) < 2:
-            continue
-        if closed:  # its flattening ends where it starts
-            closed_loops.append((_outline_from(points, sources, name), [lay]))
-            continue
-        edge = edgesmith.make_edge_2d(entity)
-        if edge is None:
-            continue
-        names[id(entity)] = (name, points, sources)
-        layers[id(entity)] = lay
-        open_edges.append(edge)
+def _loops(path: Path, pieces: list[Piece], layer, join_tolerance):
+    """Every closed loop of the drawing's curves (of positive area) with its layers: the
+    pieces closed by themselves in drawing order, then the loops of joined open pieces,
+    each from its first piece in the drawing, in that piece's direction (``_canonical``)."""
+    closed_loops = [
+        (_outline_from(p.points, p.sources, p.name), [p.layer]) for p in pieces if p.closed
+    ]
+    open_ = [p for p in pieces if not p.closed]
     tol = join_tolerance
     if tol is None:
-        ends = np.array([(e.start.x, e.start.y) for e in open_edges] or [(0.0, 0.0)])
+        ends = np.array([p.points[0] for p in open_] or [(0.0, 0.0)])
         extent = float(np.ptp(ends, axis=0).max()) if len(ends) > 1 else 1.0
         tol = max(JOIN_TOLERANCE * extent, 1e-9)
     joined: list[tuple[Outline, list[str]]] = []
-    if open_edges:
-        deposit = edgeminer.Deposit(open_edges, gap_tol=tol)
-        try:
-            loops = edgeminer.find_all_loops(deposit, timeout=LOOP_TIMEOUT)
-        except edgeminer.TimeoutError:
-            raise fail(path, "the curves form too many possible loops to search") from None
-        for loop in loops:
+    if open_:
+        light = all(p.edge is None for p in open_)  # (the reference's open pieces have edges)
+        found = _cycles(open_, tol) if light else _mined(path, open_, tol)
+        for loop in sorted((_canonical(x) for x in found), key=lambda x: x[0][0]):
             out = Outline(name=f"loop of {len(loop)} curves")
-            loop_layers = []
-            for edge in loop:
-                name, points, sources = names[id(edge.payload)]
-                loop_layers.append(layers[id(edge.payload)])
-                if edge.is_reverse:
+            for k, reverse in loop:
+                points, sources = open_[k].points, open_[k].sources
+                if reverse:
                     points = points[::-1]
                     sources = [EdgeSource(s.entity, s.curve, s.end, s.start) for s in sources[::-1]]
                 for p, s in zip(points[:-1], sources, strict=True):
                     out.add(p, s)
-            joined.append((out, loop_layers))
+            joined.append((out, [open_[k].layer for k, _ in loop]))
     loops = [x for x in closed_loops + joined if x[0].log_area() > -math.inf]
     if not loops:
-        raise fail(path, _open_message(open_edges, tol, layer))
+        raise fail(path, _open_message(open_, tol, layer))
     return loops
 
 
-def _open_message(edges, tol: float, layer) -> str:
+def _mined(path: Path, pieces: list[Piece], tol: float) -> list[list[tuple[int, bool]]]:
+    """The reference's loops of open pieces: ezdxf's edgeminer (every simple loop, junctions
+    and all), as ``(piece, reversed)`` lists."""
+    from ezdxf import edgeminer
+
+    index = {id(p.edge.payload): k for k, p in enumerate(pieces)}
+    # a piece with a loose end is in no loop; edgeminer is not given them, as it loses every
+    # loop when exactly one chain is left over (``find_all_loops``, ezdxf 1.4)
+    keep = np.arange(len(pieces))
+    while len(keep):
+        ends = _ends([pieces[k] for k in keep])
+        i, _, _ = _close_pairs(ends, tol)
+        met = np.zeros(len(ends), dtype=bool)
+        met[i] = True
+        whole = met.reshape(-1, 2).all(axis=1)
+        if whole.all():
+            break
+        keep = keep[whole]
+    if len(keep) < 2:
+        return []
+    deposit = edgeminer.Deposit([pieces[k].edge for k in keep], gap_tol=tol)
+    try:
+        loops = edgeminer.find_all_loops(deposit, timeout=LOOP_TIMEOUT)
+    except edgeminer.TimeoutError:
+        raise fail(path, "the curves form too many possible loops to search") from None
+    return [[(index[id(e.payload)], bool(e.is_reverse)) for e in loop] for loop in loops]
+
+
+def _cycles(pieces: list[Piece], tol: float) -> list[list[tuple[int, bool]]]:
+    """The light path's loops of open pieces where every end meets one other end (well
+    within ``tol``, every other end well beyond it) or none (a loose end, every other end
+    well beyond): then the loops are the cycles, as edgeminer finds them.  Anything else (a
+    junction, a joint near the tolerance, a piece that ends where it starts) is the
+    reference's (``dxf_tags.Heavy``)."""
+    from formclosure.readers.dxf_tags import Heavy
+
+    ends = _ends(pieces)
+    i, j, dist = _close_pairs(ends, 2.0 * tol)
+    count = np.bincount(i, minlength=len(ends))
+    partner = np.full(len(ends), -1)
+    partner[i] = j
+    if np.any(count > 1) or np.any(dist > 0.5 * tol) or np.any(i // 2 == j // 2):
+        raise Heavy
+    loops, seen = [], np.zeros(len(pieces), dtype=bool)
+    for first in range(len(pieces)):
+        if seen[first]:
+            continue
+        loop, k, reverse = [], first, False
+        while True:
+            seen[k] = True
+            loop.append((k, reverse))
+            nxt = int(partner[2 * k + (0 if reverse else 1)])  # at the end it leaves by
+            if nxt < 0:
+                break  # a loose end: no loop
+            k, reverse = nxt // 2, bool(nxt % 2)  # entered at its end: traversed reversed
+            if seen[k]:
+                if k == first:
+                    loops.append(loop)
+                break
+    return loops
+
+
+def _canonical(loop: list[tuple[int, bool]]) -> list[tuple[int, bool]]:
+    """A loop from its first piece in the drawing, in that piece's drawn direction (the
+    outline's edge numbers do not depend on how the loop was found)."""
+    k = min(range(len(loop)), key=lambda i: loop[i][0])
+    if loop[k][1]:
+        loop = [(p, not r) for p, r in reversed(loop)]
+        k = min(range(len(loop)), key=lambda i: loop[i][0])
+    return loop[k:] + loop[:k]
+
+
+def _ends(pieces: list[Piece]) -> np.ndarray:
+    """``(2 n, 2)``: each piece's start (row ``2 k``) and end (``2 k + 1``)."""
+    return np.array([(p.points[0], p.points[-1]) for p in pieces], dtype=float).reshape(-1, 2)
+
+
+def _close_pairs(points: np.ndarray, radius: float):
+    """``(i, j, distance)``: every ordered pair of distinct points at most ``radius`` apart,
+    by a sweep along x (no n x n table: drawings of many thousand curves)."""
+    order = np.argsort(points[:, 0], kind="stable")
+    p = points[order]
+    found_i, found_j = [], []
+    for offset in range(1, len(p)):
+        dx = p[offset:, 0] - p[:-offset, 0]
+        near = dx <= radius
+        if not near.any():
+            break
+        k = np.flatnonzero(near)
+        d = np.hypot(dx[k], p[k + offset, 1] - p[k, 1])
+        k = k[d <= radius]
+        found_i.append(k)
+        found_j.append(k + offset)
+    if not found_i:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+    a, b = order[np.concatenate(found_i)], order[np.concatenate(found_j)]
+    i, j = np.concatenate([a, b]), np.concatenate([b, a])
+    return i, j, np.hypot(*(points[i] - points[j]).T)
+
+
+def _open_message(pieces: list[Piece], tol: float, layer) -> str:
     """Where the outline is open: the two loose ends closest to each other."""
-    if not edges:
+    if not pieces:
         where = f" on layer {layer!r}" if layer is not None else ""
         return f"no closed outline found{where} (closed polylines, circles, or joined curves)"
-    ends = []
-    for e in edges:
-        ends += [(e.start.x, e.start.y), (e.end.x, e.end.y)]
-    ends = np.array(ends)
-    d = np.linalg.norm(ends[:, None] - ends[None], axis=2)
-    np.fill_diagonal(d, np.inf)
-    loose = [k for k in range(len(ends)) if not np.any(d[k] <= tol)]
+    ends = _ends(pieces)
+    met = np.zeros(len(ends), dtype=bool)
+    met[_close_pairs(ends, tol)[0]] = True
+    loose = np.flatnonzero(~met)[:OPEN_ENDS]
     if len(loose) < 2:
         return f"the curves do not form a simple closed loop (joining tolerance {tol:.3g})"
-    sub = d[np.ix_(loose, loose)]
+    sub = np.linalg.norm(ends[loose][:, None] - ends[loose][None], axis=2)
+    np.fill_diagonal(sub, np.inf)
     i, j = np.unravel_index(np.argmin(sub), sub.shape)
     a, b = ends[loose[i]], ends[loose[j]]
     return (
@@ -292,12 +475,28 @@ def _open_message(edges, tol: float, layer) -> str:
     )
 
 
-def _note(outer: Outline, outer_layers, others, part, doc) -> str:
-    from shapely.geometry import Point
-    from shapely.geometry import Polygon as ShapelyPolygon
+def _inside(point, vertices: np.ndarray) -> bool:
+    """Whether ``point`` lies strictly inside the polygon (even-odd crossings; on an edge:
+    not inside, as shapely's ``contains``)."""
+    v = np.asarray(vertices, dtype=float)
+    x, y = float(point[0]), float(point[1])
+    a, b = v, np.roll(v, -1, axis=0)
+    e = b - a
+    cross = e[:, 0] * (y - a[:, 1]) - e[:, 1] * (x - a[:, 0])
+    scale = np.abs(e).max(axis=1) * (np.abs(v).max() + abs(x) + abs(y))
+    along = ((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / np.maximum(
+        (e**2).sum(axis=1), 1e-300
+    )
+    if np.any((np.abs(cross) <= 1e-14 * scale) & (along >= 0.0) & (along <= 1.0)):
+        return False
+    up = (a[:, 1] <= y) != (b[:, 1] <= y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at = a[:, 0] + (y - a[:, 1]) * e[:, 0] / e[:, 1]
+    return bool(np.count_nonzero(up & (at > x)) % 2)
 
-    region = ShapelyPolygon(outer.vertices)
-    holes = sum(1 for o, _ in others if region.contains(Point(o.vertices[0])))
+
+def _note(outer: Outline, outer_layers, others, units: int) -> str:
+    holes = sum(1 for o, _ in others if _inside(o.vertices[0], outer.vertices))
     rest = len(others) - holes
     entities = {s.entity.split(",")[0] for s in outer.sources if s is not None}
     layer_names = sorted(set(outer_layers))
@@ -309,6 +508,6 @@ def _note(outer: Outline, outer_layers, others, part, doc) -> str:
         text += f", {holes} hole{'s' if holes > 1 else ''} ignored"
     if rest:
         text += f", {rest} other closed outline{'s' if rest > 1 else ''} ignored"
-    unit = UNITS.get(int(doc.header.get("$INSUNITS", 0) or 0))
+    unit = UNITS.get(int(units or 0))
     text += f"; units {unit}" if unit else "; no units given ($INSUNITS)"
     return text
