@@ -2,15 +2,16 @@
 on the example files, and a shell loop over DXF parts.
 
 - **Fresh interpreter, every planar file of ``examples/``**: ``import formclosure``, reading
-  the file (``fc.read_part``) and the first ``optimal_grasp`` (the part's defaults), each
-  timed inside the process; medians of ``RUNS`` processes after one that writes the bytecode
-  caches.
+  the file (``fc.read_part``), the first ``optimal_grasp`` (the part's defaults) and a
+  second one, each timed inside the process; medians of ``RUNS`` processes after one that
+  writes the bytecode caches.
 - **Whole process**: ``formclosure solve <file> --json`` on each file; the DXF files also with
   ``FORMCLOSURE_DXF=ezdxf`` (the reference reader, as every DXF was read before the light
   path): the peer in the same run.
-- **Shell loop over ``LOOP_PARTS`` DXF parts** (closed LWPOLYLINEs of 6 to 40 vertices, some
-  with bulges, written by ezdxf): parts per second with the light path and with the
-  reference, and the floor (a shell loop of ``python -c "import numpy"``).
+- **Shell loop over ``LOOP_PARTS`` DXF parts** (closed LWPOLYLINEs of 6 to 40 vertices, near
+  convex, some edges outward arcs (bulges), written by ezdxf): parts per second with the
+  light path and with the reference, and the floor (a shell loop of
+  ``python -c "import numpy"``).
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ t2 = time.perf_counter()
 result = fc.optimal_grasp(part)
 t3 = time.perf_counter()
 assert result.status == "optimal", result.status
-print(t1 - t0, t2 - t1, t3 - t2)
+fc.optimal_grasp(part)
+print(t1 - t0, t2 - t1, t3 - t2, time.perf_counter() - t3)
 """
 
 
@@ -84,8 +86,9 @@ def file_rows() -> list[dict]:
             )
             if k:
                 inside.append([float(x) for x in done.stdout.split()])
-        a, r, s = (statistics.median(col) for col in zip(*inside, strict=True))
+        a, r, s, w = (statistics.median(col) for col in zip(*inside, strict=True))
         row = {"file": path.name, "import_s": a, "read_s": r, "first_solve_ms": 1e3 * s}
+        row["second_solve_ms"] = 1e3 * w
         cmd = [exe, "solve", str(path.relative_to(ROOT)), "--json"]
         row["process_s"] = timed(cmd, environment())
         if path.suffix == ".dxf":
@@ -101,8 +104,8 @@ def write_dxf_parts(folder: Path, parts: int) -> None:
     for k in range(parts):
         n = int(rng.integers(6, 40))
         angles = np.sort(rng.uniform(0, 2 * np.pi, n))
-        radii = 40.0 * (1.0 + 0.3 * rng.random(n))
-        bulges = np.where(rng.random(n) < 0.15, rng.uniform(0.05, 0.2, n), 0.0)
+        radii = 40.0 * (1.0 + 0.05 * rng.random(n))  # (near convex: outward bulges never cross)
+        bulges = np.where(rng.random(n) < 0.15, rng.uniform(0.02, 0.1, n), 0.0)
         points = [
             (float(r * np.cos(a)), float(r * np.sin(a)), float(b))
             for r, a, b in zip(radii, angles, bulges, strict=True)
@@ -125,9 +128,10 @@ def loop_section(parts: int = LOOP_PARTS) -> dict:
         ("numpy_floor_per_s", floor, False),
     ]:
         cmd = ["bash", "-c", script, "-", str(folder), exe, sys.executable]
-        subprocess.run(cmd, env=environment(reference), check=True)  # (caches)
+        quiet = {"env": environment(reference), "check": True, "stderr": subprocess.DEVNULL}
+        subprocess.run(cmd, **quiet)  # (caches)
         t = time.perf_counter()
-        subprocess.run(cmd, env=environment(reference), check=True)
+        subprocess.run(cmd, **quiet)
         out[key] = parts / (time.perf_counter() - t)
     out["light_over_ezdxf"] = out["light_parts_per_s"] / out["ezdxf_parts_per_s"]
     return out
@@ -142,14 +146,15 @@ def markdown(rep: dict) -> str:
         "## A fresh process on each planar example (medians of 5 processes)",
         "",
         "| file | `import formclosure` s | read s | first solve ms (target <= 50) | "
-        "`formclosure solve --json` s | the same with ezdxf s |",
-        "|---|---|---|---|---|---|",
+        "the second solve ms | `formclosure solve --json` s | the same with ezdxf s |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rep["files"]:
         ref = f"{r['process_ezdxf_s']:.3f}" if "process_ezdxf_s" in r else "-"
         lines.append(
             f"| {r['file']} | {r['import_s']:.3f} | {r['read_s']:.3f} | "
-            f"{r['first_solve_ms']:.1f} | {r['process_s']:.3f} | {ref} |"
+            f"{r['first_solve_ms']:.1f} | {r['second_solve_ms']:.1f} | {r['process_s']:.3f} | "
+            f"{ref} |"
         )
     b = next((r for r in rep["files"] if r["file"] == "bracket.dxf"), None)
     loop = rep["loop"]
@@ -159,6 +164,8 @@ def markdown(rep: dict) -> str:
         f"process (target <= 0.35 s); {b['process_ezdxf_s']:.3f} s reading with ezdxf"
         if b
         else "",
+        "- the first solve less the second is what a new process pays once (imports, LAPACK's "
+        "look-up, the compiled core's start); the second is the search itself",
         "",
         f"## A shell loop of `formclosure solve --json` over {loop['parts']} DXF parts",
         "",

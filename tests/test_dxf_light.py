@@ -242,10 +242,12 @@ def test_inside_is_shapely_contains():
 
 
 def test_a_dxf_command_imports_neither_ezdxf_nor_shapely():
+    """Nor the solid model, nor NumPy's masked arrays (``np.unique`` imports them)."""
+    heavy = ("ezdxf", "shapely", "formclosure.geometry.polyhedron", "numpy.ma")
     code = (
         "import sys, formclosure as fc; part, _ = fc.read_part(sys.argv[1]); "
         "r = fc.optimal_grasp(part); assert r.form_closure; "
-        "print(','.join(m for m in ('ezdxf', 'shapely') if m in sys.modules))"
+        f"print(','.join(m for m in {heavy!r} if m in sys.modules))"
     )
     for path in EXAMPLES:
         done = subprocess.run(

@@ -32,7 +32,6 @@ from formclosure.edge.edge_optimal import (
 )
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.search.object_optimal import Contact, ObjectOptimalResult, optimal_grasp
 
 _moved.install(sys.modules[__name__])  # the module paths of version 0.1, for one more version
@@ -47,6 +46,7 @@ LAZY = {
     "contact_regions": "formclosure.tolerance.worst_case",
     "worst_case_quality": "formclosure.tolerance.worst_case",
     "read_part": "formclosure.readers",
+    "Polyhedron": "formclosure.geometry.polyhedron",
     "face_optimal": "formclosure.solids.optimal",
     "SolidGraspResult": "formclosure.solids.optimal",
     "SolidContact": "formclosure.solids.optimal",

@@ -11,6 +11,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,9 +32,12 @@ from formclosure.base.errors import FormClosureError, MissingExtra
 from formclosure.base.extras import require
 from formclosure.base.status import no_grasp_line
 from formclosure.edge.edge_optimal import edge_optimal
+from formclosure.geometry import is_solid
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-from formclosure.geometry.polyhedron import Polyhedron
+
+if TYPE_CHECKING:
+    from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import SOLID_SUFFIXES
 from formclosure.search.object_optimal import (
     ObjectOptimalResult,
@@ -410,12 +414,15 @@ def _serve(args) -> int:
 
 
 def build_parser(command: str | None = None) -> Parser:
-    """The command line's parser.  Given the ``command`` about to run, only its options are
-    built (the other commands are listed with their help; ``formclosure --help`` and an
-    unknown command get every option): a process is spared most of argparse's set-up."""
+    """The command line's parser.  Given the ``command`` about to run, only its subparser
+    and options are built (``formclosure --help`` and an unknown command get every command
+    and option): a process is spared most of argparse's set-up."""
 
     def wanted(name: str) -> bool:
         return command not in COMMANDS or command == name
+
+    def add(name: str, **kw) -> Parser | None:
+        return sub.add_parser(name, **kw) if wanted(name) else None
 
     parser = Parser(
         prog="formclosure",
@@ -433,7 +440,7 @@ def build_parser(command: str | None = None) -> Parser:
         ".wkt or .geojson; a solid: .stl, .obj, .ply, .off, .3mf, .glb, .step (the step extra)",
     )
     whole = _whole() if wanted("solve") or wanted("batch") else None
-    solve = sub.add_parser(
+    solve = add(
         "solve",
         parents=[common, whole] if wanted("solve") else [],
         help="the object-optimal grasp (Algorithm 1), or the edge-optimal grasp on --edges",
@@ -442,7 +449,7 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("solve"):
         _solve_options(solve)
-    tol = sub.add_parser(
+    tol = add(
         "tolerance",
         parents=[common] if wanted("tolerance") else [],
         help="worst-case Q against locator tolerance r, for the optimal and the robust-optimal "
@@ -453,7 +460,7 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("tolerance"):
         _tolerance_options(tol)
-    batch = sub.add_parser(
+    batch = add(
         "batch",
         parents=[reading, whole] if wanted("batch") else [],
         help="solve many part files into one results table (Parquet, CSV or JSON lines), on Dask",
@@ -465,7 +472,7 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("batch"):
         _batch_options(batch)
-    modular = sub.add_parser(
+    modular = add(
         "modular",
         parents=[common] if wanted("modular") else [],
         help="every fixture a modular kit (three pins on a lattice of holes and a clamp) "
@@ -477,7 +484,7 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("modular"):
         _modular_options(modular)
-    serve = sub.add_parser(
+    serve = add(
         "serve",
         help="the designer's page in the browser, and its HTTP API (the serve extra)",
         description="Serve a local web page: drop a part file, see its proven-optimal grasp, "
@@ -486,7 +493,7 @@ def build_parser(command: str | None = None) -> Parser:
     )
     if wanted("serve"):
         _serve_options(serve)
-    sub.add_parser(
+    add(
         "table",
         parents=[common] if wanted("table") else [],
         help="print the edge table (Fig. 6): normal angle and real torque range per edge",
@@ -686,7 +693,7 @@ def _solve_edges(args) -> PartSolution:
             raise UsageError("formclosure: --tolerance searches the whole part; drop --edges")
         if Path(args.part).suffix.lower() in SOLID_SUFFIXES:
             part, notes = _read(args)
-            if isinstance(part, Polyhedron):
+            if is_solid(part):
                 return _solid_faces(args, part, notes, caught)
         names = _edge_names(args)
         if _options(args).constrained:
@@ -719,7 +726,7 @@ def _solve(args) -> int:
         )
     if args.edges:
         solved = _solve_edges(args)
-        if isinstance(solved.part, Polyhedron):
+        if is_solid(solved.part):
             return _solid_output(args, solved)
     else:
         progress = Progress(not args.quiet)
@@ -727,7 +734,7 @@ def _solve(args) -> int:
             solved = solve_file(args.part, _options(args), progress, args.threads)
         finally:
             progress.close()
-    if isinstance(solved.part, Polyhedron):
+    if is_solid(solved.part):
         return _solid_output(args, solved)
     part, result, notes = solved.part, solved.result, solved.notes
     regions = None
@@ -1036,7 +1043,7 @@ def _modular(args) -> int:
         warnings.simplefilter("always", GeometryWarning)
         part, notes = _read(args)
         if not isinstance(part, Polygon):
-            kind = "a solid" if isinstance(part, Polyhedron) else "an edge table, not an outline"
+            kind = "a solid" if is_solid(part) else "an edge table, not an outline"
             raise FormClosureError(
                 f"{args.part} is {kind}: modular fixtures need a planar part's outline"
             )
@@ -1110,7 +1117,7 @@ def _table(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeometryWarning)
         part, notes = _read(args)
-        if isinstance(part, Polyhedron):
+        if is_solid(part):
             notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
             return _face_table(part, notes, args.margin)
         scale = default_torque_scale(part, args.torque_scale)

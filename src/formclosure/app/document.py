@@ -8,14 +8,18 @@ import sys
 import time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from formclosure.base.errors import FormClosureError
 from formclosure.base.status import PROVEN_NONE
 from formclosure.friction.cones import check_contacts, check_friction
+from formclosure.geometry import is_solid
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-from formclosure.geometry.polyhedron import Polyhedron
+
+if TYPE_CHECKING:
+    from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import read_keep_out, read_part
 from formclosure.search.object_optimal import (
     SEARCHES,
@@ -215,7 +219,7 @@ def solve_file(path, options: SolveOptions, progress=None, threads=None) -> Part
         limits, zone_notes = constraints_of(path, options)
         notes += zone_notes
         read_seconds = time.perf_counter() - start
-        if isinstance(part, Polyhedron):
+        if is_solid(part):
             result, lam = _solve_solid(part, options, progress)
             notes = once(notes + [str(w.message) for w in caught if w.category is GeometryWarning])
             notes += list(result.notes)
@@ -285,7 +289,7 @@ def solve_kit(path, options: SolveOptions) -> KitSolution:
         part, notes = read(path, options)
         read_seconds = time.perf_counter() - start
         if not isinstance(part, Polygon):
-            kind = "a solid" if isinstance(part, Polyhedron) else "an edge table, not an outline"
+            kind = "a solid" if is_solid(part) else "an edge table, not an outline"
             raise FormClosureError(f"{path} is {kind}: modular fixtures need a planar outline")
         lam = part.torque_scale(default_torque_scale(part, options.torque_scale))
         result = modular_fixtures(
@@ -451,7 +455,7 @@ def solve_document(
     path: str, result: ObjectOptimalResult, crosscheck: dict | None, lam: float
 ) -> dict:
     """The JSON document of ``formclosure solve --json`` (README, "JSON output")."""
-    if isinstance(result.part, Polyhedron):
+    if is_solid(result.part):
         return solid_document(path, result, crosscheck, lam)
     return {
         "schema": SCHEMA,

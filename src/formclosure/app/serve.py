@@ -46,9 +46,9 @@ from formclosure.app.document import (
 )
 from formclosure.base.backend import cores
 from formclosure.base.errors import FormClosureError
+from formclosure.geometry import is_solid
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import FORMATS
 
 MAX_UPLOAD = 20 * 1024 * 1024  # bytes of a request (--max-upload)
@@ -329,7 +329,7 @@ def part_document(name: str, part, notes: list[str], margin: float) -> dict:
             ],
             "notes": notes,
         }
-    if isinstance(part, Polyhedron):
+    if is_solid(part):
         return {
             "part": name,
             "kind": "solid",
@@ -565,7 +565,7 @@ def create_app(settings: Settings | None = None):
         except HTTPError as exc:
             return error(exc.status, str(exc))
         result = solved.solution.result
-        if isinstance(solved.solution.part, Polyhedron):
+        if is_solid(solved.solution.part):
             shown = [solid_svg(solved.solution.part, result if result.form_closure else None)]
         else:
             shown = grasp_views(result, 300) if result.form_closure else []

@@ -850,7 +850,9 @@ class BranchAndBound:
         """The root node over the edges in cluster order (its groups are ranges of it)."""
         t, fixed = self.table, self.fixed
         compiled = backend_in_use(self.backend) == "compiled"
-        free = np.setdiff1d(np.arange(self.n), fixed)  # (all rows, in order, without fixed)
+        keep = np.ones(self.n, dtype=bool)
+        keep[fixed] = False
+        free = np.flatnonzero(keep)  # (all rows, in order, without fixed; no np.unique)
         sub = cluster_order(t.angles[free], t.tau_min[free], t.tau_max[free], compiled)
         order = np.concatenate([free[sub], fixed])
         self.incumbent.order = order

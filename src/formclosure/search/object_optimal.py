@@ -39,9 +39,9 @@ from formclosure.base.errors import (
 )
 from formclosure.edge.edge_optimal import EdgeOptimalResult, edge_optimal_contacts_many
 from formclosure.friction import cones
+from formclosure.geometry import is_solid
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import Polygon
-from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.model.force_space import GAP_LIMIT, upper_bounds
 from formclosure.search import branch_and_bound as search
 from formclosure.tolerance.options import BOXES, check_length
@@ -501,7 +501,7 @@ def optimal_grasp(
         >>> round(g.quality, 7), g.status
         (0.4762763, 'optimal')
     """
-    if isinstance(part, Polyhedron):
+    if is_solid(part):
         return _solid_grasp(
             part,
             margin,
