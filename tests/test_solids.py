@@ -322,6 +322,72 @@ def test_fixed_contacts_and_keep_out_boxes():
         assert not (x < 0 and z > 0.2 + 1e-12)
 
 
+def test_keep_out_meshes_cut_what_lies_inside_them():
+    """A mesh zone (a clamp's body) takes from each face what lies strictly inside it: an
+    axis-aligned block takes what the same box takes; a non-convex L-shaped block its L; a
+    block resting on a face from outside its footprint; an open mesh is refused."""
+    from formclosure.base.errors import InvalidConstraint
+    from formclosure.geometry.polyhedron import mesh_zone
+    from solid_parts import extrude
+
+    p = part(box())  # 3 x 2 x 1 about the origin; the top face is z = 0.5
+    top = int(np.argmax(p.face_normals[:, 2] < -0.5))  # (inward normal -z)
+    bounds = (-2.0, -2.0, 0.2, 0.0, 2.0, 1.0)
+    block = mesh_zone(box((2.0, 4.0, 0.8), (-1.0, 0.0, 0.6)))
+    for k in range(len(p.labels)):
+        a, b = p.face_polygon(k, 0.0, [bounds]), p.face_polygon(k, 0.0, [block])
+        assert a.symmetric_difference(b).area < 1e-9, p.labels[k]
+    assert p.face_polygon(top, 0.0, [block]).area == pytest.approx(3.0 * 2.0 / 2.0)
+    ell = shapely.Polygon([(0, -2), (2, -2), (2, 2), (1, 2), (1, 0), (0, 0)])
+    v, t = extrude(ell, 1.0)
+    lifted = (v + (0.0, 0.0, 0.25), t)  # from z = 0.25 to 1.25: through the top face
+    region = p.face_polygon(top, 0.0, [lifted])
+    inside_face = ell.intersection(shapely.box(-1.5, -1.0, 1.5, 1.0))
+    assert region.area == pytest.approx(6.0 - inside_face.area, abs=1e-9)
+    resting = (v + (-1.0, 0.0, 0.5), t)  # its bottom on the top face, from outside
+    assert p.face_polygon(top, 0.0, [resting]).area == pytest.approx(
+        6.0 - ell.intersection(shapely.box(-0.5, -1.0, 2.5, 1.0)).area, abs=1e-9
+    )
+    r = optimal_grasp(p, time_limit=2, keep_out=[lifted])
+    assert r.form_closure
+    for c in r.contacts:
+        x, y, z = c.point
+        assert not (0.25 < z < 1.25 and ell.contains(shapely.Point(x, y)))
+    assert r.quality <= optimal_grasp(p, time_limit=2).upper_bound_global * (1 + 1e-9)
+    open_mesh = (v, t[:-1])
+    with pytest.raises(InvalidConstraint, match="must be closed"):
+        optimal_grasp(p, time_limit=1, keep_out=[open_mesh])
+
+
+def test_keep_out_mesh_on_the_command_line(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import trimesh
+
+    from solid_parts import extrude
+
+    trimesh.Trimesh(*box(), process=False).export(tmp_path / "box.stl")
+    ell = shapely.Polygon([(0, -2), (2, -2), (2, 2), (1, 2), (1, 0), (0, 0)])
+    v, t = extrude(ell, 1.0)
+    trimesh.Trimesh(v + (0, 0, 0.25), t, process=False).export(tmp_path / "clamp.stl")
+    exe = [sys.executable, "-m", "formclosure", "solve", str(tmp_path / "box.stl")]
+    done = subprocess.run(
+        [*exe, "--keep-out-mesh", str(tmp_path / "clamp.stl"), "--time-limit", "1", "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    for c in json.loads(done.stdout)["contacts"]:
+        x, y, z = c["point"]
+        assert not (0.25 < z < 1.25 and ell.contains(shapely.Point(x, y)))
+    done = subprocess.run(
+        [*exe, "--keep-out-mesh", str(tmp_path / "nope.stl")], capture_output=True, text=True
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "nope.stl" in done.stderr
+
+
 def test_a_tessellated_cylinder_says_it_can_turn():
     n = 256
     angle = np.linspace(0, 2 * np.pi, n, endpoint=False)

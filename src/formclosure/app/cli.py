@@ -213,6 +213,15 @@ def _whole() -> Parser:
         "a solid's zone is a box XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
     )
     fixture.add_argument(
+        "--keep-out-mesh",
+        dest="keep_out_meshes",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a solid: the closed mesh in FILE (STL, OBJ, ...; a clamp's body) is a zone no "
+        "contact may lie strictly inside (repeatable)",
+    )
+    fixture.add_argument(
         "--keep-out-layer",
         metavar="NAME",
         help="DXF: the closed shapes on this layer are keep-out zones (never the part)",
@@ -673,6 +682,7 @@ def _options(args) -> SolveOptions:
         keep_out=tuple(getattr(args, "keep_out", ())),
         keep_out_layer=getattr(args, "keep_out_layer", None),
         keep_out_ids=tuple(getattr(args, "keep_out_ids", ())),
+        keep_out_meshes=tuple(getattr(args, "keep_out_meshes", ())),
         allowed_edges=getattr(args, "allowed_edges", None),
         fixed=tuple(getattr(args, "fixed", ())),
         friction=getattr(args, "friction", 0.0),

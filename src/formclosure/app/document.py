@@ -76,6 +76,7 @@ class SolveOptions:
     keep_out: tuple[tuple[float, float, float, float], ...] = ()  # boxes
     keep_out_layer: str | None = None  # DXF: the closed shapes on this layer are zones
     keep_out_ids: tuple[str, ...] = ()  # SVG: these elements are zones
+    keep_out_meshes: tuple[str, ...] = ()  # a solid: closed meshes (files) as zones
     allowed_edges: tuple[str | int, ...] | None = None  # a solid's faces: allowed faces
     fixed: tuple[tuple[float, ...], ...] = ()  # (x, y) on an outline, (x, y, z) on a solid
     friction: float = 0.0  # the coefficient mu of every contact
@@ -130,7 +131,7 @@ class SolveOptions:
             raise FormClosureError(
                 f"option cone_edges: a whole number from 3 to 64, got {self.cone_edges!r}"
             )
-        for name in ("keep_out", "keep_out_ids", "fixed"):  # lists from the API, as tuples
+        for name in ("keep_out", "keep_out_ids", "keep_out_meshes", "fixed"):  # (lists: tuples)
             object.__setattr__(self, name, _tuples(getattr(self, name)))
         if self.allowed_edges is not None:
             object.__setattr__(self, "allowed_edges", tuple(self.allowed_edges))
@@ -151,6 +152,7 @@ class SolveOptions:
             self.keep_out
             or self.keep_out_layer
             or self.keep_out_ids
+            or self.keep_out_meshes
             or self.allowed_edges is not None
             or self.fixed
         )
@@ -186,11 +188,14 @@ def read(path, options: SolveOptions):
     )
 
 
-def constraints_of(path, options: SolveOptions) -> tuple[dict, list[str]]:
+def constraints_of(path, options: SolveOptions, solid: bool = False) -> tuple[dict, list[str]]:
     """``optimal_grasp``'s keep-out, allowed-edge and fixed-contact arguments from the
-    options (zones drawn in the file read from it), and the notes saying what was read."""
+    options (zones drawn in the file read from it), and the notes saying what was read
+    (``solid``: the part is a mesh, whose zones ``_solve_solid`` reads)."""
     if not options.constrained:
         return {}, []
+    if options.keep_out_meshes and not solid:
+        raise FormClosureError("--keep-out-mesh applies to solid parts (a mesh's zones)")
     zones, notes = list(options.keep_out), []
     if options.keep_out_layer is not None or options.keep_out_ids:
         drawn, note = read_keep_out(
@@ -216,7 +221,7 @@ def solve_file(path, options: SolveOptions, progress=None, threads=None) -> Part
         warnings.simplefilter("always", GeometryWarning)
         start = time.perf_counter()
         part, notes = read(path, options)
-        limits, zone_notes = constraints_of(path, options)
+        limits, zone_notes = constraints_of(path, options, is_solid(part))
         notes += zone_notes
         read_seconds = time.perf_counter() - start
         if is_solid(part):
@@ -316,6 +321,12 @@ def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
     for point in options.fixed:
         if len(point) != 3:
             raise FormClosureError(f"a fixed contact on a solid is a point X,Y,Z, got {point}")
+    zones = list(options.keep_out)
+    for name in options.keep_out_meshes:
+        zone, _ = read_part(name)
+        if not is_solid(zone):
+            raise FormClosureError(f"--keep-out-mesh {name}: not a mesh (STL, OBJ, PLY, ...)")
+        zones.append(zone)
     lam = part.torque_scale("radius" if options.torque_scale is None else options.torque_scale)
     result = solid_grasp(
         part,
@@ -327,7 +338,7 @@ def _solve_solid(part: Polyhedron, options: SolveOptions, progress):
         contacts=None if options.contacts == 4 and not options.friction else options.contacts,
         allowed_faces=options.allowed_edges,
         fixed=options.fixed or None,
-        keep_out=options.keep_out or None,
+        keep_out=zones or None,
         friction=options.friction,
         cone_edges=options.cone_edges,
     )

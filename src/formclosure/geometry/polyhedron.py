@@ -57,6 +57,104 @@ class Pieces:
     convex: tuple = ()  # the convex parts: corners (m, 2), counter-clockwise
 
 
+@dataclass(frozen=True, eq=False)
+class MeshZone:
+    """A keep-out zone given as a closed triangle mesh (a clamp's body, a fixture plate): no
+    contact may lie strictly inside it.  ``vertices (n, 3)``, ``triangles (m, 3)``; every
+    edge is shared by two triangles (checked by ``mesh_zone``)."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+
+    def section(self, origin: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """``(k, 2, 3)``: the segments where the plane through ``origin`` with unit ``normal``
+        cuts the triangles.  A vertex on the plane counts as above it; each crossing point
+        is computed from its edge's lower-numbered vertex, so the two triangles of an edge
+        give it bit for bit (the segments close into loops)."""
+        v, t = self.vertices, self.triangles
+        height = (v - origin) @ normal
+        above = height >= 0.0
+        rows = np.flatnonzero(above[t].any(axis=1) & ~above[t].all(axis=1))
+        if not len(rows):
+            return np.zeros((0, 2, 3))
+        tri = t[rows]
+        points = np.zeros((len(rows), 2, 3))
+        found = np.zeros(len(rows), dtype=np.int64)
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            lo, hi = np.minimum(tri[:, a], tri[:, b]), np.maximum(tri[:, a], tri[:, b])
+            cross = above[lo] != above[hi]
+            f = height[lo] / np.where(cross, height[lo] - height[hi], 1.0)
+            at = v[lo] + f[:, None] * (v[hi] - v[lo])
+            k = np.flatnonzero(cross)
+            points[k, found[k]] = at[k]
+            found[k] += 1
+        return points
+
+
+def keep_out_zone(zone):
+    """A keep-out zone, checked: a box ``(xmin, ymin, zmin, xmax, ymax, zmax)`` as six
+    floats, or a closed mesh as a :class:`MeshZone` (``mesh_zone``)."""
+    from formclosure.base.errors import InvalidConstraint
+
+    if isinstance(zone, MeshZone):
+        return zone
+    flat = isinstance(zone, tuple | list | np.ndarray) and not hasattr(zone, "vertices")
+    if not flat or (len(zone) == 2 and all(np.ndim(x) == 2 for x in zone)):
+        return mesh_zone(zone)
+    try:
+        b = tuple(float(x) for x in zone)
+    except (TypeError, ValueError):
+        raise InvalidConstraint(f"a keep-out box needs six numbers, got {zone!r}") from None
+    if len(b) != 6 or not all(math.isfinite(x) for x in b):
+        raise InvalidConstraint(f"a keep-out box needs six finite numbers, got {zone!r}")
+    if not all(b[k] < b[k + 3] for k in range(3)):
+        raise InvalidConstraint(
+            f"a keep-out box is (xmin, ymin, zmin, xmax, ymax, zmax) with each min below its "
+            f"max, got {zone!r}"
+        )
+    return b
+
+
+def mesh_zone(mesh) -> MeshZone:
+    """A keep-out zone from a closed mesh: a :class:`Polyhedron`, or anything with
+    ``vertices`` and ``faces`` (a ``trimesh.Trimesh``) or ``triangles``, or a pair
+    ``(vertices, triangles)``; an open mesh is refused (its inside is not defined)."""
+    from formclosure.base.errors import InvalidConstraint
+
+    if isinstance(mesh, MeshZone):
+        return mesh
+    if isinstance(mesh, tuple | list) and len(mesh) == 2:
+        vertices, triangles = mesh
+    else:
+        vertices = getattr(mesh, "vertices", None)
+        triangles = getattr(mesh, "triangles", getattr(mesh, "faces", None))
+    try:
+        v = np.array(vertices, dtype=float)
+        t = np.array(triangles, dtype=np.int64)
+    except (TypeError, ValueError):
+        raise InvalidConstraint(
+            "a keep-out zone is a box (six numbers) or a closed mesh (a Polyhedron, a "
+            f"trimesh, or (vertices, triangles)), got {type(mesh).__name__}"
+        ) from None
+    if v.ndim != 2 or v.shape[1] != 3 or t.ndim != 2 or t.shape[1] != 3 or not len(t):
+        raise InvalidConstraint(
+            f"a keep-out mesh needs vertices (n, 3) and triangles (m, 3), got {v.shape} and "
+            f"{t.shape}"
+        )
+    if not np.all(np.isfinite(v)) or t.min() < 0 or t.max() >= len(v):
+        raise InvalidConstraint("a keep-out mesh has a non-finite vertex or a bad vertex index")
+    edges = np.sort(t[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    if np.any(counts != 2):
+        raise InvalidConstraint(
+            f"a keep-out mesh must be closed: {int(np.sum(counts != 2))} of its edges are not "
+            "shared by exactly two triangles"
+        )
+    v.setflags(write=False)
+    t.setflags(write=False)
+    return MeshZone(v, t)
+
+
 def _frames(normal: np.ndarray) -> np.ndarray:
     """``(n, 2, 3)``: ``e1, e2`` of planes with unit normals ``n``: e1 from the axis of least
     ``|e . n|`` (ties: the lowest index), e2 = n x e1."""
@@ -231,9 +329,10 @@ class Polyhedron:
 
     def face_polygon(self, k: int, margin: float = 0.0, zones=()):
         """Face ``k``'s usable region in its ``(s, t)``: a shapely (Multi)Polygon, empty when
-        the margin leaves nothing; keep-out ``zones`` (boxes ``(x0, y0, z0, x1, y1, z1)``)
-        are cut out of it (their boundary stays usable)."""
+        the margin leaves nothing; keep-out ``zones`` (boxes ``(x0, y0, z0, x1, y1, z1)`` or
+        closed meshes, ``keep_out_zone``) are cut out of it (their boundary stays usable)."""
         margin = _check_margin(margin)
+        zones = tuple(keep_out_zone(z) for z in zones)
         region = self._outline(k)
         if margin > 0.0:
             erode = margin / math.cos(math.pi / (4 * QUAD_SEGS))
@@ -249,9 +348,12 @@ class Polyhedron:
         return [self.face_polygon(k, margin, zones) for k in range(len(self.labels))]
 
     def _zone_section(self, k: int, box):
-        """The section of a box by face ``k``'s plane, in its ``(s, t)`` (None: none)."""
+        """The section of a zone (a box, or a :class:`MeshZone`) by face ``k``'s plane, in
+        its ``(s, t)`` (None: none)."""
         import shapely
 
+        if isinstance(box, MeshZone):
+            return self._mesh_section(k, box)
         lo, hi = np.asarray(box[:3], dtype=float), np.asarray(box[3:], dtype=float)
         corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
         height = (corners - self.face_origins[k]) @ self.face_normals[k]
@@ -268,6 +370,26 @@ class Polyhedron:
             return None
         section = shapely.MultiPoint(self.face_coordinates(k, points)).convex_hull
         return section if section.area > 0.0 else None
+
+    def _mesh_section(self, k: int, zone: MeshZone):
+        """A mesh zone's section by face ``k``'s plane, in its ``(s, t)``: the loops where
+        the mesh crosses the plane, filled even-odd; taken a hair (1e-9 of the part's size)
+        to either side of the plane and united, so that a zone resting on the face (its own
+        face in the plane, from outside or inside) takes its footprint, as a box does."""
+        import shapely
+
+        normal = self.face_normals[k]
+        out = None
+        for side in (-1.0, 1.0):
+            segments = zone.section(self.face_origins[k] + side * 1e-9 * self.size * normal, normal)
+            if not len(segments):
+                continue
+            lines = shapely.linestrings(self.face_coordinates(k, segments))
+            region = shapely.Polygon()
+            for piece in shapely.get_parts(shapely.polygonize(lines)):
+                region = region.symmetric_difference(shapely.Polygon(piece.exterior))
+            out = region if out is None else out.union(region)
+        return out if out is not None and out.area > 0.0 else None
 
     def _face_corners(self, k: int) -> np.ndarray:
         """``(m, 3, 2)``: the ``(s, t)`` of face ``k``'s triangles, counter-clockwise."""
@@ -298,7 +420,7 @@ class Polyhedron:
         keep-out zones.  A face of one triangle is its own piece, inset about its incentre by
         the margin, unless a zone cuts it."""
         margin = _check_margin(margin)
-        zones = tuple(tuple(float(x) for x in box) for box in zones)
+        zones = tuple(keep_out_zone(z) for z in zones)
         cached = self._piece_cache.get((margin, zones))
         if cached is not None:
             return cached

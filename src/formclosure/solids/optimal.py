@@ -203,8 +203,9 @@ def optimal_grasp(
             4 fingers (default 3).
         allowed_faces: the faces contacts may use (labels ``"F3"`` or 0-based numbers).
         fixed: contacts already placed: points ``(x, y, z)`` on the surface.
-        keep_out: boxes ``(xmin, ymin, zmin, xmax, ymax, zmax)`` no contact may lie strictly
-            inside.
+        keep_out: zones no contact may lie strictly inside: boxes ``(xmin, ymin, zmin, xmax,
+            ymax, zmax)`` or closed meshes (a :class:`Polyhedron` read from a clamp's STL, a
+            ``trimesh.Trimesh``, or ``(vertices, triangles)``).
         gap: the relative gap below which the result is ``"optimal"``.
         friction: the friction coefficient mu of every finger (MATH.md, "Friction in 3-D"):
             each pushes within the pyramid of ``n + mu (cos phi t1 + sin phi t2)``, unit
@@ -414,23 +415,11 @@ def _fixed(part, fixed, contacts: int = SIMPLEX) -> list[tuple[int, np.ndarray]]
     return out
 
 
-def _zones(boxes) -> tuple:
-    """Keep-out boxes ``(xmin, ymin, zmin, xmax, ymax, zmax)``, checked."""
-    out = []
-    for box in boxes or ():
-        try:
-            b = tuple(float(x) for x in box)
-        except (TypeError, ValueError):
-            raise InvalidConstraint(f"a keep-out box needs six numbers, got {box!r}") from None
-        if len(b) != 6 or not all(math.isfinite(x) for x in b):
-            raise InvalidConstraint(f"a keep-out box needs six finite numbers, got {box!r}")
-        if not all(b[k] < b[k + 3] for k in range(3)):
-            raise InvalidConstraint(
-                f"a keep-out box is (xmin, ymin, zmin, xmax, ymax, zmax) with each min below "
-                f"its max, got {box!r}"
-            )
-        out.append(b)
-    return tuple(out)
+def _zones(zones) -> tuple:
+    """Keep-out zones, checked (``geometry.polyhedron.keep_out_zone``)."""
+    from formclosure.geometry.polyhedron import keep_out_zone
+
+    return tuple(keep_out_zone(z) for z in zones or ())
 
 
 def recomputed_quality(result: SolidGraspResult) -> float:
