@@ -95,7 +95,7 @@ def test_a_scaled_moved_turned_part_solves_as_at_unit_scale(grip, exponent, mant
     "grip", [{}, {"friction": 0.1, "contacts": 2}, {"friction": 1e6, "contacts": 3}]
 )
 def test_any_finite_vertices_solve_or_are_one_typed_error(grip, vertices):
-    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(vertices), time_limit=5.0, **grip))
+    got = attempt(lambda: fc.optimal_grasp(fc.Polygon(vertices), time_limit=1.0, **grip))
     if not isinstance(got, fc.FormClosureError):
         assert 0.0 <= got.quality <= got.upper_bound_global + 1e-9
         assert all(np.all(np.isfinite(c.point)) for c in got.contacts)
