@@ -254,3 +254,24 @@ def test_a_dxf_command_imports_neither_ezdxf_nor_shapely():
             [sys.executable, "-c", code, str(path)], capture_output=True, text=True, check=True
         )
         assert done.stdout.strip() == "", (path.name, done.stdout)
+
+
+def test_close_pairs_are_every_pair_within_the_radius():
+    """The joints' grid search against every pair, also far from the origin and with many
+    ends on one line (where a sweep along x would be quadratic)."""
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n = int(rng.integers(2, 50))
+        p = rng.integers(0, 6, (n, 2)).astype(float) * 0.5 + rng.normal(0, 0.01, (n, 2))
+        if trial % 3 == 0:
+            p = p * 1e9 + rng.normal(0, 1e-3, (n, 2))
+        radius = float(rng.choice([1e-3, 1e-2, 0.3, 0.5, 0.7]))
+        i, j, d = dxf._close_pairs(p, radius)
+        full = np.linalg.norm(p[:, None] - p[None], axis=2)
+        np.fill_diagonal(full, np.inf)
+        assert set(zip(i.tolist(), j.tolist(), strict=True)) == set(
+            zip(*np.nonzero(full <= radius), strict=True)
+        )
+        assert np.allclose(d, full[i, j])
+    line = np.column_stack([np.zeros(20_000), np.arange(20_000.0)])
+    assert len(dxf._close_pairs(line, 1e-3)[0]) == 0

@@ -432,23 +432,33 @@ def _ends(pieces: list[Piece]) -> np.ndarray:
 
 def _close_pairs(points: np.ndarray, radius: float):
     """``(i, j, distance)``: every ordered pair of distinct points at most ``radius`` apart,
-    by a sweep along x (no n x n table: drawings of many thousand curves)."""
-    order = np.argsort(points[:, 0], kind="stable")
-    p = points[order]
+    from a grid of cells at least ``radius`` wide (each point against its own cell and four of its
+    neighbours; no n x n table: drawings of many thousand curves)."""
+    n = len(points)
+    empty = np.zeros(0, dtype=np.int64)
+    if n < 2:
+        return empty, empty, np.zeros(0)
+    low = points.min(axis=0)
+    extent = float(np.max(points.max(axis=0) - low))
+    size = max(radius, extent / 2**29)  # (cells at least radius wide: a pair is in neighbours)
+    cx, cy = np.floor((points - low) / size).astype(np.int64).T
+    key = cx * 2**32 + cy
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
     found_i, found_j = [], []
-    for offset in range(1, len(p)):
-        dx = p[offset:, 0] - p[:-offset, 0]
-        near = dx <= radius
-        if not near.any():
-            break
-        k = np.flatnonzero(near)
-        d = np.hypot(dx[k], p[k + offset, 1] - p[k, 1])
-        k = k[d <= radius]
-        found_i.append(k)
-        found_j.append(k + offset)
-    if not found_i:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
-    a, b = order[np.concatenate(found_i)], order[np.concatenate(found_j)]
+    for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+        target = (cx + dx) * 2**32 + (cy + dy)
+        left = np.searchsorted(sorted_key, target, "left")
+        count = np.searchsorted(sorted_key, target, "right") - left
+        i = np.repeat(np.arange(n), count)
+        start = np.repeat(left - (np.cumsum(count) - count), count)
+        j = order[np.arange(len(i)) + start]
+        keep = (i < j) if (dx, dy) == (0, 0) else np.ones(len(i), dtype=bool)
+        found_i.append(i[keep])
+        found_j.append(j[keep])
+    a, b = np.concatenate(found_i), np.concatenate(found_j)
+    near = np.hypot(*(points[a] - points[b]).T) <= radius
+    a, b = a[near], b[near]
     i, j = np.concatenate([a, b]), np.concatenate([b, a])
     return i, j, np.hypot(*(points[i] - points[j]).T)
 
