@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -120,8 +120,7 @@ def _reason(exc: Exception) -> str:
     return text if len(text) <= 120 else text[:117] + "..."
 
 
-@dataclass
-class Piece:
+class Piece(NamedTuple):
     """A curve of the drawing, flattened: ``points`` from its start to its end, a source per
     edge, whether it closes by itself, and (the reference's open pieces) its edgeminer edge."""
 

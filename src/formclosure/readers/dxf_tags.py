@@ -14,8 +14,8 @@ notes and errors.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 # entity kinds the outline ignores, as the reference does (any other kind: the reference)
 SKIPPED = frozenset(
@@ -40,25 +40,24 @@ class Heavy(Exception):
     """The file needs the reference reader (ezdxf)."""
 
 
-@dataclass
-class Curve:
+class Curve(NamedTuple):
     """One curve of the drawing: ``kind`` (LINE, ARC, CIRCLE, LWPOLYLINE, POLYLINE), its
     ``layer`` and its numbers: LINE ``(x1, y1, x2, y2)``; ARC ``(cx, cy, r, start, end)``
     (degrees); CIRCLE ``(cx, cy, r)``; polylines ``vertices`` ``(x, y, bulge)`` and
-    ``closed``."""
+    ``closed``.  (Named tuples, not dataclasses: a class made at import costs a command
+    ~1.5 ms as a dataclass.)"""
 
     kind: str
     layer: str
     numbers: tuple = ()
-    vertices: list = field(default_factory=list)
+    vertices: list = []  # noqa: RUF012 - (never mutated: each polyline passes its own list)
     closed: bool = False
 
 
-@dataclass
-class Drawing:
+class Drawing(NamedTuple):
     """What the light path read: the curves in drawing order and ``$INSUNITS`` (0: none)."""
 
-    curves: list[Curve]
+    curves: list
     units: int
 
 
