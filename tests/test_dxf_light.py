@@ -4,7 +4,6 @@ read left to the reference, and a DXF command that imports neither ezdxf nor sha
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -123,7 +122,13 @@ def test_the_examples_read_alike_without_ezdxf(monkeypatch, path):
 def test_what_cad_programs_write_reads_alike_without_ezdxf(monkeypatch, tmp_path):
     for name, (path, kw) in drawings(tmp_path).items():
         assert scan(path) is not None, name
-        same(light(monkeypatch, path, **kw), reference(monkeypatch, path, **kw))
+        got = light(monkeypatch, path, **kw)
+        same(got, reference(monkeypatch, path, **kw))
+        if name == "bulges":  # a circle inside the outline, one outside it, the units
+            assert got[1] == [
+                "outer loop of 1 entity on layer 0, 1 hole ignored, 1 other closed outline "
+                "ignored; units mm"
+            ]
 
 
 def test_the_light_path_leaves_what_it_does_not_read_to_ezdxf(monkeypatch, tmp_path):
@@ -224,21 +229,6 @@ def test_a_loop_is_numbered_from_its_first_curve_in_the_drawing(monkeypatch, tmp
         part, _ = read(monkeypatch, path)
         assert part._sources[0].entity == "LINE 1"
         assert np.array_equal(part.vertices[:2], [(10, 6), (10, 0)])
-
-
-def test_inside_is_shapely_contains():
-    from shapely.geometry import Point, Polygon
-
-    rng = np.random.default_rng(11)
-    for _ in range(40):
-        n = int(rng.integers(3, 12))
-        angles = np.sort(rng.uniform(0, 2 * math.pi, n))
-        radii = rng.uniform(0.5, 1.5, n)
-        v = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)]) * 1e3 + 7e5
-        region = Polygon(v)
-        points = list(rng.uniform(-1.6e3, 1.6e3, (30, 2)) + 7e5) + [v[0], v[2]]  # (vertices: out)
-        for p in points:
-            assert dxf._inside(p, v) == region.contains(Point(p)), (v.tolist(), p)
 
 
 def test_a_dxf_command_imports_neither_ezdxf_nor_shapely():

@@ -338,6 +338,9 @@ def test_keep_out_meshes_cut_what_lies_inside_them():
         a, b = p.face_polygon(k, 0.0, [bounds]), p.face_polygon(k, 0.0, [block])
         assert a.symmetric_difference(b).area < 1e-9, p.labels[k]
     assert p.face_polygon(top, 0.0, [block]).area == pytest.approx(3.0 * 2.0 / 2.0)
+    bv, bt = box((2.0, 4.0, 0.8), (-1.0, 0.0, 0.6))
+    soup = (bv[bt].reshape(-1, 3), np.arange(3 * len(bt)).reshape(-1, 3))  # as STL stores it
+    assert p.face_polygon(top, 0.0, [soup]).area == pytest.approx(3.0)
     ell = shapely.Polygon([(0, -2), (2, -2), (2, 2), (1, 2), (1, 0), (0, 0)])
     v, t = extrude(ell, 1.0)
     lifted = (v + (0.0, 0.0, 0.25), t)  # from z = 0.25 to 1.25: through the top face
@@ -355,7 +358,7 @@ def test_keep_out_meshes_cut_what_lies_inside_them():
         assert not (0.25 < z < 1.25 and ell.contains(shapely.Point(x, y)))
     assert r.quality <= optimal_grasp(p, time_limit=2).upper_bound_global * (1 + 1e-9)
     open_mesh = (v, t[:-1])
-    with pytest.raises(InvalidConstraint, match="must be closed"):
+    with pytest.raises(InvalidConstraint, match="keep-out mesh: the mesh is not closed"):
         optimal_grasp(p, time_limit=1, keep_out=[open_mesh])
 
 

@@ -35,9 +35,6 @@ from formclosure.edge.edge_optimal import edge_optimal
 from formclosure.geometry import is_solid
 from formclosure.geometry.edge_table import EdgeTable
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-
-if TYPE_CHECKING:
-    from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import SOLID_SUFFIXES
 from formclosure.search.object_optimal import (
     ObjectOptimalResult,
@@ -46,6 +43,9 @@ from formclosure.search.object_optimal import (
     optimal_grasp,
     with_cones,
 )
+
+if TYPE_CHECKING:
+    from formclosure.geometry.polyhedron import Polyhedron
 
 
 class UsageError(Exception):

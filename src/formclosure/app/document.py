@@ -17,9 +17,6 @@ from formclosure.base.status import PROVEN_NONE
 from formclosure.friction.cones import check_contacts, check_friction
 from formclosure.geometry import is_solid
 from formclosure.geometry.polygon import GeometryWarning, Polygon
-
-if TYPE_CHECKING:
-    from formclosure.geometry.polyhedron import Polyhedron
 from formclosure.readers import read_keep_out, read_part
 from formclosure.search.object_optimal import (
     SEARCHES,
@@ -28,6 +25,9 @@ from formclosure.search.object_optimal import (
     optimal_grasp,
 )
 from formclosure.tolerance.options import BOXES, check_length
+
+if TYPE_CHECKING:
+    from formclosure.geometry.polyhedron import Polyhedron
 
 SCHEMA = "formclosure.solve/1"
 SOLID_CONTACTS = 7  # a solid's fixture

@@ -200,6 +200,22 @@ def _volumes(v: np.ndarray, t: np.ndarray, body: np.ndarray, bodies: int):
     return vol, moment, ref
 
 
+def closed_mesh(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
+    """The checks of ``clean_mesh`` a closed surface needs (a keep-out zone's): repeated
+    vertices merged, degenerate and repeated triangles dropped, closed and manifold; any
+    number of bodies, either winding.  ``(vertices, triangles)``."""
+    v, t = _checked_arrays(vertices, triangles)
+    used = v[_used(t, len(v))]
+    with np.errstate(over="ignore", invalid="ignore"):
+        size = float(np.max(used.max(axis=0) - used.min(axis=0)))
+    if not 0.0 < size < np.inf:
+        raise InvalidPolyhedron("the mesh spans no volume a float holds")
+    v, t = _merge_vertices(v, t, size, [])
+    t, _ = _drop_degenerate(t, np.arange(len(t)), [])
+    _check_closed(v, t)
+    return v, t
+
+
 def clean_mesh(vertices, triangles) -> CleanMesh:
     """The checked, repaired, outward-oriented mesh of the largest body (see the module)."""
     v, t = _checked_arrays(vertices, triangles)

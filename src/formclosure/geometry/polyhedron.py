@@ -19,9 +19,9 @@ from functools import cached_property
 
 import numpy as np
 
-from formclosure.base.errors import InvalidPolyhedron
+from formclosure.base.errors import InvalidPolyhedron, LimitExceeded
 from formclosure.generated.numpy import solids as solid_kernels
-from formclosure.geometry.mesh import clean_mesh
+from formclosure.geometry.mesh import clean_mesh, closed_mesh
 from formclosure.geometry.polygon import GeometryWarning
 
 FLAT_TOLERANCE = 1e-7  # of the part's size: how far a neighbour may leave a face's plane
@@ -61,7 +61,7 @@ class Pieces:
 class MeshZone:
     """A keep-out zone given as a closed triangle mesh (a clamp's body, a fixture plate): no
     contact may lie strictly inside it.  ``vertices (n, 3)``, ``triangles (m, 3)``; every
-    edge is shared by two triangles (checked by ``mesh_zone``)."""
+    edge is shared by two triangles (``mesh_zone`` checks it)."""
 
     vertices: np.ndarray
     triangles: np.ndarray
@@ -118,7 +118,8 @@ def keep_out_zone(zone):
 def mesh_zone(mesh) -> MeshZone:
     """A keep-out zone from a closed mesh: a :class:`Polyhedron`, or anything with
     ``vertices`` and ``faces`` (a ``trimesh.Trimesh``) or ``triangles``, or a pair
-    ``(vertices, triangles)``; an open mesh is refused (its inside is not defined)."""
+    ``(vertices, triangles)``, checked as a solid's mesh is (``mesh.closed_mesh``); an open
+    mesh is refused (its inside is not defined)."""
     from formclosure.base.errors import InvalidConstraint
 
     if isinstance(mesh, MeshZone):
@@ -128,28 +129,15 @@ def mesh_zone(mesh) -> MeshZone:
     else:
         vertices = getattr(mesh, "vertices", None)
         triangles = getattr(mesh, "triangles", getattr(mesh, "faces", None))
-    try:
-        v = np.array(vertices, dtype=float)
-        t = np.array(triangles, dtype=np.int64)
-    except (TypeError, ValueError):
+    if vertices is None or triangles is None:
         raise InvalidConstraint(
             "a keep-out zone is a box (six numbers) or a closed mesh (a Polyhedron, a "
             f"trimesh, or (vertices, triangles)), got {type(mesh).__name__}"
-        ) from None
-    if v.ndim != 2 or v.shape[1] != 3 or t.ndim != 2 or t.shape[1] != 3 or not len(t):
-        raise InvalidConstraint(
-            f"a keep-out mesh needs vertices (n, 3) and triangles (m, 3), got {v.shape} and "
-            f"{t.shape}"
         )
-    if not np.all(np.isfinite(v)) or t.min() < 0 or t.max() >= len(v):
-        raise InvalidConstraint("a keep-out mesh has a non-finite vertex or a bad vertex index")
-    edges = np.sort(t[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    if np.any(counts != 2):
-        raise InvalidConstraint(
-            f"a keep-out mesh must be closed: {int(np.sum(counts != 2))} of its edges are not "
-            "shared by exactly two triangles"
-        )
+    try:
+        v, t = closed_mesh(vertices, triangles)
+    except (InvalidPolyhedron, LimitExceeded) as exc:
+        raise InvalidConstraint(f"a keep-out mesh: {exc}") from None
     v.setflags(write=False)
     t.setflags(write=False)
     return MeshZone(v, t)

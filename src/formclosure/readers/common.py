@@ -72,6 +72,21 @@ def polygon(path: Path, vertices, center=None, sources=None) -> Polygon:
         raise fail(path, str(exc)) from None
 
 
+def winding_numbers(ring: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Winding number of the closed ring ``(M, 2)`` about each point ``(P, 2)`` (the signed
+    crossing count: upward edges with the point on their left +1, downward ones on their
+    right -1), whatever the ring does (self-crossing rings included)."""
+    a = ring[None, :, :]
+    b = np.roll(ring, -1, axis=0)[None, :, :]
+    p = points[:, None, :]
+    side = (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (
+        b[..., 1] - a[..., 1]
+    )
+    up = (a[..., 1] <= p[..., 1]) & (b[..., 1] > p[..., 1]) & (side > 0)
+    down = (a[..., 1] > p[..., 1]) & (b[..., 1] <= p[..., 1]) & (side < 0)
+    return up.sum(axis=1) - down.sum(axis=1)
+
+
 def arc_steps(radius: float, sweep: float, chord_tolerance: float) -> int:
     """Chords for an arc so that none is farther than ``chord_tolerance`` from it."""
     if radius <= chord_tolerance:

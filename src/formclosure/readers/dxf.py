@@ -28,6 +28,7 @@ from formclosure.readers.common import (
     bulge_arc,
     fail,
     polygon,
+    winding_numbers,
 )
 
 UNITS = {1: "in", 2: "ft", 4: "mm", 5: "cm", 6: "m", 8: "µin", 9: "mil", 10: "yd", 13: "µm"}
@@ -45,7 +46,7 @@ def read_dxf(
     layer, whose closed shapes are keep-out zones)."""
 
     def part(pieces, units):
-        return _read(path, pieces, units, chord_tolerance, layer, join_tolerance, exclude_layer)
+        return _read(path, pieces, units, layer, join_tolerance)
 
     return _either(path, chord_tolerance, layer, exclude_layer, part)
 
@@ -311,7 +312,7 @@ def _outline_from(points, sources, name: str) -> Outline:
     return out
 
 
-def _read(path: Path, pieces, units: int, chord_tolerance, layer, join_tolerance, exclude):
+def _read(path: Path, pieces, units: int, layer, join_tolerance):
     loops = _loops(path, pieces, layer, join_tolerance)
     loops.sort(key=lambda x: -x[0].log_area())
     outer, outer_layers = loops[0]
@@ -484,28 +485,10 @@ def _open_message(pieces: list[Piece], tol: float, layer) -> str:
     )
 
 
-def _inside(point, vertices: np.ndarray) -> bool:
-    """Whether ``point`` lies strictly inside the polygon (even-odd crossings; on an edge:
-    not inside, as shapely's ``contains``)."""
-    v = np.asarray(vertices, dtype=float)
-    x, y = float(point[0]), float(point[1])
-    a, b = v, np.roll(v, -1, axis=0)
-    e = b - a
-    cross = e[:, 0] * (y - a[:, 1]) - e[:, 1] * (x - a[:, 0])
-    scale = np.abs(e).max(axis=1) * (np.abs(v).max() + abs(x) + abs(y))
-    along = ((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / np.maximum(
-        (e**2).sum(axis=1), 1e-300
-    )
-    if np.any((np.abs(cross) <= 1e-14 * scale) & (along >= 0.0) & (along <= 1.0)):
-        return False
-    up = (a[:, 1] <= y) != (b[:, 1] <= y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        at = a[:, 0] + (y - a[:, 1]) * e[:, 0] / e[:, 1]
-    return bool(np.count_nonzero(up & (at > x)) % 2)
-
-
 def _note(outer: Outline, outer_layers, others, units: int) -> str:
-    holes = sum(1 for o, _ in others if _inside(o.vertices[0], outer.vertices))
+    ring = np.asarray(outer.vertices, dtype=float)
+    firsts = np.array([o.vertices[0] for o, _ in others], dtype=float).reshape(-1, 2)
+    holes = int(np.count_nonzero(winding_numbers(ring, firsts))) if len(others) else 0
     rest = len(others) - holes
     entities = {s.entity.split(",")[0] for s in outer.sources if s is not None}
     layer_names = sorted(set(outer_layers))

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from formclosure.geometry.polygon import EdgeSource
-from formclosure.readers.common import Outline
+from formclosure.readers.common import Outline, winding_numbers
 
 FILL_RULES = ("nonzero", "evenodd")
 
@@ -57,21 +57,6 @@ def snap_ring(outline: Outline, snap: float) -> Snapped:
             out.sources.pop()
             merged, largest, at_start = merged + (gap > 0.0), max(largest, gap), gap > 0.0
     return Snapped(out, merged, largest, at_start)
-
-
-def winding_numbers(ring: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Winding number of the closed ring ``(M, 2)`` about each point ``(P, 2)`` (the signed
-    crossing count: upward edges with the point on their left +1, downward ones on their
-    right -1), whatever the ring does (self-crossing rings included)."""
-    a = ring[None, :, :]
-    b = np.roll(ring, -1, axis=0)[None, :, :]
-    p = points[:, None, :]
-    side = (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (
-        b[..., 1] - a[..., 1]
-    )
-    up = (a[..., 1] <= p[..., 1]) & (b[..., 1] > p[..., 1]) & (side > 0)
-    down = (a[..., 1] > p[..., 1]) & (b[..., 1] <= p[..., 1]) & (side < 0)
-    return up.sum(axis=1) - down.sum(axis=1)
 
 
 def filled_region(rings: list[Outline], rule: str):
